@@ -1,0 +1,1 @@
+//! Procedural macros of flatcrypt: `flat_system!` (see `docs/flat-systems.md`).

@@ -1,0 +1,1 @@
+//! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.

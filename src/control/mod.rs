@@ -1,0 +1,1 @@
+//! Control design and the cloud-side circuits: chains, gains, observer, feedback, integrators.

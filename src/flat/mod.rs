@@ -1,0 +1,1 @@
+//! Flat systems: the `FlatSystem` trait, reference trajectories and the built-in systems.

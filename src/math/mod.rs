@@ -1,0 +1,1 @@
+//! Modular arithmetic, NTT-friendly primes, NTTs, RNS polynomials and samplers.

@@ -1,0 +1,134 @@
+//! The one generic code path: observers and controllers are written once
+//! against [`Scalar`] and run with `f64` (clear), `Fixed` (quantized),
+//! `Cipher` (CKKS) or `Bound` (noise and depth prediction).
+//!
+//! `Scalar` deliberately has no division, no `sin`, no comparison: what the
+//! cloud computes must be a polynomial circuit, and the type system keeps it
+//! so. Anything nonlinear is a plant-side feature (see `flat`).
+
+use std::fmt::Debug;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Why a scalar computation failed. A failed value carries its fault through
+/// later operations (like NaN, but explicit) until it is decoded or sent,
+/// where it surfaces as an `Err` naming the operation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{op} failed: {reason}")]
+pub struct Fault {
+    /// The operation that failed first (`"mul"`, `"dot"`, `"rescale"`, ...).
+    pub op: &'static str,
+    /// What was wrong, in words.
+    pub reason: String,
+}
+
+impl Fault {
+    /// A fault of operation `op` for `reason`.
+    pub fn new(op: &'static str, reason: impl Into<String>) -> Self {
+        Fault {
+            op,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A commutative ring element the cloud can compute with: the clear value,
+/// a fixed-point value, a ciphertext or a noise bound.
+///
+/// Operators take the right operand by value or by reference, and plain `f64`
+/// constants on the right (`e * k`), so generic code reads like the
+/// mathematics. Operations never panic: a value that could not be computed
+/// carries a [`Fault`].
+pub trait Scalar:
+    Clone
+    + Debug
+    + Add<Output = Self>
+    + for<'a> Add<&'a Self, Output = Self>
+    + Sub<Output = Self>
+    + for<'a> Sub<&'a Self, Output = Self>
+    + Mul<Output = Self>
+    + for<'a> Mul<&'a Self, Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+{
+    /// A value that failed to compute (`f64`: NaN, the fault's text is lost).
+    fn from_fault(fault: Fault) -> Self;
+
+    /// The fault this value carries, if any (`f64` reports NaN as a fault).
+    fn fault(&self) -> Option<Fault>;
+
+    /// The sum of products Σ aᵢ·bᵢ. Ciphertexts override it to relinearize
+    /// and rescale once for the whole sum instead of once per product.
+    /// Slices of different or zero length give a faulted value.
+    fn dot(a: &[&Self], b: &[&Self]) -> Self {
+        if a.len() != b.len() || a.is_empty() {
+            return Self::from_fault(Fault::new(
+                "dot",
+                format!(
+                    "needs two non-empty slices of equal length, got {} and {}",
+                    a.len(),
+                    b.len()
+                ),
+            ));
+        }
+        let first = a[0].clone() * b[0];
+        a[1..]
+            .iter()
+            .zip(&b[1..])
+            .fold(first, |acc, (x, y)| acc + (*x).clone() * *y)
+    }
+
+    /// The linear combination Σ cᵢ·bᵢ with plain constants (gains known in
+    /// the clear). Same length rules as [`Scalar::dot`].
+    fn dot_const(c: &[f64], b: &[&Self]) -> Self {
+        if c.len() != b.len() || c.is_empty() {
+            return Self::from_fault(Fault::new(
+                "dot_const",
+                format!(
+                    "needs two non-empty slices of equal length, got {} and {}",
+                    c.len(),
+                    b.len()
+                ),
+            ));
+        }
+        let first = b[0].clone() * c[0];
+        c[1..]
+            .iter()
+            .zip(&b[1..])
+            .fold(first, |acc, (k, y)| acc + (*y).clone() * *k)
+    }
+}
+
+/// The clear reference.
+impl Scalar for f64 {
+    fn from_fault(_: Fault) -> Self {
+        f64::NAN
+    }
+
+    fn fault(&self) -> Option<Fault> {
+        self.is_nan()
+            .then(|| Fault::new("f64", "the clear computation produced NaN"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn affine<S: Scalar>(x: &S, y: &S) -> S {
+        S::dot(&[x, y], &[y, y]) * 0.5 - x.clone() + 1.0
+    }
+
+    #[test]
+    fn generic_code_runs_on_f64() {
+        assert_eq!(affine(&2.0, &3.0), 0.5 * (6.0 + 9.0) - 2.0 + 1.0);
+    }
+
+    #[test]
+    fn dot_of_mismatched_lengths_is_a_fault() {
+        let v = f64::dot(&[&1.0], &[]);
+        assert!(v.fault().is_some());
+        assert!(f64::dot_const(&[], &[]).is_nan());
+    }
+}
