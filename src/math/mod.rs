@@ -1,1 +1,9 @@
-//! Modular arithmetic, NTT-friendly primes, NTTs, RNS polynomials and samplers.
+//! Modular arithmetic, NTT-friendly primes, NTTs, RNS polynomials and samplers:
+//! the ring layer under [`crate::ckks`], with no knowledge of CKKS itself.
+
+pub mod modular;
+pub mod ntt;
+pub mod poly;
+pub mod primes;
+pub mod rns;
+pub mod sampler;

@@ -1,0 +1,244 @@
+//! Negacyclic NTTs over Z_p[X]/(X^n + 1).
+//!
+//! [`NttPlan`] wraps `tfhe_ntt::prime64::Plan` (n ≥ 16) and falls back to
+//! the O(n²) [`reference_fwd`] for smaller n. Both use the same output order:
+//! `fwd(a)[j] = a(ψ^(2·bitrev(j)+1))` for one primitive 2n-th root ψ, so
+//! Galois automorphisms act on NTT vectors as fixed permutations.
+
+use super::modular::Modulus;
+use std::sync::Arc;
+
+/// Reverses the low `bits` bits of `j`.
+pub fn bitrev(j: usize, bits: u32) -> usize {
+    if bits == 0 {
+        0
+    } else {
+        j.reverse_bits() >> (usize::BITS - bits)
+    }
+}
+
+enum Engine {
+    Fast(tfhe_ntt::prime64::Plan),
+    /// Powers ψ^0..ψ^(2n−1) for the O(n²) transform.
+    Reference(Vec<u64>),
+}
+
+/// A negacyclic NTT of size n modulo one prime; cheap to clone (shared).
+#[derive(Clone)]
+pub struct NttPlan {
+    n: usize,
+    modulus: Modulus,
+    psi: u64,
+    engine: Arc<Engine>,
+}
+
+impl std::fmt::Debug for NttPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "NttPlan(n={}, p={})", self.n, self.modulus.value())
+    }
+}
+
+/// The smallest primitive 2n-th root of unity modulo p (p prime, p ≡ 1 mod 2n).
+fn primitive_root_2n(m: &Modulus, n: usize) -> Option<u64> {
+    let p = m.value();
+    let two_n = 2 * n as u64;
+    if (p - 1) % two_n != 0 {
+        return None;
+    }
+    (2..p.min(1 << 20))
+        .map(|x| m.pow(x, (p - 1) / two_n))
+        .find(|&r| m.pow(r, n as u64) == p - 1)
+}
+
+impl NttPlan {
+    /// A plan for size n (a power of two ≥ 1) modulo the prime p ≡ 1 mod 2n;
+    /// `None` otherwise.
+    pub fn new(n: usize, p: u64) -> Option<Self> {
+        let modulus = Modulus::new(p)?;
+        if !n.is_power_of_two() || !super::primes::is_ntt_friendly(p, n) {
+            return None;
+        }
+        if let Some(plan) = tfhe_ntt::prime64::Plan::try_new(n, p) {
+            // fwd(X)[0] = ψ^(2·bitrev(0)+1) = ψ: read off the crate's root.
+            let mut x = vec![0u64; n];
+            x[1] = 1;
+            plan.fwd(&mut x);
+            return Some(NttPlan {
+                n,
+                modulus,
+                psi: x[0],
+                engine: Arc::new(Engine::Fast(plan)),
+            });
+        }
+        let psi = primitive_root_2n(&modulus, n)?;
+        let pows = (0..2 * n as u64).map(|k| modulus.pow(psi, k)).collect();
+        Some(NttPlan {
+            n,
+            modulus,
+            psi,
+            engine: Arc::new(Engine::Reference(pows)),
+        })
+    }
+
+    /// Transform size.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The modulus.
+    pub fn modulus(&self) -> &Modulus {
+        &self.modulus
+    }
+
+    /// The primitive 2n-th root ψ this plan evaluates at.
+    pub fn psi(&self) -> u64 {
+        self.psi
+    }
+
+    /// Coefficients (standard order, < p) → evaluations (bit-reversed order).
+    pub fn fwd(&self, a: &mut [u64]) {
+        match &*self.engine {
+            Engine::Fast(plan) => plan.fwd(a),
+            Engine::Reference(pows) => {
+                let out = transform(a, pows, &self.modulus, 1);
+                a.copy_from_slice(&out);
+            }
+        }
+    }
+
+    /// Evaluations (bit-reversed) → coefficients, normalized (divided by n).
+    pub fn inv(&self, a: &mut [u64]) {
+        match &*self.engine {
+            Engine::Fast(plan) => {
+                plan.inv(a);
+                plan.normalize(a);
+            }
+            Engine::Reference(pows) => {
+                let m = &self.modulus;
+                let n_inv = m.inv(self.n as u64).unwrap_or(1); // n | p − 1, so n is invertible
+                let mut out = vec![0u64; self.n];
+                let bits = self.n.trailing_zeros();
+                let two_n = 2 * self.n;
+                for (k, o) in out.iter_mut().enumerate() {
+                    let mut acc = 0u64;
+                    for (j, &v) in a.iter().enumerate() {
+                        let e = ((2 * bitrev(j, bits) + 1) * k) % two_n;
+                        acc = m.add(acc, m.mul(v, pows[(two_n - e) % two_n]));
+                    }
+                    *o = m.mul(acc, n_inv);
+                }
+                a.copy_from_slice(&out);
+            }
+        }
+    }
+
+    /// acc[i] += a[i]·b[i] mod p (all inputs < p).
+    pub fn mul_acc(&self, acc: &mut [u64], a: &[u64], b: &[u64]) {
+        match &*self.engine {
+            Engine::Fast(plan) => plan.mul_accumulate(acc, a, b),
+            Engine::Reference(_) => {
+                let m = &self.modulus;
+                for ((c, &x), &y) in acc.iter_mut().zip(a).zip(b) {
+                    *c = m.add(*c, m.mul(x, y));
+                }
+            }
+        }
+    }
+}
+
+fn transform(a: &[u64], pows: &[u64], m: &Modulus, _sign: i32) -> Vec<u64> {
+    let n = a.len();
+    let bits = n.trailing_zeros();
+    let two_n = 2 * n;
+    (0..n)
+        .map(|j| {
+            let r = 2 * bitrev(j, bits) + 1;
+            a.iter().enumerate().fold(0u64, |acc, (k, &v)| {
+                m.add(acc, m.mul(v, pows[(r * k) % two_n]))
+            })
+        })
+        .collect()
+}
+
+/// The O(n²) negacyclic NTT with root ψ, in the same bit-reversed order as
+/// [`NttPlan::fwd`]: out[j] = a(ψ^(2·bitrev(j)+1)). A test oracle.
+pub fn reference_fwd(a: &[u64], psi: u64, m: &Modulus) -> Vec<u64> {
+    let n = a.len();
+    let pows: Vec<u64> = (0..2 * n as u64).map(|k| m.pow(psi, k)).collect();
+    transform(a, &pows, m, 1)
+}
+
+/// Schoolbook negacyclic product a·b mod (X^n + 1, p). A test oracle.
+pub fn schoolbook_negacyclic(a: &[u64], b: &[u64], m: &Modulus) -> Vec<u64> {
+    let n = a.len();
+    let mut out = vec![0u64; n];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            let t = m.mul(x, y);
+            let k = i + j;
+            if k < n {
+                out[k] = m.add(out[k], t);
+            } else {
+                out[k - n] = m.sub(out[k - n], t);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::primes::ntt_primes;
+    use proptest::prelude::*;
+
+    fn random_poly(n: usize, p: u64, seed: u64) -> Vec<u64> {
+        let mut s = seed | 1;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                s % p
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        #[test]
+        fn plan_agrees_with_reference_and_inverts(log_n in 2u32..7, bits in 30u32..62, seed in any::<u64>()) {
+            let n = 1usize << log_n;
+            let p = ntt_primes(bits, n, 1, &[]).unwrap()[0];
+            let plan = NttPlan::new(n, p).unwrap();
+            let a = random_poly(n, p, seed);
+            let mut f = a.clone();
+            plan.fwd(&mut f);
+            prop_assert_eq!(&f, &reference_fwd(&a, plan.psi(), plan.modulus()));
+            plan.inv(&mut f);
+            prop_assert_eq!(&f, &a);
+        }
+
+        #[test]
+        fn ntt_product_is_negacyclic(log_n in 2u32..7, bits in 30u32..62, seed in any::<u64>()) {
+            let n = 1usize << log_n;
+            let p = ntt_primes(bits, n, 1, &[]).unwrap()[0];
+            let plan = NttPlan::new(n, p).unwrap();
+            let (a, b) = (random_poly(n, p, seed), random_poly(n, p, seed ^ 0xdead));
+            let (mut fa, mut fb) = (a.clone(), b.clone());
+            plan.fwd(&mut fa);
+            plan.fwd(&mut fb);
+            let mut c = vec![0u64; n];
+            plan.mul_acc(&mut c, &fa, &fb);
+            plan.inv(&mut c);
+            prop_assert_eq!(c, schoolbook_negacyclic(&a, &b, plan.modulus()));
+        }
+    }
+
+    #[test]
+    fn refuses_unfriendly_primes() {
+        assert!(NttPlan::new(16, 113).is_none()); // 113 ≢ 1 mod 32
+        assert!(NttPlan::new(16, 97).is_some());
+        assert!(NttPlan::new(12, 97).is_none());
+    }
+}

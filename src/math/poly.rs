@@ -1,0 +1,224 @@
+//! Polynomials of Z_Q[X]/(X^N + 1) in RNS form, one limb per modulus.
+//!
+//! The representation is a type parameter: `RnsPoly<Coeff>` holds
+//! coefficients, `RnsPoly<Ntt>` holds NTT evaluations, and the compiler
+//! refuses to add or multiply the two. Storage is one flat `Vec<u64>`,
+//! limb-major (limb i is `data[i·N .. (i+1)·N]`), every entry reduced modulo
+//! its limb's prime. A polynomial does not know its moduli: the caller passes
+//! the matching `&[Modulus]` / `&[NttPlan]` (the CKKS layer keeps them in
+//! `Params`, per level).
+
+use super::modular::{Modulus, ShoupConst};
+use super::ntt::NttPlan;
+use std::marker::PhantomData;
+
+/// Coefficient representation (marker).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Coeff;
+/// NTT (evaluation) representation (marker).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Ntt;
+
+/// An RNS polynomial in representation `R` ([`Coeff`] or [`Ntt`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RnsPoly<R> {
+    pub(crate) n: usize,
+    pub(crate) data: Vec<u64>,
+    _repr: PhantomData<R>,
+}
+
+impl<R> RnsPoly<R> {
+    /// The zero polynomial with `limbs` limbs of degree bound `n`.
+    pub fn zero(n: usize, limbs: usize) -> Self {
+        RnsPoly {
+            n,
+            data: vec![0; n * limbs],
+            _repr: PhantomData,
+        }
+    }
+
+    /// Wraps raw limb-major data; `None` unless n > 0 divides its length.
+    /// The caller vouches that entries are reduced and in representation R.
+    pub fn from_raw(n: usize, data: Vec<u64>) -> Option<Self> {
+        (n > 0 && data.len() % n == 0).then_some(RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        })
+    }
+
+    /// Ring degree N.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of limbs.
+    pub fn limb_count(&self) -> usize {
+        self.data.len() / self.n
+    }
+
+    /// Limb i.
+    pub fn limb(&self, i: usize) -> &[u64] {
+        &self.data[i * self.n..(i + 1) * self.n]
+    }
+
+    /// Limb i, mutably.
+    pub fn limb_mut(&mut self, i: usize) -> &mut [u64] {
+        &mut self.data[i * self.n..(i + 1) * self.n]
+    }
+
+    /// The flat limb-major data.
+    pub fn data(&self) -> &[u64] {
+        &self.data
+    }
+
+    /// Keeps the first `limbs` limbs (dropping moduli from the top).
+    pub fn truncate(&mut self, limbs: usize) {
+        self.data.truncate(limbs * self.n);
+    }
+
+    /// self += other, limb by limb over the common limbs.
+    pub fn add_assign(&mut self, other: &Self, moduli: &[Modulus]) {
+        self.zip_apply(other, moduli, |m, a, b| m.add(a, b));
+    }
+
+    /// self −= other, limb by limb over the common limbs.
+    pub fn sub_assign(&mut self, other: &Self, moduli: &[Modulus]) {
+        self.zip_apply(other, moduli, |m, a, b| m.sub(a, b));
+    }
+
+    /// self = −self.
+    pub fn neg_assign(&mut self, moduli: &[Modulus]) {
+        let n = self.n;
+        for (limb, m) in self.data.chunks_exact_mut(n).zip(moduli) {
+            limb.iter_mut().for_each(|x| *x = m.neg(*x));
+        }
+    }
+
+    /// Multiplies limb i by the constant `c[i]` (the same integer, reduced
+    /// per limb); valid in both representations.
+    pub fn mul_scalar_assign(&mut self, c: &[ShoupConst], moduli: &[Modulus]) {
+        let n = self.n;
+        for ((limb, m), &w) in self.data.chunks_exact_mut(n).zip(moduli).zip(c) {
+            limb.iter_mut().for_each(|x| *x = m.mul_shoup(*x, w));
+        }
+    }
+
+    fn zip_apply(
+        &mut self,
+        other: &Self,
+        moduli: &[Modulus],
+        f: impl Fn(&Modulus, u64, u64) -> u64,
+    ) {
+        let n = self.n;
+        for ((a, b), m) in self
+            .data
+            .chunks_exact_mut(n)
+            .zip(other.data.chunks_exact(n))
+            .zip(moduli)
+        {
+            a.iter_mut().zip(b).for_each(|(x, &y)| *x = f(m, *x, y));
+        }
+    }
+
+    fn relabel<S>(self) -> RnsPoly<S> {
+        RnsPoly {
+            n: self.n,
+            data: self.data,
+            _repr: PhantomData,
+        }
+    }
+}
+
+impl RnsPoly<Coeff> {
+    /// Reduces signed coefficients into every limb.
+    pub fn from_signed(coeffs: &[i64], moduli: &[Modulus]) -> Self {
+        let n = coeffs.len();
+        let mut data = Vec::with_capacity(n * moduli.len());
+        for m in moduli {
+            data.extend(coeffs.iter().map(|&c| m.reduce_i64(c)));
+        }
+        RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        }
+    }
+
+    /// Forward NTT of every limb.
+    pub fn into_ntt(mut self, plans: &[NttPlan]) -> RnsPoly<Ntt> {
+        let n = self.n;
+        for (limb, plan) in self.data.chunks_exact_mut(n).zip(plans) {
+            plan.fwd(limb);
+        }
+        self.relabel()
+    }
+}
+
+impl RnsPoly<Ntt> {
+    /// Inverse NTT of every limb.
+    pub fn into_coeff(mut self, plans: &[NttPlan]) -> RnsPoly<Coeff> {
+        let n = self.n;
+        for (limb, plan) in self.data.chunks_exact_mut(n).zip(plans) {
+            plan.inv(limb);
+        }
+        self.relabel()
+    }
+
+    /// self += a·b (pointwise, over the common limbs).
+    pub fn mul_acc(&mut self, a: &Self, b: &Self, plans: &[NttPlan]) {
+        let n = self.n;
+        for (((c, x), y), plan) in self
+            .data
+            .chunks_exact_mut(n)
+            .zip(a.data.chunks_exact(n))
+            .zip(b.data.chunks_exact(n))
+            .zip(plans)
+        {
+            plan.mul_acc(c, x, y);
+        }
+    }
+
+    /// The pointwise product a·b (limbs: the fewest of a, b, plans).
+    pub fn mul(a: &Self, b: &Self, plans: &[NttPlan]) -> Self {
+        let limbs = a.limb_count().min(b.limb_count()).min(plans.len());
+        let mut c = RnsPoly::zero(a.n, limbs);
+        c.mul_acc(a, b, plans);
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::ntt::schoolbook_negacyclic;
+    use crate::math::primes::ntt_primes;
+
+    #[test]
+    fn ntt_product_matches_schoolbook_per_limb() {
+        let n = 32;
+        let ps = ntt_primes(45, n, 3, &[]).unwrap();
+        let moduli: Vec<Modulus> = ps.iter().map(|&p| Modulus::new(p).unwrap()).collect();
+        let plans: Vec<NttPlan> = ps.iter().map(|&p| NttPlan::new(n, p).unwrap()).collect();
+        let a: Vec<i64> = (0..n as i64).map(|i| i * 7 - 100).collect();
+        let b: Vec<i64> = (0..n as i64).map(|i| 3 - i * i).collect();
+        let pa = RnsPoly::from_signed(&a, &moduli);
+        let pb = RnsPoly::from_signed(&b, &moduli);
+        let prod = RnsPoly::mul(
+            &pa.clone().into_ntt(&plans),
+            &pb.clone().into_ntt(&plans),
+            &plans,
+        )
+        .into_coeff(&plans);
+        for (i, m) in moduli.iter().enumerate() {
+            assert_eq!(
+                prod.limb(i),
+                schoolbook_negacyclic(pa.limb(i), pb.limb(i), m).as_slice()
+            );
+        }
+        let mut s = pa.clone();
+        s.add_assign(&pb, &moduli);
+        s.sub_assign(&pb, &moduli);
+        assert_eq!(s, pa);
+    }
+}

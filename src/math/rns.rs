@@ -1,0 +1,230 @@
+//! Residue number system: a basis of coprime word-sized moduli, exact
+//! centered reconstruction to f64 (Garner), and fast basis conversion.
+
+use super::modular::{Modulus, ShoupConst};
+
+/// Most limbs a basis may have (stack buffers in reconstruction).
+pub const MAX_LIMBS: usize = 64;
+
+/// A basis q_0, …, q_{k−1} of distinct primes with the Garner constants for
+/// every prefix q_0..q_i (so one table serves every CKKS level).
+#[derive(Clone, Debug)]
+pub struct RnsBasis {
+    moduli: Vec<Modulus>,
+    /// garner[i][j] = q_j^{-1} mod q_i for j < i.
+    garner: Vec<Vec<u64>>,
+}
+
+impl RnsBasis {
+    /// A basis from distinct primes; `None` if a modulus is invalid, two are
+    /// equal, or there are more than [`MAX_LIMBS`].
+    pub fn new(primes: &[u64]) -> Option<Self> {
+        if primes.is_empty() || primes.len() > MAX_LIMBS {
+            return None;
+        }
+        let moduli = primes
+            .iter()
+            .map(|&p| Modulus::new(p))
+            .collect::<Option<Vec<_>>>()?;
+        let mut garner = Vec::with_capacity(moduli.len());
+        for (i, mi) in moduli.iter().enumerate() {
+            let row = moduli[..i]
+                .iter()
+                .map(|mj| mi.inv(mj.value()))
+                .collect::<Option<Vec<_>>>()?;
+            garner.push(row);
+        }
+        Some(RnsBasis { moduli, garner })
+    }
+
+    /// The moduli.
+    pub fn moduli(&self) -> &[Modulus] {
+        &self.moduli
+    }
+
+    /// Number of moduli.
+    pub fn len(&self) -> usize {
+        self.moduli.len()
+    }
+
+    /// Whether the basis is empty (never, by construction).
+    pub fn is_empty(&self) -> bool {
+        self.moduli.is_empty()
+    }
+
+    /// log2 of the product of the first `k` moduli.
+    pub fn log2_prefix(&self, k: usize) -> f64 {
+        self.moduli[..k.min(self.len())]
+            .iter()
+            .map(|m| (m.value() as f64).log2())
+            .sum()
+    }
+
+    /// The integer x in (−Q/2, Q/2] with residues `x[i]` modulo q_0..q_{k−1}
+    /// (k = x.len() ≤ len()), as the nearest f64. Exact up to f64 rounding:
+    /// the mixed-radix digits of x and of −x are computed exactly and the
+    /// smaller of the two is evaluated by Horner's rule.
+    pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
+        let k = x.len().min(self.len());
+        let pos = self.mixed_radix(|i| x[i], k);
+        let neg = self.mixed_radix(|i| self.moduli[i].neg(x[i]), k);
+        if neg < pos { -neg } else { pos }
+    }
+
+    fn mixed_radix(&self, x: impl Fn(usize) -> u64, k: usize) -> f64 {
+        let mut d = [0u64; MAX_LIMBS];
+        for i in 0..k {
+            let m = &self.moduli[i];
+            let mut t = x(i);
+            for j in 0..i {
+                t = m.mul(m.sub(t, m.reduce(d[j])), self.garner[i][j]);
+            }
+            d[i] = t;
+        }
+        let mut v = 0.0f64;
+        for i in (0..k).rev() {
+            v = v * self.moduli[i].value() as f64 + d[i] as f64;
+        }
+        v
+    }
+}
+
+/// Converts residues modulo a basis Q = {q_i} into residues modulo another
+/// basis B = {b_j} (the core of hybrid key switching, ModUp and ModDown).
+///
+/// The conversion is "exact centered": besides the fast-conversion sum
+/// Σ [x_i·(Q/q_i)^{-1}]_{q_i}·(Q/q_i) it estimates the overflow
+/// v = round(Σ y_i/q_i) in f64 and subtracts v·Q, so the output represents
+/// the centered x ∈ (−Q/2, Q/2] (off by ±Q only when x is within f64 rounding
+/// of ±Q/2).
+#[derive(Clone, Debug)]
+pub struct BasisConverter {
+    from: Vec<Modulus>,
+    to: Vec<Modulus>,
+    /// (Q/q_i)^{-1} mod q_i.
+    qhat_inv: Vec<ShoupConst>,
+    /// 1/q_i.
+    q_inv_f64: Vec<f64>,
+    /// qhat_mod_b[j][i] = (Q/q_i) mod b_j.
+    qhat_mod_b: Vec<Vec<u64>>,
+    /// Q mod b_j.
+    q_mod_b: Vec<u64>,
+}
+
+impl BasisConverter {
+    /// A converter from `from` to `to`; `None` if the moduli of `from` are
+    /// not pairwise coprime or more than 15 (lazy 128-bit accumulation).
+    pub fn new(from: &[Modulus], to: &[Modulus]) -> Option<Self> {
+        if from.is_empty() || from.len() > 15 {
+            return None;
+        }
+        let prod_except = |m: &Modulus, skip: usize| {
+            from.iter()
+                .enumerate()
+                .filter(|&(i, _)| i != skip)
+                .fold(1 % m.value(), |acc, (_, q)| m.mul(acc, q.value()))
+        };
+        let qhat_inv = from
+            .iter()
+            .enumerate()
+            .map(|(i, m)| m.inv(prod_except(m, i)).map(|v| m.shoup(v)))
+            .collect::<Option<Vec<_>>>()?;
+        let qhat_mod_b = to
+            .iter()
+            .map(|b| (0..from.len()).map(|i| prod_except(b, i)).collect())
+            .collect();
+        let q_mod_b = to.iter().map(|b| prod_except(b, usize::MAX)).collect();
+        Some(BasisConverter {
+            from: from.to_vec(),
+            to: to.to_vec(),
+            qhat_inv,
+            q_inv_f64: from.iter().map(|m| 1.0 / m.value() as f64).collect(),
+            qhat_mod_b,
+            q_mod_b,
+        })
+    }
+
+    /// Source basis size.
+    pub fn from_len(&self) -> usize {
+        self.from.len()
+    }
+
+    /// Target basis size.
+    pub fn to_len(&self) -> usize {
+        self.to.len()
+    }
+
+    /// `input`: from_len() limbs of n coefficients (limb-major, coefficient
+    /// form); `output`: to_len() limbs of n coefficients. n = input.len() /
+    /// from_len(); mismatched lengths convert only the common prefix.
+    pub fn convert(&self, input: &[u64], output: &mut [u64]) {
+        let k = self.from.len();
+        let n = input.len() / k;
+        let mut y = [0u64; 16];
+        for c in 0..n {
+            let mut frac = 0.0f64;
+            for i in 0..k {
+                let m = &self.from[i];
+                y[i] = m.mul_shoup(input[i * n + c], self.qhat_inv[i]);
+                frac += y[i] as f64 * self.q_inv_f64[i];
+            }
+            let v = frac.round() as u64;
+            for (j, b) in self.to.iter().enumerate() {
+                let row = &self.qhat_mod_b[j];
+                let mut acc: u128 = 0;
+                for i in 0..k {
+                    acc += y[i] as u128 * row[i] as u128;
+                }
+                let s = b.reduce_u128(acc);
+                if let Some(o) = output.get_mut(j * n + c) {
+                    *o = b.sub(s, b.mul(v, self.q_mod_b[j]));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::primes::ntt_primes;
+    use proptest::prelude::*;
+
+    fn basis() -> (Vec<u64>, Vec<u64>) {
+        let q = ntt_primes(40, 16, 3, &[]).unwrap();
+        let p = ntt_primes(50, 16, 2, &q).unwrap();
+        (q, p)
+    }
+
+    proptest! {
+        #[test]
+        fn reconstruction_is_centered_and_exact(v in -(1i64 << 62)..(1i64 << 62), lo in any::<u32>()) {
+            let (q, _) = basis();
+            let b = RnsBasis::new(&q).unwrap();
+            // x = v·2^32 + lo, well inside (−Q/2, Q/2] with Q ≈ 2^120.
+            let x = (v as i128) * (1i128 << 32) + lo as i128;
+            let res: Vec<u64> = q.iter().map(|&p| x.rem_euclid(p as i128) as u64).collect();
+            let got = b.reconstruct_centered(&res);
+            prop_assert!((got - x as f64).abs() <= (x as f64).abs() * 1e-15 + 0.5);
+        }
+
+        #[test]
+        fn conversion_is_exact_for_centered_values(x in -(1i128 << 110)..(1i128 << 110)) {
+            let (q, p) = basis();
+            let from: Vec<Modulus> = q.iter().map(|&v| Modulus::new(v).unwrap()).collect();
+            let to: Vec<Modulus> = p.iter().map(|&v| Modulus::new(v).unwrap()).collect();
+            let conv = BasisConverter::new(&from, &to).unwrap();
+            let input: Vec<u64> = q.iter().map(|&m| x.rem_euclid(m as i128) as u64).collect();
+            let mut out = vec![0u64; p.len()];
+            conv.convert(&input, &mut out);
+            let expect: Vec<u64> = p.iter().map(|&m| x.rem_euclid(m as i128) as u64).collect();
+            prop_assert_eq!(out, expect);
+        }
+    }
+
+    #[test]
+    fn rejects_duplicates() {
+        let (q, _) = basis();
+        assert!(RnsBasis::new(&[q[0], q[0]]).is_none());
+    }
+}
