@@ -1,0 +1,68 @@
+//! A plain, single-threaded benchmark of the core operations, for
+//! `flatcrypt bench ckks` (the criterion benches in benches/ckks.rs measure
+//! the same operations more carefully).
+
+use super::{Decryptor, Encoder, Encryptor, Evaluator, KeyGenerator, Params, SymmetricEncryptor};
+use std::sync::Arc;
+use std::time::Instant;
+
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm-up
+    let mut t: Vec<f64> = (0..reps.max(1))
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// Median milliseconds of `reps` runs of: encode, encrypt_pk, encrypt_seeded,
+/// decrypt, add, mul_plain, mul_relin_rescale, rotate, rescale — at the top
+/// level of `params`. Keys come from a fixed seed (timing only, insecure).
+pub fn run(params: &Params, reps: usize) -> Result<Vec<(&'static str, f64)>, super::CkksError> {
+    let mut kg = KeyGenerator::from_seed_insecure(params, [42; 32]);
+    let sk = Arc::new(kg.secret_key());
+    let pk = kg.public_key(&sk)?;
+    let rlk = kg.relin_key(&sk)?;
+    let gk = kg.galois_keys(&sk, &[1], false)?;
+    let enc = Encoder::new(params);
+    let mut pke = Encryptor::from_seed_insecure(params, &pk, [1; 32])?;
+    let mut ske = SymmetricEncryptor::from_seed_insecure(params, sk.clone(), [2; 32])?;
+    let dec = Decryptor::from_seed_insecure(params, sk, [3; 32])?;
+    let ev = Evaluator::new(params, Some(rlk), gk)?;
+    let (l, s) = (params.max_level(), params.default_scale());
+    let values: Vec<f64> = (0..params.slots())
+        .map(|i| ((i % 17) as f64 - 8.0) / 8.0)
+        .collect();
+    let pt = enc.encode(&values, l, s)?;
+    let ct = pke.encrypt(&pt)?;
+    let ct_mul = ev.mul(&ct, &ct)?;
+    let mut out = Vec::new();
+    // The closures below re-run operations that already succeeded once above
+    // on the same inputs, so their results can be ignored.
+    out.push((
+        "encode",
+        median_ms(reps, || drop(enc.encode(&values, l, s))),
+    ));
+    out.push(("encrypt_pk", median_ms(reps, || drop(pke.encrypt(&pt)))));
+    out.push((
+        "encrypt_seeded",
+        median_ms(reps, || drop(ske.encrypt_seeded(&pt))),
+    ));
+    out.push(("decrypt", median_ms(reps, || drop(dec.decrypt_decode(&ct)))));
+    out.push(("add", median_ms(reps, || drop(ev.add(&ct, &ct)))));
+    out.push((
+        "mul_plain",
+        median_ms(reps, || drop(ev.mul_plain(&ct, &pt))),
+    ));
+    out.push((
+        "mul_relin_rescale",
+        median_ms(reps, || drop(ev.mul_relin_rescale(&ct, &ct))),
+    ));
+    out.push(("rotate", median_ms(reps, || drop(ev.rotate(&ct, 1)))));
+    out.push(("rescale", median_ms(reps, || drop(ev.rescale(&ct_mul)))));
+    Ok(out)
+}

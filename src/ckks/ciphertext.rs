@@ -1,0 +1,133 @@
+//! Plaintexts and ciphertexts. Every one is in NTT form over q_0..=q_ℓ and
+//! carries its level ℓ, its exact scale and the fingerprint of its
+//! parameters. Fields are `pub(crate)` so a wire format can be added inside
+//! the crate; outside, only the accessors are visible.
+
+use super::error::CkksError;
+use super::params::Params;
+use crate::math::poly::{Ntt, RnsPoly};
+
+/// An encoded (unencrypted) message m with m(ζ^(5^j)) ≈ scale · value_j.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plaintext {
+    pub(crate) poly: RnsPoly<Ntt>,
+    pub(crate) level: usize,
+    pub(crate) scale: f64,
+    pub(crate) fingerprint: u64,
+}
+
+/// A CKKS ciphertext (c0, c1) with c0 + c1·s ≈ m.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ciphertext {
+    pub(crate) c0: RnsPoly<Ntt>,
+    pub(crate) c1: RnsPoly<Ntt>,
+    pub(crate) level: usize,
+    pub(crate) scale: f64,
+    pub(crate) fingerprint: u64,
+}
+
+/// A degree-2 ciphertext (d0, d1, d2) with d0 + d1·s + d2·s² ≈ m, the
+/// result of a tensor product before relinearization.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TensorCiphertext {
+    pub(crate) d: [RnsPoly<Ntt>; 3],
+    pub(crate) level: usize,
+    pub(crate) scale: f64,
+    pub(crate) fingerprint: u64,
+}
+
+/// A symmetric ciphertext sent as (c0, seed): c1 is expanded from the
+/// 32-byte seed, halving the size on the wire.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeededCiphertext {
+    pub(crate) c0: RnsPoly<Ntt>,
+    pub(crate) seed: [u8; 32],
+    pub(crate) level: usize,
+    pub(crate) scale: f64,
+    pub(crate) fingerprint: u64,
+}
+
+macro_rules! meta {
+    ($t:ty) => {
+        impl $t {
+            /// Level ℓ: the number of rescalings still possible.
+            pub fn level(&self) -> usize {
+                self.level
+            }
+            /// The exact scale (a real number, not necessarily a power of two).
+            pub fn scale(&self) -> f64 {
+                self.scale
+            }
+            /// Fingerprint of the parameters this belongs to.
+            pub fn fingerprint(&self) -> u64 {
+                self.fingerprint
+            }
+        }
+    };
+}
+meta!(Plaintext);
+meta!(Ciphertext);
+meta!(TensorCiphertext);
+meta!(SeededCiphertext);
+
+impl SeededCiphertext {
+    /// Expands the seed into the full ciphertext (c0, a(seed)).
+    pub fn expand(&self, params: &Params) -> Result<Ciphertext, CkksError> {
+        check_fingerprint(params, self.fingerprint)?;
+        let c1 = crate::math::sampler::uniform_from_seed(
+            &self.seed,
+            params.q_moduli(self.level),
+            params.n(),
+        );
+        Ok(Ciphertext {
+            c0: self.c0.clone(),
+            c1,
+            level: self.level,
+            scale: self.scale,
+            fingerprint: self.fingerprint,
+        })
+    }
+}
+
+/// `Err(ParamsMismatch)` unless `found` is the fingerprint of `params`.
+pub(crate) fn check_fingerprint(params: &Params, found: u64) -> Result<(), CkksError> {
+    let expected = params.fingerprint();
+    if expected == found {
+        Ok(())
+    } else {
+        Err(CkksError::ParamsMismatch { expected, found })
+    }
+}
+
+/// `Err(ScaleOutOfRange)` unless 1 ≤ scale < Q_ℓ (a ciphertext whose scale
+/// reaches the modulus can no longer be decrypted).
+pub(crate) fn check_scale(
+    params: &Params,
+    op: &'static str,
+    scale: f64,
+    level: usize,
+) -> Result<(), CkksError> {
+    let max_log2 = params.log_q_at(level);
+    let log2_scale = scale.log2();
+    if scale.is_finite() && scale >= 1.0 && log2_scale < max_log2 {
+        Ok(())
+    } else {
+        Err(CkksError::ScaleOutOfRange {
+            op,
+            log2_scale,
+            max_log2,
+        })
+    }
+}
+
+/// `Err(NoSuchLevel)` above the top of the chain.
+pub(crate) fn check_level(params: &Params, level: usize) -> Result<(), CkksError> {
+    if level <= params.max_level() {
+        Ok(())
+    } else {
+        Err(CkksError::NoSuchLevel {
+            level,
+            max: params.max_level(),
+        })
+    }
+}
