@@ -6,6 +6,12 @@
 //! cloud computes must be a polynomial circuit, and the type system keeps it
 //! so. Anything nonlinear is a plant-side feature (see `flat`).
 
+mod cipher;
+mod domain;
+
+pub use cipher::Cipher;
+pub use domain::{Clear, Domain, DomainError, Encrypted};
+
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};
 

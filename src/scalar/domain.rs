@@ -1,0 +1,199 @@
+//! `Domain`: turns f64 lanes into values of one scalar type and back.
+//!
+//! A domain is the plant's side of the boundary: the encrypted domain holds
+//! the secret key, so only the plant can decode. CKKS slots are lanes, so one
+//! value can carry a fleet (lane = robot); the clear and fixed-point domains
+//! carry one lane per value.
+
+use super::{Cipher, Fault, Scalar};
+use crate::ckks::{
+    CkksError, Decryptor, Encoder, Evaluator, KeyGenerator, Params, SecretKey, SymmetricEncryptor,
+};
+use std::sync::Arc;
+
+/// Why lanes could not be turned into a value, or a value into lanes.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DomainError {
+    /// The value carries the fault of an earlier operation.
+    #[error(transparent)]
+    Fault(#[from] Fault),
+    /// The CKKS layer refused (value too large, NaN, wrong parameters, ...).
+    #[error(transparent)]
+    Ckks(#[from] CkksError),
+    /// A lane count this domain cannot carry.
+    #[error("{domain} domain carries {expected} lane(s), got {got}")]
+    Lanes {
+        domain: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// NaN or infinity among the lanes.
+    #[error("lane {index} is not finite ({value})")]
+    NotFinite { index: usize, value: f64 },
+}
+
+/// Encodes lanes into values of `Self::Value` and decodes them back.
+pub trait Domain {
+    /// The scalar type the cloud computes with.
+    type Value: Scalar;
+
+    /// One value carrying `lanes`.
+    fn encode(&mut self, lanes: &[f64]) -> Result<Self::Value, DomainError>;
+
+    /// The lanes of a value, or the fault it carries.
+    fn decode(&mut self, value: &Self::Value) -> Result<Vec<f64>, DomainError>;
+}
+
+pub(crate) fn check_finite(lanes: &[f64]) -> Result<(), DomainError> {
+    match lanes.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(DomainError::NotFinite {
+            index,
+            value: lanes[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+pub(crate) fn single_lane(domain: &'static str, lanes: &[f64]) -> Result<f64, DomainError> {
+    check_finite(lanes)?;
+    match lanes {
+        [v] => Ok(*v),
+        _ => Err(DomainError::Lanes {
+            domain,
+            expected: 1,
+            got: lanes.len(),
+        }),
+    }
+}
+
+/// The clear reference: a lane is an `f64`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Clear;
+
+impl Domain for Clear {
+    type Value = f64;
+
+    fn encode(&mut self, lanes: &[f64]) -> Result<f64, DomainError> {
+        single_lane("clear", lanes)
+    }
+
+    fn decode(&mut self, value: &f64) -> Result<Vec<f64>, DomainError> {
+        match value.fault() {
+            Some(f) => Err(f.into()),
+            None => Ok(vec![*value]),
+        }
+    }
+}
+
+/// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
+/// (the uplink ciphertexts can travel seeded, at half size) and decrypts.
+/// The values it produces are bound to the cloud's [`Evaluator`], which
+/// holds evaluation keys only.
+pub struct Encrypted {
+    params: Params,
+    encoder: Encoder,
+    encryptor: SymmetricEncryptor,
+    decryptor: Decryptor,
+    cloud: Arc<Evaluator>,
+    lanes: usize,
+}
+
+impl Encrypted {
+    /// Fresh keys from OS entropy; `lanes` slots carry data (the rest are
+    /// zero, or a broadcast copy when `lanes == 1`), and the cloud gets a
+    /// relinearization key and Galois keys for `rotations`.
+    pub fn generate(params: &Params, lanes: usize, rotations: &[i64]) -> Result<Self, DomainError> {
+        Self::with_keygen(params, KeyGenerator::new(params)?, lanes, rotations, None)
+    }
+
+    /// Deterministic keys and noise: FOR TESTS AND REPRODUCIBLE RUNS ONLY.
+    pub fn from_seed_insecure(
+        params: &Params,
+        seed: [u8; 32],
+        lanes: usize,
+        rotations: &[i64],
+    ) -> Result<Self, DomainError> {
+        let keygen = KeyGenerator::from_seed_insecure(params, seed);
+        Self::with_keygen(params, keygen, lanes, rotations, Some(seed))
+    }
+
+    fn with_keygen(
+        params: &Params,
+        mut keygen: KeyGenerator,
+        lanes: usize,
+        rotations: &[i64],
+        seed: Option<[u8; 32]>,
+    ) -> Result<Self, DomainError> {
+        if lanes == 0 || lanes > params.slots() {
+            return Err(DomainError::Lanes {
+                domain: "encrypted",
+                expected: params.slots(),
+                got: lanes,
+            });
+        }
+        let sk: Arc<SecretKey> = Arc::new(keygen.secret_key());
+        let relin = keygen.relin_key(&sk)?;
+        let galois = keygen.galois_keys(&sk, rotations, false)?;
+        let cloud = Arc::new(Evaluator::new(params, Some(relin), galois)?);
+        let (encryptor, decryptor) = match seed {
+            Some(mut s) => {
+                s[0] ^= 0x5a; // distinct streams for encryption and flooding
+                let enc = SymmetricEncryptor::from_seed_insecure(params, sk.clone(), s)?;
+                s[1] ^= 0xa5;
+                (enc, Decryptor::from_seed_insecure(params, sk, s)?)
+            }
+            None => (
+                SymmetricEncryptor::new(params, sk.clone())?,
+                Decryptor::new(params, sk)?,
+            ),
+        };
+        Ok(Encrypted {
+            params: params.clone(),
+            encoder: Encoder::new(params),
+            encryptor,
+            decryptor,
+            cloud,
+            lanes,
+        })
+    }
+
+    /// The cloud's evaluation context (public keys only).
+    pub fn cloud(&self) -> &Arc<Evaluator> {
+        &self.cloud
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+}
+
+impl Domain for Encrypted {
+    type Value = Cipher;
+
+    fn encode(&mut self, lanes: &[f64]) -> Result<Cipher, DomainError> {
+        check_finite(lanes)?;
+        if lanes.len() != self.lanes {
+            return Err(DomainError::Lanes {
+                domain: "encrypted",
+                expected: self.lanes,
+                got: lanes.len(),
+            });
+        }
+        let (level, scale) = (self.params.max_level(), self.params.default_scale());
+        // One lane is broadcast to every slot: a constant polynomial, no FFT.
+        let pt = match lanes {
+            [v] => self.encoder.encode_constant(*v, level, scale)?,
+            _ => self.encoder.encode(lanes, level, scale)?,
+        };
+        let ct = self.encryptor.encrypt(&pt)?;
+        Ok(Cipher::new(self.cloud.clone(), ct))
+    }
+
+    fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
+        let ct = value.ciphertext()?;
+        let mut slots = self.decryptor.decrypt_decode(ct)?;
+        slots.truncate(self.lanes);
+        Ok(slots)
+    }
+}
