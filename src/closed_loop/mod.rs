@@ -1,1 +1,3 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
+
+pub mod ode;
