@@ -1,0 +1,261 @@
+//! Trajectory recording and `trajectory.csv`.
+//!
+//! A run records one row per sample and per mode (`clear`, `quantized`,
+//! `encrypted`, ...) as it goes. The file is the evidence of a run, so a
+//! failed run must still leave what it recorded: [`Recording::write_csv_then`]
+//! writes the partial recording and then hands back the run's own outcome.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Why recording or writing failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// A row's group of values does not match the number of column names.
+    #[error("{group} row has {got} values, expected {expected}")]
+    Width {
+        /// `"state"`, `"reference"` or `"input"`.
+        group: &'static str,
+        /// Number of column names of that group.
+        expected: usize,
+        /// Number of values given.
+        got: usize,
+    },
+    /// A name contains a comma, quote or line break, which would break the
+    /// CSV header.
+    #[error("column or mode name {name:?} contains a CSV delimiter")]
+    BadName {
+        /// The offending name.
+        name: String,
+    },
+    /// The asked-for column or mode does not exist.
+    #[error("no column or mode named {name:?}")]
+    Missing {
+        /// The name looked up.
+        name: String,
+    },
+    /// Writing the file failed.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// File being written.
+        path: PathBuf,
+        /// Underlying I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// One sample of one mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Which loop produced it (`clear`, `encrypted`, ...).
+    pub mode: String,
+    /// Sample time.
+    pub t: f64,
+    /// Plant state values, in the order of [`Recording::state_names`].
+    pub state: Vec<f64>,
+    /// Reference values, in the order of [`Recording::reference_names`].
+    pub reference: Vec<f64>,
+    /// Applied inputs, in the order of [`Recording::input_names`].
+    pub input: Vec<f64>,
+}
+
+/// A system-agnostic table of trajectories: named columns, rows of numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    state_names: Vec<String>,
+    reference_names: Vec<String>,
+    input_names: Vec<String>,
+    rows: Vec<Row>,
+}
+
+/// Which group of columns a name belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Group {
+    /// Plant state.
+    State,
+    /// Reference trajectory.
+    Reference,
+    /// Applied input.
+    Input,
+}
+
+impl Recording {
+    /// An empty recording with the given column names (for the unicycle:
+    /// `x, y, theta, v` / `x_ref, y_ref, theta_ref, ...` / `v_dot, omega`).
+    pub fn new<S: Into<String>>(
+        state_names: impl IntoIterator<Item = S>,
+        reference_names: impl IntoIterator<Item = S>,
+        input_names: impl IntoIterator<Item = S>,
+    ) -> Result<Self, RecordError> {
+        let collect = |names: Vec<String>| -> Result<Vec<String>, RecordError> {
+            match names.iter().find(|n| !csv_safe(n)) {
+                Some(bad) => Err(RecordError::BadName { name: bad.clone() }),
+                None => Ok(names),
+            }
+        };
+        Ok(Recording {
+            state_names: collect(state_names.into_iter().map(Into::into).collect())?,
+            reference_names: collect(reference_names.into_iter().map(Into::into).collect())?,
+            input_names: collect(input_names.into_iter().map(Into::into).collect())?,
+            rows: Vec::new(),
+        })
+    }
+
+    /// Append one sample; each group must have one value per column name.
+    pub fn push(
+        &mut self,
+        mode: &str,
+        t: f64,
+        state: &[f64],
+        reference: &[f64],
+        input: &[f64],
+    ) -> Result<(), RecordError> {
+        if !csv_safe(mode) {
+            return Err(RecordError::BadName { name: mode.into() });
+        }
+        for (group, names, values) in [
+            ("state", &self.state_names, state),
+            ("reference", &self.reference_names, reference),
+            ("input", &self.input_names, input),
+        ] {
+            if names.len() != values.len() {
+                return Err(RecordError::Width {
+                    group,
+                    expected: names.len(),
+                    got: values.len(),
+                });
+            }
+        }
+        self.rows.push(Row {
+            mode: mode.into(),
+            t,
+            state: state.to_vec(),
+            reference: reference.to_vec(),
+            input: input.to_vec(),
+        });
+        Ok(())
+    }
+
+    /// Names of the state columns.
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+
+    /// Names of the reference columns.
+    pub fn reference_names(&self) -> &[String] {
+        &self.reference_names
+    }
+
+    /// Names of the input columns.
+    pub fn input_names(&self) -> &[String] {
+        &self.input_names
+    }
+
+    /// All rows, in recording order.
+    pub fn rows(&self) -> &[Row] {
+        &self.rows
+    }
+
+    /// The distinct modes, in order of first appearance.
+    pub fn modes(&self) -> Vec<&str> {
+        let mut modes: Vec<&str> = Vec::new();
+        for row in &self.rows {
+            if !modes.contains(&row.mode.as_str()) {
+                modes.push(&row.mode);
+            }
+        }
+        modes
+    }
+
+    /// The rows of one mode, in time order as recorded.
+    pub fn mode_rows<'a>(&'a self, mode: &'a str) -> impl Iterator<Item = &'a Row> + 'a {
+        self.rows.iter().filter(move |r| r.mode == mode)
+    }
+
+    /// Where a column lives: its group and index within the group.
+    pub fn locate(&self, name: &str) -> Result<(Group, usize), RecordError> {
+        [
+            (Group::State, &self.state_names),
+            (Group::Reference, &self.reference_names),
+            (Group::Input, &self.input_names),
+        ]
+        .into_iter()
+        .find_map(|(g, names)| names.iter().position(|n| n == name).map(|i| (g, i)))
+        .ok_or_else(|| RecordError::Missing { name: name.into() })
+    }
+
+    /// One column of one mode as `(t, value)` pairs, ready for plotting.
+    pub fn series(&self, mode: &str, column: &str) -> Result<Vec<(f64, f64)>, RecordError> {
+        let (group, i) = self.locate(column)?;
+        Ok(self
+            .mode_rows(mode)
+            .map(|r| (r.t, group_values(r, group)[i]))
+            .collect())
+    }
+
+    /// The CSV text: header `mode,t,<states>,<references>,<inputs>`, one line
+    /// per row. Floats use Rust's shortest round-trip form (`NaN`, `inf` as is).
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from("mode,t");
+        for name in self
+            .state_names
+            .iter()
+            .chain(&self.reference_names)
+            .chain(&self.input_names)
+        {
+            out.push(',');
+            out.push_str(name);
+        }
+        out.push('\n');
+        for row in &self.rows {
+            out.push_str(&row.mode);
+            for v in std::iter::once(&row.t)
+                .chain(&row.state)
+                .chain(&row.reference)
+                .chain(&row.input)
+            {
+                // Writing into a String cannot fail.
+                let _ = write!(out, ",{v}");
+            }
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Write [`Recording::to_csv`] to `path` (typically `trajectory.csv`).
+    pub fn write_csv(&self, path: &Path) -> Result<(), RecordError> {
+        std::fs::write(path, self.to_csv()).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Write whatever was recorded, then return the run's `outcome`.
+    ///
+    /// Intended as the last line of a run: `rec.write_csv_then(path, run(&mut rec))`.
+    /// A failed run keeps its own error (the more important one; the partial
+    /// file is still attempted). A successful run fails only if writing fails.
+    pub fn write_csv_then<T, E: From<RecordError>>(
+        &self,
+        path: &Path,
+        outcome: Result<T, E>,
+    ) -> Result<T, E> {
+        let written = self.write_csv(path);
+        let value = outcome?;
+        written?;
+        Ok(value)
+    }
+}
+
+/// The values of one group of a row.
+pub fn group_values(row: &Row, group: Group) -> &[f64] {
+    match group {
+        Group::State => &row.state,
+        Group::Reference => &row.reference,
+        Group::Input => &row.input,
+    }
+}
+
+fn csv_safe(name: &str) -> bool {
+    !name.contains([',', '"', '\n', '\r'])
+}
