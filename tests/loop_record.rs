@@ -69,7 +69,7 @@ fn widths_and_names_are_checked() {
         rec.push("a,b", 0.0, &[1.0; 4], &[0.0; 3], &[0.0; 2]),
         Err(RecordError::BadName { .. })
     ));
-    assert!(Recording::new(["x\n"], [], []).is_err());
+    assert!(Recording::new(["x\n"], ["r"], ["u"]).is_err());
     assert!(rec.rows().is_empty());
     assert_eq!(rec.locate("theta_ref").unwrap(), (Group::Reference, 2));
     assert!(matches!(rec.locate("z"), Err(RecordError::Missing { .. })));

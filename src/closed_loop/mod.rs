@@ -1,4 +1,6 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
 
+pub mod latency;
 pub mod ode;
 pub mod record;
+pub mod report;

@@ -82,10 +82,10 @@ pub enum Group {
 impl Recording {
     /// An empty recording with the given column names (for the unicycle:
     /// `x, y, theta, v` / `x_ref, y_ref, theta_ref, ...` / `v_dot, omega`).
-    pub fn new<S: Into<String>>(
-        state_names: impl IntoIterator<Item = S>,
-        reference_names: impl IntoIterator<Item = S>,
-        input_names: impl IntoIterator<Item = S>,
+    pub fn new(
+        state_names: impl IntoIterator<Item = impl Into<String>>,
+        reference_names: impl IntoIterator<Item = impl Into<String>>,
+        input_names: impl IntoIterator<Item = impl Into<String>>,
     ) -> Result<Self, RecordError> {
         let collect = |names: Vec<String>| -> Result<Vec<String>, RecordError> {
             match names.iter().find(|n| !csv_safe(n)) {

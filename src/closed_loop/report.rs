@@ -1,0 +1,197 @@
+//! `report.json`: the numbers a run is judged by, and the helpers that compute
+//! them from a [`Recording`].
+//!
+//! The report compares modes of one recording (encrypted vs clear, quantized
+//! vs clear) sample by sample, so it shows the cost of encryption directly,
+//! next to the error bound predicted before anything was encrypted.
+
+use super::latency::LatencyMs;
+use super::record::{Group, RecordError, Recording, group_values};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The CKKS parameters a run used, as the planner chose them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParamsReport {
+    /// log2 of the ring degree N.
+    pub log_n: u32,
+    /// Bit sizes of the ciphertext moduli chain q_0 … q_L.
+    pub moduli_bits: Vec<u32>,
+    /// Bit sizes of the special (key-switching) moduli.
+    pub special_bits: Vec<u32>,
+    /// log2 of the scale Δ.
+    pub log_scale: u32,
+    /// Estimated classical security in bits (from the HE standard table).
+    pub security_bits: u32,
+}
+
+/// Wire traffic per sample, in bytes.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BytesPerStep {
+    /// Plant → cloud.
+    pub up: u64,
+    /// Cloud → plant.
+    pub down: u64,
+}
+
+/// A predicted error bound: one number for all states, or one per state.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum ErrorBound {
+    /// One bound on every compared component.
+    Uniform(f64),
+    /// A bound per column name.
+    PerColumn(BTreeMap<String, f64>),
+}
+
+/// Everything `report.json` holds. Maps are keyed by column or mode name;
+/// non-finite numbers serialize as `null` (JSON has no NaN).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Report {
+    /// The flat system's name (e.g. `"unicycle"`).
+    pub system: String,
+    /// CKKS parameters.
+    pub params: ParamsReport,
+    /// Multiplicative depth consumed per sample (from the `Bound` dry run).
+    pub depth_per_step: u32,
+    /// Samples simulated.
+    pub steps: usize,
+    /// Sampling period T in seconds.
+    pub period: f64,
+    /// Per-sample round-trip latency of the encrypted loop.
+    pub latency_ms: LatencyMs,
+    /// Wire traffic per sample of the encrypted loop.
+    pub bytes_per_step: BytesPerStep,
+    /// Max over samples of |encrypted − clear|, per state.
+    pub max_abs_encrypted_minus_clear: BTreeMap<String, f64>,
+    /// Max over samples of |quantized − clear|, per state (empty if no
+    /// quantized run).
+    pub max_abs_quantized_minus_clear: BTreeMap<String, f64>,
+    /// The error the `Bound` analysis predicted before encrypting.
+    pub predicted_error_bound: Option<ErrorBound>,
+    /// Tracking error at the last sample, per mode.
+    pub final_tracking_error: BTreeMap<String, f64>,
+    /// Practical-stability certificate (Theorem 2), when computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub certificate: Option<serde_json::Value>,
+}
+
+/// Why a report could not be computed or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A mode or column is missing from the recording.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// Two modes disagree on a sample time, so they cannot be compared.
+    #[error("modes {a:?} and {b:?} differ in time at sample {index}: {ta} vs {tb}")]
+    TimeMismatch {
+        /// First mode.
+        a: String,
+        /// Second mode.
+        b: String,
+        /// Sample index within each mode.
+        index: usize,
+        /// Its time in `a`.
+        ta: f64,
+        /// Its time in `b`.
+        tb: f64,
+    },
+    /// Serializing failed.
+    #[error("serializing report: {0}")]
+    Json(#[from] serde_json::Error),
+    /// Writing failed.
+    #[error("writing {path}: {source}")]
+    Io {
+        /// File being written.
+        path: std::path::PathBuf,
+        /// Underlying I/O error.
+        source: std::io::Error,
+    },
+}
+
+impl Report {
+    /// Write as pretty-printed JSON (typically `report.json`).
+    pub fn write_json(&self, path: &Path) -> Result<(), ReportError> {
+        let text = serde_json::to_string_pretty(self)?;
+        std::fs::write(path, text + "\n").map_err(|source| ReportError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+}
+
+/// Max over samples of |a − b| for each state column, comparing mode `a`
+/// and mode `b` sample by sample.
+///
+/// If one run stopped early, only the common prefix is compared. A NaN
+/// difference makes that column NaN (a diverged run must not look good).
+pub fn max_abs_state_diff(
+    rec: &Recording,
+    a: &str,
+    b: &str,
+) -> Result<BTreeMap<String, f64>, ReportError> {
+    for mode in [a, b] {
+        if rec.mode_rows(mode).next().is_none() {
+            return Err(RecordError::Missing { name: mode.into() }.into());
+        }
+    }
+    let mut max = vec![0.0f64; rec.state_names().len()];
+    for (index, (ra, rb)) in rec.mode_rows(a).zip(rec.mode_rows(b)).enumerate() {
+        let tol = 1e-9 * ra.t.abs().max(1.0);
+        if (ra.t - rb.t).abs() > tol {
+            return Err(ReportError::TimeMismatch {
+                a: a.into(),
+                b: b.into(),
+                index,
+                ta: ra.t,
+                tb: rb.t,
+            });
+        }
+        for (m, (xa, xb)) in max.iter_mut().zip(ra.state.iter().zip(&rb.state)) {
+            let d = (xa - xb).abs();
+            // Propagate NaN, unlike f64::max.
+            if d.is_nan() || d > *m {
+                *m = d;
+            }
+        }
+    }
+    Ok(rec.state_names().iter().cloned().zip(max).collect())
+}
+
+/// Euclidean tracking error at the last sample of `mode`, over the given
+/// `(state column, reference column)` pairs, e.g. `[("x", "x_ref"), ("y", "y_ref")]`.
+///
+/// Angles are compared as recorded (no wrapping); pick the position
+/// columns for the usual metric.
+pub fn final_tracking_error(
+    rec: &Recording,
+    mode: &str,
+    pairs: &[(&str, &str)],
+) -> Result<f64, ReportError> {
+    let last = rec
+        .mode_rows(mode)
+        .last()
+        .ok_or_else(|| RecordError::Missing { name: mode.into() })?;
+    let mut sum = 0.0;
+    for (state, reference) in pairs {
+        let value = |name: &str| -> Result<f64, RecordError> {
+            let (group, i) = rec.locate(name)?;
+            Ok(group_values(last, group)[i])
+        };
+        let e = value(state)? - value(reference)?;
+        sum += e * e;
+    }
+    Ok(sum.sqrt())
+}
+
+/// The default tracking pairs: every state `s` that has a reference column
+/// named `s_ref`.
+pub fn tracking_pairs(rec: &Recording) -> Vec<(&str, &str)> {
+    rec.state_names()
+        .iter()
+        .filter_map(|s| {
+            let (group, i) = rec.locate(&format!("{s}_ref")).ok()?;
+            (group == Group::Reference).then(|| (s.as_str(), rec.reference_names()[i].as_str()))
+        })
+        .collect()
+}

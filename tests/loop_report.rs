@@ -1,0 +1,152 @@
+//! report.json layout, the comparison helpers and latency percentiles.
+
+use flatcrypt::closed_loop::latency::{LatencyMs, percentile_sorted};
+use flatcrypt::closed_loop::record::Recording;
+use flatcrypt::closed_loop::report::{
+    BytesPerStep, ErrorBound, ParamsReport, Report, ReportError, final_tracking_error,
+    max_abs_state_diff, tracking_pairs,
+};
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+fn two_modes() -> Recording {
+    let mut rec = Recording::new(["x", "y", "theta"], ["x_ref", "y_ref"], ["u"]).unwrap();
+    for k in 0..5 {
+        let t = k as f64 * 0.1;
+        rec.push("clear", t, &[t, 1.0, 0.0], &[t, 1.0], &[0.0])
+            .unwrap();
+        let dx = if k == 2 { -3e-4 } else { 1e-4 };
+        rec.push(
+            "encrypted",
+            t,
+            &[t + dx, 1.0 + 1e-6, 0.0],
+            &[t, 1.0],
+            &[0.0],
+        )
+        .unwrap();
+    }
+    rec
+}
+
+#[test]
+fn max_abs_diff_per_state() {
+    let rec = two_modes();
+    let d = max_abs_state_diff(&rec, "encrypted", "clear").unwrap();
+    assert!((d["x"] - 3e-4).abs() < 1e-15, "{d:?}");
+    assert!((d["y"] - 1e-6).abs() < 1e-15);
+    assert_eq!(d["theta"], 0.0);
+    assert!(matches!(
+        max_abs_state_diff(&rec, "quantized", "clear"),
+        Err(ReportError::Record(_))
+    ));
+}
+
+#[test]
+fn nan_difference_is_not_hidden() {
+    let mut rec = two_modes();
+    rec.push("clear", 0.5, &[0.0; 3], &[0.0; 2], &[0.0])
+        .unwrap();
+    rec.push("encrypted", 0.5, &[f64::NAN, 0.0, 0.0], &[0.0; 2], &[0.0])
+        .unwrap();
+    let d = max_abs_state_diff(&rec, "encrypted", "clear").unwrap();
+    assert!(d["x"].is_nan());
+}
+
+#[test]
+fn mismatched_times_are_an_error() {
+    let mut rec = Recording::new(["x"], Vec::<String>::new(), Vec::<String>::new()).unwrap();
+    rec.push("a", 0.0, &[0.0], &[], &[]).unwrap();
+    rec.push("b", 0.5, &[0.0], &[], &[]).unwrap();
+    assert!(matches!(
+        max_abs_state_diff(&rec, "a", "b"),
+        Err(ReportError::TimeMismatch { index: 0, .. })
+    ));
+}
+
+#[test]
+fn final_tracking_error_uses_last_sample() {
+    let rec = two_modes();
+    let pairs = tracking_pairs(&rec);
+    assert_eq!(pairs, vec![("x", "x_ref"), ("y", "y_ref")]);
+    let e = final_tracking_error(&rec, "encrypted", &pairs).unwrap();
+    let expected = (1e-4f64 * 1e-4 + 1e-6 * 1e-6).sqrt();
+    assert!((e - expected).abs() < 1e-15, "{e}");
+    assert_eq!(final_tracking_error(&rec, "clear", &pairs).unwrap(), 0.0);
+}
+
+#[test]
+fn report_json_has_the_agreed_keys_and_round_trips() {
+    let rec = two_modes();
+    let report = Report {
+        system: "unicycle".into(),
+        params: ParamsReport {
+            log_n: 14,
+            moduli_bits: vec![60, 40, 40],
+            special_bits: vec![60],
+            log_scale: 40,
+            security_bits: 128,
+        },
+        depth_per_step: 2,
+        steps: 5,
+        period: 0.1,
+        latency_ms: LatencyMs {
+            p50: 12.5,
+            p99: 20.0,
+        },
+        bytes_per_step: BytesPerStep {
+            up: 1000,
+            down: 2000,
+        },
+        max_abs_encrypted_minus_clear: max_abs_state_diff(&rec, "encrypted", "clear").unwrap(),
+        max_abs_quantized_minus_clear: BTreeMap::new(),
+        predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),
+        final_tracking_error: [("clear".to_string(), 0.0)].into(),
+        certificate: None,
+    };
+    let value = serde_json::to_value(&report).unwrap();
+    for key in [
+        "system",
+        "params",
+        "depth_per_step",
+        "steps",
+        "period",
+        "latency_ms",
+        "bytes_per_step",
+        "max_abs_encrypted_minus_clear",
+        "max_abs_quantized_minus_clear",
+        "predicted_error_bound",
+        "final_tracking_error",
+    ] {
+        assert!(value.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(value["params"]["log_n"], 14);
+    assert_eq!(value["latency_ms"]["p99"], 20.0);
+    assert_eq!(value["bytes_per_step"]["down"], 2000);
+    assert_eq!(value["predicted_error_bound"], 1e-3);
+    assert!(value.get("certificate").is_none());
+
+    let dir = std::env::temp_dir().join(format!("flatcrypt-loop-{}-report", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("report.json");
+    report.write_json(&path).unwrap();
+    let back: Report = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(back, report);
+}
+
+#[test]
+fn percentiles_interpolate_between_ranks() {
+    let v: Vec<f64> = (1..=100).map(f64::from).collect();
+    assert_eq!(percentile_sorted(&v, 0.5), Some(50.5));
+    assert!((percentile_sorted(&v, 0.99).unwrap() - 99.01).abs() < 1e-12);
+    assert_eq!(percentile_sorted(&v, 0.0), Some(1.0));
+    assert_eq!(percentile_sorted(&v, 1.0), Some(100.0));
+    assert_eq!(percentile_sorted(&[], 0.5), None);
+    assert_eq!(percentile_sorted(&v, 1.5), None);
+    assert_eq!(percentile_sorted(&v, f64::NAN), None);
+
+    let samples: Vec<Duration> = (0..10).rev().map(|k| Duration::from_millis(k)).collect();
+    let l = LatencyMs::from_durations(&samples).unwrap();
+    assert!((l.p50 - 4.5).abs() < 1e-12, "{l:?}");
+    assert!((l.p99 - 8.91).abs() < 1e-9, "{l:?}");
+    assert!(LatencyMs::from_durations(&[]).is_none());
+}
