@@ -4,3 +4,4 @@ pub mod latency;
 pub mod ode;
 pub mod record;
 pub mod report;
+pub mod transport;
