@@ -2,6 +2,7 @@
 
 pub mod latency;
 pub mod ode;
+pub mod plot;
 pub mod record;
 pub mod report;
 pub mod transport;
