@@ -144,7 +144,7 @@ fn percentiles_interpolate_between_ranks() {
     assert_eq!(percentile_sorted(&v, 1.5), None);
     assert_eq!(percentile_sorted(&v, f64::NAN), None);
 
-    let samples: Vec<Duration> = (0..10).rev().map(|k| Duration::from_millis(k)).collect();
+    let samples: Vec<Duration> = (0..10).rev().map(Duration::from_millis).collect();
     let l = LatencyMs::from_durations(&samples).unwrap();
     assert!((l.p50 - 4.5).abs() < 1e-12, "{l:?}");
     assert!((l.p99 - 8.91).abs() < 1e-9, "{l:?}");

@@ -3,6 +3,7 @@
 pub mod latency;
 pub mod ode;
 pub mod plot;
+pub mod progress;
 pub mod record;
 pub mod report;
 pub mod transport;
