@@ -167,3 +167,21 @@ fn nan_initial_state_and_bad_settings_are_errors() {
     integrate(f, 1.0, 1.0, &mut x, &Tolerances::default()).unwrap();
     assert_eq!(x, vec![1.0]);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// ẋ = a x over [t0, t0 + T]: exactly x0 e^{aT}, for decaying and growing a.
+    #[test]
+    fn linear_scalar_matches_exponential(
+        a in -5.0f64..2.0,
+        x0 in -10.0f64..10.0,
+        t0 in -3.0f64..3.0,
+        span in 0.0f64..2.0,
+    ) {
+        let mut x = vec![x0];
+        integrate(|_, x, dx| dx[0] = a * x[0], t0, t0 + span, &mut x, &Tolerances::default()).unwrap();
+        let exact = x0 * (a * span).exp();
+        proptest::prop_assert!((x[0] - exact).abs() <= 1e-9 * exact.abs().max(1.0), "{} vs {}", x[0], exact);
+    }
+}

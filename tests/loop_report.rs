@@ -150,3 +150,19 @@ fn percentiles_interpolate_between_ranks() {
     assert!((l.p99 - 8.91).abs() < 1e-9, "{l:?}");
     assert!(LatencyMs::from_durations(&[]).is_none());
 }
+
+proptest::proptest! {
+    /// Percentiles lie within the data and grow with q.
+    #[test]
+    fn percentiles_are_bounded_and_monotone(
+        mut v in proptest::collection::vec(0.0f64..1e3, 1..200),
+        q1 in 0.0f64..=1.0,
+        q2 in 0.0f64..=1.0,
+    ) {
+        v.sort_by(f64::total_cmp);
+        let (lo, hi) = (q1.min(q2), q1.max(q2));
+        let a = percentile_sorted(&v, lo).unwrap();
+        let b = percentile_sorted(&v, hi).unwrap();
+        proptest::prop_assert!(v[0] <= a && a <= b && b <= v[v.len() - 1]);
+    }
+}

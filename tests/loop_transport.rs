@@ -139,3 +139,40 @@ fn oversized_length_prefix_is_rejected_without_allocating() {
         Err(TransportError::FrameTooLarge { len: 5, max: 4 })
     ));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(16))]
+
+    /// Arbitrary frame sequences arrive intact and in order over both links.
+    #[test]
+    fn arbitrary_frames_arrive_intact(
+        frames in proptest::collection::vec(proptest::collection::vec(proptest::num::u8::ANY, 0..5000), 0..20),
+    ) {
+        let (mut a, mut b) = InProcess::pair(DEFAULT_MAX_FRAME);
+        for f in &frames {
+            a.send(f).unwrap();
+        }
+        for f in &frames {
+            proptest::prop_assert_eq!(&b.recv().unwrap(), f);
+        }
+
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let sent = frames.clone();
+        let peer = thread::spawn(move || {
+            let mut link = Tcp::connect(addr, DEFAULT_MAX_FRAME).unwrap();
+            for f in &sent {
+                link.send(f).unwrap();
+            }
+        });
+        let mut link = Tcp::accept(&listener, DEFAULT_MAX_FRAME).unwrap();
+        link.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        for f in &frames {
+            proptest::prop_assert_eq!(&link.recv().unwrap(), f);
+        }
+        proptest::prop_assert!(matches!(link.recv(), Err(TransportError::Closed)));
+        peer.join().unwrap();
+        let total: usize = frames.iter().map(Vec::len).sum();
+        proptest::prop_assert_eq!(link.counters().received, total as u64);
+    }
+}

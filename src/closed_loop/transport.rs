@@ -85,6 +85,9 @@ impl ByteCounters {
 }
 
 /// One end of a plant–cloud link carrying whole byte frames in order.
+///
+/// After any error other than [`TransportError::FrameTooLarge`] on `send`,
+/// the link may be out of sync and should be dropped.
 pub trait Transport {
     /// Send one frame.
     fn send(&mut self, frame: &[u8]) -> Result<(), TransportError>;
