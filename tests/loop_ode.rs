@@ -19,7 +19,10 @@ fn exponential_decay_matches_closed_form() {
     .unwrap();
     assert!((x[0] - (-5.0f64).exp()).abs() < 1e-9, "{x:?}");
     assert!((x[1] + 2.0 * (-15.0f64).exp()).abs() < 1e-9, "{x:?}");
-    assert!(stats.accepted > 5 && stats.next_step > 0.0, "{stats:?}");
+    assert!(
+        stats.accepted > 5 && stats.next_step.is_some_and(|h| h > 0.0),
+        "{stats:?}"
+    );
     // FSAL: 6 new evaluations per step plus the very first one.
     assert_eq!(stats.evaluations, 1 + 6 * (stats.accepted + stats.rejected));
 }
@@ -50,19 +53,34 @@ fn harmonic_oscillator_keeps_phase_and_energy() {
 }
 
 #[test]
-fn sampled_calls_with_carried_step_match_one_call() {
+fn sampled_calls_with_carried_step_match_closed_form() {
     // Zero-order hold use: many short calls, the step size carried over.
     let f = |t: f64, x: &[f64], dx: &mut [f64]| dx[0] = t.cos() * x[0];
-    let mut tol = Tolerances::default();
-    let mut x = vec![1.0];
     let period = 0.05;
-    for k in 0..100 {
-        let t0 = k as f64 * period;
-        let stats = integrate(f, t0, t0 + period, &mut x, &tol).unwrap();
-        tol.initial_step = Some(stats.next_step);
-    }
+    let run = |carry: bool| {
+        let mut tol = Tolerances::default();
+        let mut x = vec![1.0];
+        let mut evaluations = 0;
+        for k in 0..100 {
+            let t0 = k as f64 * period;
+            let stats = integrate(f, t0, t0 + period, &mut x, &tol).unwrap();
+            evaluations += stats.evaluations;
+            if carry {
+                tol.initial_step = stats.next_step.or(tol.initial_step);
+            }
+        }
+        (x[0], evaluations)
+    };
+    let (carried, carried_evals) = run(true);
+    let (fresh, fresh_evals) = run(false);
     // x(t) = exp(sin t)
-    assert!((x[0] - 5.0f64.sin().exp()).abs() < 1e-9, "{x:?}");
+    let exact = 5.0f64.sin().exp();
+    assert!((carried - exact).abs() < 1e-9, "{carried}");
+    assert!((fresh - exact).abs() < 1e-9, "{fresh}");
+    assert!(
+        carried_evals < fresh_evals,
+        "{carried_evals} vs {fresh_evals}"
+    );
 }
 
 #[test]

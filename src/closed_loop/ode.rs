@@ -53,9 +53,10 @@ pub struct Stats {
     pub rejected: usize,
     /// Evaluations of the right-hand side.
     pub evaluations: usize,
-    /// Step size the controller proposes after the last accepted step; pass it
-    /// as `initial_step` to the next call to skip the warm-up.
-    pub next_step: f64,
+    /// Step size the controller proposes after the last accepted step
+    /// (`None` if no step was taken); pass it as `initial_step` to the next
+    /// call to skip the warm-up.
+    pub next_step: Option<f64>,
 }
 
 /// Why an integration stopped before reaching `t1`.
@@ -172,7 +173,7 @@ pub fn integrate(
     let mut stats = Stats::default();
     check_finite(x, t0)?;
     if t1 == t0 || n == 0 {
-        stats.next_step = tol.initial_step.unwrap_or(0.0);
+        stats.next_step = tol.initial_step;
         return Ok(stats);
     }
     let mut k = vec![vec![0.0; n]; 7];
@@ -252,7 +253,7 @@ pub fn integrate(
             non_finite = None;
             h *= grow;
             // A step truncated to land on t1 says little about the next one.
-            stats.next_step = if last { h.max(proposed) } else { h };
+            stats.next_step = Some(if last { h.max(proposed) } else { h });
         } else {
             stats.rejected += 1;
             rejected_last = true;
