@@ -6,6 +6,16 @@
 //! cloud computes must be a polynomial circuit, and the type system keeps it
 //! so. Anything nonlinear is a plant-side feature (see `flat`).
 
+pub mod bound;
+pub mod fixed;
+pub mod noise;
+
+pub use bound::Bound;
+pub use fixed::Fixed;
+pub use noise::{
+    CkksNoiseParams, FreshEncryption, NoiseModel, NoiseModelError, Tightness, UNLIMITED_LEVEL,
+};
+
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};
 

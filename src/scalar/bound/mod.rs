@@ -1,0 +1,172 @@
+//! The noise-budget tracker (Lattigo's "simulation evaluator" analogue): a
+//! dry run of a circuit that predicts, before anything is encrypted, the
+//! error, the levels and the scale each ciphertext will have.
+//!
+//! A `Bound` stands for a value in every lane of a ciphertext: it carries the
+//! nominal (clear f64) value of one representative lane, a magnitude bound
+//! ν ≥ |x| over all lanes, an absolute error bound ε in decoded units, the
+//! level left, the depth consumed and the exact scale. Propagation follows
+//! Lemma 1 with the constants of a [`NoiseModel`]; the rules are in `ops` and
+//! derived in `docs/noise.md`. Like the ciphertext it mirrors, a `Bound`
+//! that runs out of levels carries a [`Fault`] instead of panicking.
+
+mod ops;
+
+use std::fmt;
+use std::sync::Arc;
+
+use super::noise::NoiseModel;
+use super::{Fault, Scalar};
+
+/// Predicted value, error, level and scale of a (CKKS or fixed-point)
+/// computation, or the fault the real computation would hit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bound(Result<Live, Fault>);
+
+/// The tracked quantities of a value that is still computable.
+#[derive(Clone, PartialEq)]
+struct Live {
+    nominal: f64,
+    magnitude: f64,
+    error: f64,
+    level: usize,
+    depth: usize,
+    scale: f64,
+    model: Arc<NoiseModel>,
+}
+
+impl fmt::Debug for Live {
+    // The model is shared by every value of a run; printing it each time
+    // would bury the numbers.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Live")
+            .field("nominal", &self.nominal)
+            .field("magnitude", &self.magnitude)
+            .field("error", &self.error)
+            .field("level", &self.level)
+            .field("depth", &self.depth)
+            .field("scale", &self.scale)
+            .finish()
+    }
+}
+
+impl Live {
+    /// `self` if its bounds are finite and fit the modulus at its level.
+    fn checked(self, op: &'static str) -> Result<Live, Fault> {
+        if !(self.magnitude.is_finite() && self.error.is_finite()) {
+            return Err(Fault::new(op, "the magnitude or error bound is not finite"));
+        }
+        let need = ((self.magnitude + self.error) * self.scale).log2();
+        let capacity = self.model.capacity_log2(self.level);
+        if need > capacity {
+            return Err(Fault::new(
+                op,
+                format!(
+                    "magnitude bound × scale = 2^{need:.1} exceeds the capacity 2^{capacity:.1} \
+                     at level {}: the value may wrap",
+                    self.level
+                ),
+            ));
+        }
+        Ok(self)
+    }
+}
+
+impl Bound {
+    /// A freshly encoded and encrypted value whose lanes hold `lanes`: the
+    /// nominal is lane 0, ν = max |lane|, ε the model's fresh noise, at the
+    /// top level and the fresh scale. Empty or non-finite lanes give a fault.
+    pub fn fresh(model: &Arc<NoiseModel>, lanes: &[f64]) -> Bound {
+        let Some(&nominal) = lanes.first() else {
+            return Bound(Err(Fault::new("fresh", "no lanes to encode")));
+        };
+        if let Some(bad) = lanes.iter().find(|x| !x.is_finite()) {
+            return Bound(Err(Fault::new(
+                "fresh",
+                format!("lane value {bad} is not finite"),
+            )));
+        }
+        let live = Live {
+            nominal,
+            magnitude: lanes.iter().fold(0.0, |m, x| m.max(x.abs())),
+            error: model.fresh_error(),
+            level: model.top_level(),
+            depth: 0,
+            scale: model.fresh_scale(),
+            model: Arc::clone(model),
+        };
+        Bound(live.checked("fresh"))
+    }
+
+    /// A fresh value with one lane (or all lanes equal to `x`).
+    pub fn fresh_value(model: &Arc<NoiseModel>, x: f64) -> Bound {
+        Bound::fresh(model, &[x])
+    }
+
+    fn get<T>(&self, f: impl FnOnce(&Live) -> T) -> Result<T, Fault> {
+        self.0.as_ref().map(f).map_err(Clone::clone)
+    }
+
+    /// The clear value of the representative lane, computed alongside.
+    pub fn nominal(&self) -> Result<f64, Fault> {
+        self.get(|l| l.nominal)
+    }
+
+    /// ν: a bound on |exact value| over all lanes.
+    pub fn magnitude(&self) -> Result<f64, Fault> {
+        self.get(|l| l.magnitude)
+    }
+
+    /// ε: a bound on |decoded − exact| over all lanes, decoded units.
+    pub fn error(&self) -> Result<f64, Fault> {
+        self.get(|l| l.error)
+    }
+
+    /// Levels left (rescales still possible); [`UNLIMITED_LEVEL`](super::UNLIMITED_LEVEL)
+    /// for fixed point.
+    pub fn level(&self) -> Result<usize, Fault> {
+        self.get(|l| l.level)
+    }
+
+    /// Rescales on the longest path from a fresh value (multiplicative depth).
+    pub fn depth(&self) -> Result<usize, Fault> {
+        self.get(|l| l.depth)
+    }
+
+    /// The exact scale the ciphertext will carry.
+    pub fn scale(&self) -> Result<f64, Fault> {
+        self.get(|l| l.scale)
+    }
+
+    /// Guaranteed bits of absolute precision, −log₂ ε (∞ when exact).
+    pub fn precision_bits(&self) -> Result<f64, Fault> {
+        self.get(|l| -l.error.log2())
+    }
+
+    /// The noise model this value is tracked under.
+    pub fn model(&self) -> Result<Arc<NoiseModel>, Fault> {
+        self.get(|l| Arc::clone(&l.model))
+    }
+}
+
+impl Scalar for Bound {
+    fn from_fault(fault: Fault) -> Self {
+        Bound(Err(fault))
+    }
+
+    fn fault(&self) -> Option<Fault> {
+        self.0.as_ref().err().cloned()
+    }
+
+    /// One relinearization and one rescale for the whole sum, as the
+    /// ciphertext does.
+    fn dot(a: &[&Self], b: &[&Self]) -> Self {
+        Bound(ops::dot("dot", a, b))
+    }
+
+    /// Constants encoded at the top prime, one rescale for the whole sum
+    /// (none when every constant is a small integer).
+    fn dot_const(c: &[f64], b: &[&Self]) -> Self {
+        Bound(ops::dot_const("dot_const", c, b))
+    }
+}

@@ -1,0 +1,256 @@
+//! Propagation rules of [`Bound`] (Lemma 1 in decoded units; see
+//! `docs/noise.md`). Every rule takes the live operands, checks they share a
+//! model, and returns the result's tracked quantities or the fault the real
+//! computation would hit.
+
+use std::sync::Arc;
+
+use super::{Bound, Live};
+use crate::scalar::Fault;
+use crate::scalar::fixed::forward_scalar_ops;
+
+/// The live operands, or the first fault among them, or a fault if they were
+/// tracked under different models.
+fn live<'a>(op: &'static str, values: &[&'a Bound]) -> Result<Vec<&'a Live>, Fault> {
+    let lives = values
+        .iter()
+        .map(|v| v.0.as_ref().map_err(Clone::clone))
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(first) = lives.first()
+        && lives
+            .iter()
+            .any(|l| !Arc::ptr_eq(&l.model, &first.model) && l.model != first.model)
+    {
+        return Err(Fault::new(
+            op,
+            "operands are tracked under different noise models",
+        ));
+    }
+    Ok(lives)
+}
+
+fn lengths(op: &'static str, a: usize, b: usize) -> Result<(), Fault> {
+    if a != b || a == 0 {
+        return Err(Fault::new(
+            op,
+            format!("needs two non-empty slices of equal length, got {a} and {b}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Terms (ν, ε, scale) to be summed at one scale: the common (largest)
+/// scale and the error charged for adding the others as if they had it
+/// (their decoded value shrinks by s/s_max). Beyond the model's tolerance
+/// the sum is a fault ("scale mismatch").
+fn common_scale(
+    op: &'static str,
+    tolerance: f64,
+    terms: &[(f64, f64, f64)],
+) -> Result<(f64, f64), Fault> {
+    let s_max = terms.iter().fold(0.0f64, |m, t| m.max(t.2));
+    let mut charge = 0.0;
+    for &(nu, eps, s) in terms {
+        let mismatch = 1.0 - s / s_max;
+        if mismatch > tolerance {
+            return Err(Fault::new(
+                op,
+                format!("scale mismatch: {s:e} vs {s_max:e} (relative {mismatch:e})"),
+            ));
+        }
+        charge += (nu + eps) * mismatch;
+    }
+    Ok((s_max, charge))
+}
+
+/// a ± b: errors and magnitudes add; level min, depth max.
+fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault> {
+    let operands = live(op, &[a, b])?;
+    // `live` returns one entry per operand: exactly two here.
+    let (x, y) = (operands[0], operands[1]);
+    let (scale, charge) = common_scale(
+        op,
+        x.model.scale_tolerance(),
+        &[
+            (x.magnitude, x.error, x.scale),
+            (y.magnitude, y.error, y.scale),
+        ],
+    )?;
+    Live {
+        nominal: if sign > 0.0 {
+            x.nominal + y.nominal
+        } else {
+            x.nominal - y.nominal
+        },
+        magnitude: x.magnitude + y.magnitude,
+        error: x.error + y.error + charge,
+        level: x.level.min(y.level),
+        depth: x.depth.max(y.depth),
+        scale,
+        model: Arc::clone(&x.model),
+    }
+    .checked(op)
+}
+
+/// Σ aᵢ·bᵢ with one relinearization and one rescale (a single product is
+/// `mul`): ε = Σ(ν_a ε_b + ν_b ε_a + ε_a ε_b) + relin(ℓ)/(s_a s_b) + B_scale/s_out,
+/// at ℓ = the lowest operand level, which must have a prime to rescale by.
+pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, Fault> {
+    lengths(op, a.len(), b.len())?;
+    let xs = live(op, &[a, b].concat())?;
+    let (xs, ys) = xs.split_at(a.len());
+    let model = Arc::clone(&xs[0].model);
+    let level = xs.iter().chain(ys).map(|l| l.level).min().unwrap_or(0);
+    let Some((q, level_out)) = model.rescale_step(level) else {
+        return Err(Fault::new(
+            op,
+            format!("no level left to rescale (level {level})"),
+        ));
+    };
+    let terms: Vec<_> = xs
+        .iter()
+        .zip(ys)
+        .map(|(x, y)| {
+            let nu = x.magnitude * y.magnitude;
+            let eps = x.magnitude * y.error + y.magnitude * x.error + x.error * y.error;
+            (nu, eps, x.scale * y.scale)
+        })
+        .collect();
+    let (product_scale, charge) = common_scale(op, model.scale_tolerance(), &terms)?;
+    let scale = product_scale / q;
+    let nominal = xs[1..]
+        .iter()
+        .zip(&ys[1..])
+        .fold(xs[0].nominal * ys[0].nominal, |acc, (x, y)| {
+            acc + x.nominal * y.nominal
+        });
+    Live {
+        nominal,
+        magnitude: terms.iter().map(|t| t.0).sum(),
+        error: terms.iter().map(|t| t.1).sum::<f64>()
+            + charge
+            + model.relinearize_noise(level) / product_scale
+            + model.rescale_noise() / scale,
+        level: level_out,
+        depth: xs.iter().chain(ys).map(|l| l.depth).max().unwrap_or(0) + 1,
+        scale,
+        model,
+    }
+    .checked(op)
+}
+
+/// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ, no
+/// level. Otherwise each cᵢ is encoded at scale q_ℓ (rounding e_c ≤ 1/(2q_ℓ)),
+/// multiplied, summed and rescaled once: the scale is unchanged and
+/// ε = Σ(|cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ) + B_scale/s.
+pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Live, Fault> {
+    lengths(op, c.len(), b.len())?;
+    if let Some(bad) = c.iter().find(|k| !k.is_finite()) {
+        return Err(Fault::new(op, format!("constant {bad} is not finite")));
+    }
+    let ys = live(op, b)?;
+    let model = Arc::clone(&ys[0].model);
+    let level = ys.iter().map(|l| l.level).min().unwrap_or(0);
+    let depth = ys.iter().map(|l| l.depth).max().unwrap_or(0);
+    let exact = c.iter().all(|&k| model.is_exact_integer(k));
+    let step = if exact {
+        None
+    } else {
+        let Some(step) = model.rescale_step(level) else {
+            return Err(Fault::new(
+                op,
+                format!("no level left to rescale (level {level})"),
+            ));
+        };
+        Some(step)
+    };
+    let terms: Vec<_> = c
+        .iter()
+        .zip(&ys)
+        .map(|(&k, y)| {
+            let e_c = step.map_or(0.0, |(q, _)| model.encode_error(k, q));
+            let nu = k.abs() * y.magnitude;
+            (
+                nu,
+                k.abs() * y.error + (y.magnitude + y.error) * e_c,
+                y.scale,
+            )
+        })
+        .collect();
+    let (scale, charge) = common_scale(op, model.scale_tolerance(), &terms)?;
+    let nominal = ys[1..]
+        .iter()
+        .zip(&c[1..])
+        .fold(ys[0].nominal * c[0], |acc, (y, &k)| acc + y.nominal * k);
+    let rescale_error = if exact {
+        0.0
+    } else {
+        model.rescale_noise() / scale
+    };
+    Live {
+        nominal,
+        magnitude: terms.iter().map(|t| t.0).sum(),
+        error: terms.iter().map(|t| t.1).sum::<f64>() + charge + rescale_error,
+        level: step.map_or(level, |(_, l)| l),
+        depth: depth + usize::from(!exact),
+        scale,
+        model,
+    }
+    .checked(op)
+}
+
+impl Bound {
+    fn add_ref(&self, rhs: &Bound) -> Bound {
+        Bound(sum("add", self, rhs, 1.0))
+    }
+
+    fn sub_ref(&self, rhs: &Bound) -> Bound {
+        Bound(sum("sub", self, rhs, -1.0))
+    }
+
+    fn mul_ref(&self, rhs: &Bound) -> Bound {
+        Bound(dot("mul", &[self], &[rhs]))
+    }
+
+    fn neg_ref(&self) -> Bound {
+        Bound(self.0.clone().map(|l| Live {
+            nominal: -l.nominal,
+            ..l
+        }))
+    }
+
+    /// x ± c: the constant is encoded at the value's scale, ε += e_c.
+    fn offset(&self, op: &'static str, c: f64, sign: f64) -> Bound {
+        if !c.is_finite() {
+            return Bound(Err(Fault::new(op, format!("constant {c} is not finite"))));
+        }
+        Bound(self.0.clone().and_then(|l| {
+            let e_c = l.model.encode_error(sign * c, l.scale);
+            Live {
+                nominal: if sign > 0.0 {
+                    l.nominal + c
+                } else {
+                    l.nominal - c
+                },
+                magnitude: l.magnitude + c.abs(),
+                error: l.error + e_c,
+                ..l
+            }
+            .checked(op)
+        }))
+    }
+
+    fn add_const(&self, c: f64) -> Bound {
+        self.offset("add_const", c, 1.0)
+    }
+
+    fn sub_const(&self, c: f64) -> Bound {
+        self.offset("sub_const", c, -1.0)
+    }
+
+    fn mul_const(&self, c: f64) -> Bound {
+        Bound(dot_const("mul_const", &[c], &[self]))
+    }
+}
+
+forward_scalar_ops!(Bound);

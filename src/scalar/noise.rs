@@ -1,0 +1,332 @@
+//! Noise models: the constants [`Bound`](super::Bound) needs to predict the
+//! error of a circuit before anything is computed, for CKKS (Lemma 1 with the
+//! concrete constants of the CKKS paper, hybrid key switching) and for fixed
+//! point (round-to-nearest quantization). One mechanism serves both: fixed
+//! point is an endless modulus chain whose every "prime" is the quantum 2^f,
+//! with no key switching and a rescale rounding of half a quantum.
+//!
+//! All noises here are in *scaled* units (canonical-embedding ∞-norm of the
+//! error polynomial); `Bound` divides by the scale to get decoded units. The
+//! derivation is in `docs/noise.md`.
+
+/// Integer constants up to this magnitude are multiplied into a value
+/// exactly, without encoding or rescaling (no level, no rounding): CKKS
+/// multiplies the ciphertext coefficients by the integer, fixed point the raw
+/// word. Shared by [`Fixed`](super::Fixed) and the default models so both take
+/// the same path.
+pub const EXACT_INTEGER_LIMIT: f64 = 65536.0;
+
+/// Largest relative scale mismatch tolerated when adding two CKKS values at
+/// different scales (the mismatch is charged to the error bound; beyond this
+/// the add is a fault).
+pub const DEFAULT_SCALE_TOLERANCE: f64 = 1.0 / 1024.0;
+
+/// Whether the constants bound every error (default) or only with high
+/// probability (tighter, a 6σ bound on a variance model).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tightness {
+    /// The CKKS paper's bounds, worst case over the encoding rounding: what
+    /// `Bound` promises actual errors never exceed.
+    #[default]
+    WorstCase,
+    /// Six standard deviations of an independent-coefficient variance model
+    /// (Costache et al. style): typical errors, not a guarantee.
+    HighProbability,
+}
+
+/// How fresh values are encrypted (it decides the fresh noise).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FreshEncryption {
+    /// (u·pk₀ + e₀ + m, u·pk₁ + e₁): noise u·e + e₀ + e₁·s.
+    #[default]
+    PublicKey,
+    /// (−a·s + e + m, a): noise e only.
+    SecretKey,
+}
+
+/// Plain, unchecked numbers describing a CKKS instance for noise prediction.
+/// [`NoiseModel::ckks`] checks them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CkksNoiseParams {
+    /// Ring degree N (power of two).
+    pub ring_degree: usize,
+    /// Standard deviation σ of the error distribution (3.2 by the standard).
+    pub sigma: f64,
+    /// Hamming weight h of the secret; `None` for a uniform ternary secret,
+    /// bounded by its worst case h = N (the mean is 2N/3).
+    pub hamming_weight: Option<usize>,
+    /// The ciphertext primes q₀, …, q_L, as reals (q₀ first; rescaling at
+    /// level ℓ divides by q_ℓ).
+    pub moduli: Vec<f64>,
+    /// The special primes whose product is P (hybrid key switching).
+    pub special_moduli: Vec<f64>,
+    /// Number of key-switching digits dnum at the top level; each digit holds
+    /// α = ⌈(L+1)/dnum⌉ primes.
+    pub digits: usize,
+    /// Scale Δ of fresh encodings.
+    pub scale: f64,
+    /// Worst case or high probability constants.
+    pub tightness: Tightness,
+    /// Public- or secret-key fresh encryption.
+    pub encryption: FreshEncryption,
+}
+
+/// Why a noise model could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoiseModelError {
+    /// N must be a power of two ≥ 2.
+    #[error("ring degree {0} is not a power of two ≥ 2")]
+    RingDegree(usize),
+    /// A real parameter is out of its range.
+    #[error("{name} = {value} is out of range ({expected})")]
+    OutOfRange {
+        /// Which parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// The digit count does not fit the chain.
+    #[error("{digits} key-switching digits do not fit {primes} primes")]
+    Digits {
+        /// Requested dnum.
+        digits: usize,
+        /// Number of ciphertext primes L+1.
+        primes: usize,
+    },
+    /// Fixed point supports 0..=62 fractional bits in an i64 word.
+    #[error("{0} fractional bits do not fit an i64 word (at most 62)")]
+    FracBits(u32),
+}
+
+/// The moduli rescaling divides by.
+#[derive(Debug, Clone, PartialEq)]
+enum Chain {
+    /// CKKS: q₀..q_L; a value at level ℓ lives modulo q₀⋯q_ℓ.
+    Primes(Vec<f64>),
+    /// Fixed point: every rescale divides by the quantum 2^f, forever; values
+    /// live in an i64 word.
+    Endless { quantum: f64 },
+}
+
+/// Hybrid key-switching constants (absent for fixed point).
+#[derive(Debug, Clone, PartialEq)]
+struct KeySwitch {
+    /// Noise per unit of digit modulus Q_j (scaled units): 16σNα worst case.
+    per_digit_modulus: f64,
+    /// P, the product of the special primes.
+    special: f64,
+    /// α, primes per digit.
+    digit_primes: usize,
+}
+
+/// Per-operation noise constants of one scheme instance; see the module
+/// docs. Shared (behind an `Arc`) by every [`Bound`](super::Bound) of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseModel {
+    chain: Chain,
+    fresh_scale: f64,
+    fresh_noise: f64,
+    rescale_noise: f64,
+    key_switch: Option<KeySwitch>,
+    exact_integer_limit: f64,
+    scale_tolerance: f64,
+}
+
+/// The level a fixed-point [`Bound`](super::Bound) reports: levels never run out.
+pub const UNLIMITED_LEVEL: usize = usize::MAX;
+
+fn check_real(name: &'static str, value: f64, min: f64) -> Result<f64, NoiseModelError> {
+    if value.is_finite() && value > min {
+        Ok(value)
+    } else {
+        Err(NoiseModelError::OutOfRange {
+            name,
+            value,
+            expected: "finite and large enough",
+        })
+    }
+}
+
+impl NoiseModel {
+    /// The CKKS model of `p` (see `docs/noise.md` for every constant).
+    pub fn ckks(p: &CkksNoiseParams) -> Result<NoiseModel, NoiseModelError> {
+        let n_int = p.ring_degree;
+        if n_int < 2 || !n_int.is_power_of_two() {
+            return Err(NoiseModelError::RingDegree(n_int));
+        }
+        let n = n_int as f64;
+        let sigma = check_real("sigma", p.sigma, 0.0)?;
+        let scale = check_real("scale", p.scale, 1.0)?;
+        for &q in p.moduli.iter().chain(&p.special_moduli) {
+            check_real("modulus", q, 1.0)?;
+        }
+        let primes = p.moduli.len();
+        if primes == 0 || p.special_moduli.is_empty() || p.digits == 0 || p.digits > primes {
+            return Err(NoiseModelError::Digits {
+                digits: p.digits,
+                primes,
+            });
+        }
+        let h = match p.hamming_weight {
+            Some(h) if h == 0 || h > n_int => {
+                return Err(NoiseModelError::OutOfRange {
+                    name: "hamming_weight",
+                    value: h as f64,
+                    expected: "1..=N",
+                });
+            }
+            Some(h) => h as f64,
+            None => n,
+        };
+        let alpha = primes.div_ceil(p.digits);
+        let (fresh, rescale, per_digit) = match p.tightness {
+            Tightness::WorstCase => {
+                let encrypt = match p.encryption {
+                    FreshEncryption::PublicKey => {
+                        8.0 * 2f64.sqrt() * sigma * n
+                            + 6.0 * sigma * n.sqrt()
+                            + 16.0 * sigma * (h * n).sqrt()
+                    }
+                    FreshEncryption::SecretKey => 6.0 * sigma * n.sqrt(),
+                };
+                // Encoding rounds N coefficients by at most 1/2 each.
+                let encode = n / 2.0;
+                let rescale = (n / 3.0).sqrt() * (3.0 + 8.0 * h.sqrt());
+                // B_ks = 8σN/√3 for a digit uniform in ±Q/2 (variance Q²/12);
+                // a ModUp'd digit is bounded by αQ (variance ≤ α²Q²), 2√3α
+                // times the standard deviation: 16σNα per unit of Q.
+                (encrypt + encode, rescale, 16.0 * sigma * n * alpha as f64)
+            }
+            Tightness::HighProbability => {
+                let s2 = sigma * sigma;
+                let coeff_var = match p.encryption {
+                    FreshEncryption::PublicKey => s2 * (2.0 * n / 3.0 + 1.0 + h),
+                    FreshEncryption::SecretKey => s2,
+                } + 1.0 / 12.0;
+                let fresh = 6.0 * (n * coeff_var).sqrt();
+                let rescale = 6.0 * (n * (1.0 + h) / 12.0).sqrt();
+                // Slot variance N²σ²E[D²], E[D²] ≤ (αQ)²/3 per digit.
+                let per_digit = 6.0 * n * sigma * alpha as f64 / 3f64.sqrt();
+                (fresh, rescale, per_digit)
+            }
+        };
+        Ok(NoiseModel {
+            chain: Chain::Primes(p.moduli.clone()),
+            fresh_scale: scale,
+            fresh_noise: fresh,
+            rescale_noise: rescale,
+            key_switch: Some(KeySwitch {
+                per_digit_modulus: per_digit,
+                special: p.special_moduli.iter().product(),
+                digit_primes: alpha,
+            }),
+            exact_integer_limit: EXACT_INTEGER_LIMIT,
+            scale_tolerance: DEFAULT_SCALE_TOLERANCE,
+        })
+    }
+
+    /// Round-to-nearest fixed point with `frac_bits` fractional bits in an
+    /// i64 word: every quantization and every product rounding costs at most
+    /// half a quantum 2^-(f+1); depth is unlimited.
+    pub fn fixed_point(frac_bits: u32) -> Result<NoiseModel, NoiseModelError> {
+        if frac_bits > 62 {
+            return Err(NoiseModelError::FracBits(frac_bits));
+        }
+        let quantum = (frac_bits as f64).exp2();
+        Ok(NoiseModel {
+            chain: Chain::Endless { quantum },
+            fresh_scale: quantum,
+            fresh_noise: 0.5,
+            rescale_noise: 0.5,
+            key_switch: None,
+            exact_integer_limit: EXACT_INTEGER_LIMIT,
+            scale_tolerance: 0.0,
+        })
+    }
+
+    /// The same model with another relative scale-mismatch tolerance for
+    /// additions (align it with the engine's policy).
+    pub fn with_scale_tolerance(mut self, tolerance: f64) -> NoiseModel {
+        self.scale_tolerance = tolerance.max(0.0);
+        self
+    }
+
+    /// The level fresh values start at (L; [`UNLIMITED_LEVEL`] for fixed point).
+    pub fn top_level(&self) -> usize {
+        match &self.chain {
+            Chain::Primes(q) => q.len() - 1,
+            Chain::Endless { .. } => UNLIMITED_LEVEL,
+        }
+    }
+
+    /// The scale of fresh encodings (Δ, or 2^f).
+    pub fn fresh_scale(&self) -> f64 {
+        self.fresh_scale
+    }
+
+    /// Fresh encode+encrypt noise, decoded units.
+    pub fn fresh_error(&self) -> f64 {
+        self.fresh_noise / self.fresh_scale
+    }
+
+    /// Rescale rounding noise B_scale, scaled units (at the output scale).
+    pub fn rescale_noise(&self) -> f64 {
+        self.rescale_noise
+    }
+
+    /// The modulus a rescale at `level` divides by and the level after it;
+    /// `None` when no level is left.
+    pub fn rescale_step(&self, level: usize) -> Option<(f64, usize)> {
+        match &self.chain {
+            Chain::Primes(q) if level >= 1 => q.get(level).map(|&q| (q, level - 1)),
+            Chain::Primes(_) => None,
+            Chain::Endless { quantum } => Some((*quantum, level)),
+        }
+    }
+
+    /// Relinearization noise at `level` (hybrid key switch + ModDown
+    /// rounding), scaled units at the product's scale: Σⱼ 16σNα·Qⱼ/P + B_scale.
+    pub fn relinearize_noise(&self, level: usize) -> f64 {
+        let (Some(ks), Chain::Primes(q)) = (&self.key_switch, &self.chain) else {
+            return 0.0;
+        };
+        let top = level.min(q.len() - 1);
+        let digit_sum: f64 = q[..=top]
+            .chunks(ks.digit_primes)
+            .map(|digit| digit.iter().product::<f64>())
+            .sum();
+        ks.per_digit_modulus * digit_sum / ks.special + self.rescale_noise
+    }
+
+    /// Rounding error (decoded units) of encoding constant `c` at `scale`:
+    /// none when c·scale is exactly an integer, else half a unit.
+    pub fn encode_error(&self, c: f64, scale: f64) -> f64 {
+        let product = c * scale;
+        let exact = c.mul_add(scale, -product) == 0.0 && product.fract() == 0.0;
+        if exact { 0.0 } else { 0.5 / scale }
+    }
+
+    /// Whether `c` is multiplied in exactly (small integer, no rescale).
+    pub fn is_exact_integer(&self, c: f64) -> bool {
+        c.fract() == 0.0 && c.abs() <= self.exact_integer_limit
+    }
+
+    /// Largest tolerated relative scale mismatch in additions.
+    pub fn scale_tolerance(&self) -> f64 {
+        self.scale_tolerance
+    }
+
+    /// log₂ of the largest |value·scale| representable at `level` without
+    /// wrapping (Q_ℓ/2 for CKKS, 2^63 for an i64 word).
+    pub fn capacity_log2(&self, level: usize) -> f64 {
+        match &self.chain {
+            Chain::Primes(q) => {
+                let top = level.min(q.len() - 1);
+                q[..=top].iter().map(|q| q.log2()).sum::<f64>() - 1.0
+            }
+            Chain::Endless { .. } => 63.0,
+        }
+    }
+}
