@@ -1,0 +1,249 @@
+//! The noise-budget tracker: nominal, depth, level and scale mirror the
+//! circuit; errors follow the documented formulas; running out of levels is
+//! a fault. Parameters here are small and INSECURE (noise prediction only).
+
+mod common;
+
+use std::sync::Arc;
+
+use common::circuit::{circuit, inputs};
+use flatcrypt::scalar::{
+    Bound, CkksNoiseParams, FreshEncryption, NoiseModel, Scalar, Tightness, UNLIMITED_LEVEL,
+};
+use proptest::prelude::*;
+
+const DELTA: f64 = 1099511627776.0; // 2^40
+
+/// INSECURE toy chain: q₀ ≈ 2^60, `levels` primes ≈ 2^40 (within 2^-25 of Δ),
+/// one special prime ≈ 2^61, `digits` key-switching digits.
+fn params(n: usize, levels: usize, digits: usize) -> CkksNoiseParams {
+    let mut moduli = vec![2f64.powi(60) - 93.0 * 2.0 * n as f64 + 1.0];
+    moduli.extend((1..=levels).map(|i| DELTA + (i as f64) * 2.0 * n as f64 + 1.0));
+    CkksNoiseParams {
+        ring_degree: n,
+        sigma: 3.2,
+        hamming_weight: None,
+        moduli,
+        special_moduli: vec![2f64.powi(61) - 1.0],
+        digits,
+        scale: DELTA,
+        tightness: Tightness::WorstCase,
+        encryption: FreshEncryption::PublicKey,
+    }
+}
+
+fn model(p: &CkksNoiseParams) -> Arc<NoiseModel> {
+    Arc::new(NoiseModel::ckks(p).expect("valid toy parameters"))
+}
+
+fn fresh(m: &Arc<NoiseModel>, xs: &[f64]) -> Vec<Bound> {
+    xs.iter().map(|&x| Bound::fresh_value(m, x)).collect()
+}
+
+fn exact_integer(m: &NoiseModel) -> impl Fn(f64) -> bool + '_ {
+    move |c| m.is_exact_integer(c)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn bound_mirrors_the_circuit(c in circuit(4), xs in inputs()) {
+        let m = model(&params(1 << 12, 5, 6));
+        let clear: f64 = c.eval(&xs);
+        let b = c.eval(&fresh(&m, &xs));
+        prop_assert!(b.fault().is_none(), "unexpected fault {:?}", b.fault());
+        let depth = c.depth(&exact_integer(&m));
+        prop_assert_eq!(b.nominal().unwrap().to_bits(), clear.to_bits());
+        prop_assert_eq!(b.depth().unwrap(), depth);
+        prop_assert_eq!(b.level().unwrap(), 5 - depth);
+        let eps = b.error().unwrap();
+        prop_assert!(eps.is_finite() && eps >= 0.0);
+        // |values| ≲ 10^4 here, ε ≲ ν·2^-20: far from useless.
+        prop_assert!(eps <= 1e-4 * (1.0 + b.magnitude().unwrap()), "ε = {eps:e}");
+        prop_assert!(b.magnitude().unwrap() >= clear.abs() * (1.0 - 1e-12));
+        // Scales drift by Δ/q_ℓ per rescale, which is within 2^-20 here.
+        prop_assert!((b.scale().unwrap() / DELTA - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn high_probability_is_tighter_than_worst_case(c in circuit(4), xs in inputs()) {
+        let p = params(1 << 12, 5, 6);
+        let worst = model(&p);
+        let typical = model(&CkksNoiseParams { tightness: Tightness::HighProbability, ..p });
+        let (w, t) = (c.eval(&fresh(&worst, &xs)), c.eval(&fresh(&typical, &xs)));
+        prop_assert!(t.error().unwrap() <= w.error().unwrap());
+        prop_assert!(t.error().unwrap() > 0.0 || w.error().unwrap() == 0.0);
+    }
+
+    #[test]
+    fn fresh_bounds_cover_all_lanes(lanes in proptest::collection::vec(-5.0f64..5.0, 1..20)) {
+        let m = model(&params(1 << 12, 2, 1));
+        let b = Bound::fresh(&m, &lanes);
+        prop_assert_eq!(b.nominal().unwrap(), lanes[0]);
+        prop_assert!(lanes.iter().all(|x| x.abs() <= b.magnitude().unwrap()));
+        prop_assert_eq!(b.level().unwrap(), 2);
+        prop_assert_eq!(b.scale().unwrap(), DELTA);
+    }
+}
+
+#[test]
+fn fresh_and_product_errors_follow_the_documented_formulas() {
+    let p = params(1 << 14, 3, 4);
+    let m = model(&p);
+    let (n, s, h) = (16384f64, 3.2, 16384f64);
+    let b_clean = 8.0 * 2f64.sqrt() * s * n + 6.0 * s * n.sqrt() + 16.0 * s * (h * n).sqrt();
+    let fresh_error = (b_clean + n / 2.0) / DELTA;
+    let x = Bound::fresh_value(&m, 0.75);
+    assert!((x.error().unwrap() / fresh_error - 1.0).abs() < 1e-12);
+    assert!(
+        (x.precision_bits().unwrap() - 19.54).abs() < 0.01,
+        "{}",
+        x.precision_bits().unwrap()
+    );
+
+    let y = Bound::fresh_value(&m, -0.5);
+    let xy = x.clone() * &y;
+    let q3 = p.moduli[3];
+    let scale_out = DELTA * DELTA / q3;
+    let b_scale = (n / 3.0).sqrt() * (3.0 + 8.0 * h.sqrt());
+    // Four digits of α = 1 prime each: Σⱼ 16σN·qⱼ/P, P = special prime.
+    let q_sum: f64 = p.moduli.iter().sum();
+    let relin = 16.0 * s * n * q_sum / p.special_moduli[0] + b_scale;
+    let e = fresh_error;
+    let expected = 0.75 * e + 0.5 * e + e * e + relin / (DELTA * DELTA) + b_scale / scale_out;
+    assert!((xy.error().unwrap() / expected - 1.0).abs() < 1e-12);
+    assert_eq!(xy.scale().unwrap(), scale_out);
+    assert_eq!((xy.level().unwrap(), xy.depth().unwrap()), (2, 1));
+
+    // x·0.3: encoded at q₃, rescaled, scale unchanged.
+    let xc = x.clone() * 0.3;
+    let expected = 0.3 * e + (0.75 + e) * 0.5 / q3 + b_scale / DELTA;
+    assert!((xc.error().unwrap() / expected - 1.0).abs() < 1e-12);
+    assert_eq!((xc.scale().unwrap(), xc.level().unwrap()), (DELTA, 2));
+    // x·3: exact integer, no level.
+    let x3 = x.clone() * 3.0;
+    assert_eq!(x3.error().unwrap(), 3.0 * e);
+    assert_eq!((x3.level().unwrap(), x3.depth().unwrap()), (3, 0));
+    // x + 0.1: constant rounded at the scale.
+    let xa = x + 0.1;
+    assert!(((xa.error().unwrap() - e) * DELTA - 0.5).abs() < 1e-3);
+}
+
+#[test]
+fn running_out_of_levels_is_a_fault() {
+    let m = model(&params(1 << 12, 2, 3));
+    let x = Bound::fresh_value(&m, 0.9);
+    let x2 = x.clone() * &x;
+    let x4 = x2.clone() * &x2;
+    assert_eq!(x4.level().unwrap(), 0);
+    let x8 = x4.clone() * &x4;
+    let fault = x8.fault().expect("no level left");
+    assert_eq!(fault.op, "mul");
+    assert!(fault.reason.contains("no level left"));
+    assert_eq!((x4.clone() * 0.5).fault().map(|f| f.op), Some("mul_const"));
+    assert!(
+        (x4.clone() * -2.0).fault().is_none(),
+        "integers need no level"
+    );
+    // The fault propagates.
+    assert_eq!((x8 + 1.0).fault().map(|f| f.op), Some("mul"));
+}
+
+#[test]
+fn dot_rescales_once() {
+    let m = model(&params(1 << 12, 3, 3));
+    let v = fresh(&m, &[0.3, -0.7, 0.9, 0.2]);
+    let dot = Bound::dot(&[&v[0], &v[1]], &[&v[2], &v[3]]);
+    let separate = v[0].clone() * &v[2] + v[1].clone() * &v[3];
+    assert_eq!(dot.nominal().unwrap(), separate.nominal().unwrap());
+    assert_eq!((dot.depth().unwrap(), dot.level().unwrap()), (1, 2));
+    assert!(dot.error().unwrap() < separate.error().unwrap());
+    let dc = Bound::dot_const(&[0.5, 0.25], &[&v[0], &v[1]]);
+    let separate = v[0].clone() * 0.5 + v[1].clone() * 0.25;
+    assert!(dc.error().unwrap() < separate.error().unwrap());
+    assert_eq!(dc.level().unwrap(), 2);
+}
+
+#[test]
+fn mismatched_operands_are_faults() {
+    let p = params(1 << 12, 3, 4);
+    let (a, b) = (
+        model(&p),
+        model(&CkksNoiseParams {
+            scale: 2f64.powi(30),
+            ..p.clone()
+        }),
+    );
+    let x = Bound::fresh_value(&a, 1.0);
+    let sum = x.clone() + Bound::fresh_value(&b, 1.0);
+    assert_eq!(sum.fault().map(|f| f.op), Some("add"));
+    let fixed = Arc::new(NoiseModel::fixed_point(20).unwrap());
+    assert!(
+        (x.clone() * Bound::fresh_value(&fixed, 1.0))
+            .fault()
+            .is_some()
+    );
+    // Δ = 2^44 over primes ≈ 2^40: after a product the scale is 2^48.
+    let big = model(&CkksNoiseParams {
+        scale: 2f64.powi(44),
+        ..p
+    });
+    let y = Bound::fresh_value(&big, 0.5);
+    let fault = ((y.clone() * &y) + y).fault().expect("scale mismatch");
+    assert!(fault.reason.contains("scale mismatch"), "{fault}");
+}
+
+#[test]
+fn one_digit_needs_a_special_modulus_as_large_as_the_chain() {
+    // α = 3 primes (≈ 2^140) over P ≈ 2^61: the key switch noise is huge,
+    // and the next product could wrap: the bound says so.
+    let few = model(&params(1 << 12, 2, 1));
+    let many = model(&params(1 << 12, 2, 3));
+    let sq = |m: &Arc<NoiseModel>| {
+        let x = Bound::fresh_value(m, 0.9);
+        x.clone() * &x
+    };
+    assert!(sq(&few).error().unwrap() > 1e3);
+    assert!(sq(&many).error().unwrap() < 1e-3);
+}
+
+#[test]
+fn bad_inputs_are_faults_not_panics() {
+    let m = model(&params(1 << 12, 2, 1));
+    assert!(Bound::fresh(&m, &[]).fault().is_some());
+    assert!(Bound::fresh(&m, &[1.0, f64::NAN]).fault().is_some());
+    let x = Bound::fresh_value(&m, 1.0);
+    assert!((x.clone() * f64::INFINITY).fault().is_some());
+    assert!((x.clone() + f64::NAN).fault().is_some());
+    assert!(Bound::dot(&[&x], &[]).fault().is_some());
+    // Magnitudes beyond the modulus would wrap: 2^100 · 2^40 > Q₂/2 ≈ 2^139.
+    assert_eq!(
+        Bound::fresh_value(&m, 2f64.powi(100)).fault().map(|f| f.op),
+        Some("fresh")
+    );
+    let bad = CkksNoiseParams {
+        ring_degree: 1000,
+        ..params(1 << 12, 2, 1)
+    };
+    assert!(NoiseModel::ckks(&bad).is_err());
+    let bad = CkksNoiseParams {
+        digits: 4,
+        ..params(1 << 12, 2, 1)
+    };
+    assert!(NoiseModel::ckks(&bad).is_err());
+    assert!(NoiseModel::fixed_point(63).is_err());
+}
+
+#[test]
+fn fixed_point_model_uses_the_per_op_quantization_rule() {
+    let f = 16;
+    let m = Arc::new(NoiseModel::fixed_point(f).unwrap());
+    let u = 2f64.powi(-(f as i32) - 1);
+    let (a, b) = (Bound::fresh_value(&m, 0.7), Bound::fresh_value(&m, -1.5));
+    let p = a * &b;
+    let expected = 0.7 * u + 1.5 * u + u * u + u;
+    assert!((p.error().unwrap() / expected - 1.0).abs() < 1e-12);
+    assert_eq!(p.level().unwrap(), UNLIMITED_LEVEL);
+    assert_eq!(p.scale().unwrap(), 2f64.powi(f as i32));
+}
