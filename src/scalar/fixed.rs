@@ -243,7 +243,7 @@ impl Fixed {
     /// Small integers multiply the word exactly; other constants are
     /// quantized to the value's fractional bits and the product rounded once.
     fn mul_const(&self, c: f64) -> Fixed {
-        Fixed::dot_const(&[c], &[self])
+        Fixed::scaled_sum("mul_const", &[c], &[self])
     }
 }
 
@@ -296,13 +296,15 @@ impl Scalar for Fixed {
     /// Exact when every constant is a small integer; otherwise constants are
     /// quantized and the exact i128 sum rounded once.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
-        let op = if c.len() == 1 {
-            "mul_const"
-        } else {
-            "dot_const"
-        };
+        Fixed::scaled_sum("dot_const", c, b)
+    }
+}
+
+impl Fixed {
+    /// Σ cᵢ·bᵢ for `dot_const` and `mul_const` (faults named `op`).
+    fn scaled_sum(op: &'static str, c: &[f64], b: &[&Fixed]) -> Fixed {
         if c.len() != b.len() || c.is_empty() {
-            return Self::from_fault(Fault::new(
+            return Fixed::from_fault(Fault::new(
                 op,
                 format!(
                     "needs two non-empty slices of equal length, got {} and {}",
