@@ -45,7 +45,7 @@ fn exact_integer(m: &NoiseModel) -> impl Fn(f64) -> bool + '_ {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(512))]
+    #![proptest_config(ProptestConfig::with_cases(2048))]
 
     #[test]
     fn bound_mirrors_the_circuit(c in circuit(4), xs in inputs()) {

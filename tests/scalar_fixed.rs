@@ -24,7 +24,7 @@ fn exact_integer(c: f64) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(512))]
+    #![proptest_config(ProptestConfig::with_cases(2048))]
 
     #[test]
     fn random_circuits_stay_within_the_fixed_point_bound(
