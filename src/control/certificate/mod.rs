@@ -1,0 +1,446 @@
+//! The practical-stability certificate of Theorem 2: from chain orders,
+//! gains and disturbance bounds, the Lyapunov matrix of the observer-based
+//! error system, the ultimate radius the encrypted loop is guaranteed to
+//! enter (continuous time as in the paper, and for the sampled loop that is
+//! actually run), and when it enters it. `flatcrypt certify` prints it.
+//!
+//! Everything is computed from plain numbers (no dependency on how the gains
+//! were designed or how the cloud code is written); a lead who has the real
+//! cloud step can pass its discrete error matrix `A_d` instead of ours.
+//! Derivation and reading of the paper: docs/certificate.md.
+
+pub mod brunovsky;
+pub mod continuous;
+pub mod disturbance;
+pub mod sampled;
+pub mod series;
+mod text;
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+pub use brunovsky::{ChainSystem, chain_system, error_matrix};
+pub use continuous::{ContinuousBound, convolution_radius, lyapunov_bound};
+pub use disturbance::{DeltaBreakdown, Disturbance, PaperConstants, paper_delta};
+pub use sampled::{
+    DiscreteLyapunovBound, Integrator, SampledErrorSystem, discrete_lyapunov_bound,
+    increment_matrix, reference_hold_mismatch, sampled_error_system, zoh_chains,
+};
+pub use series::{Channel, SeriesBound, series_radius, steps_to_enter};
+
+use crate::control::lyapunov::{
+    LyapError, dlyap, eigenvalues, lyap, require_hurwitz, require_schur, symmetric_extremes,
+};
+use disturbance::nonneg;
+
+/// Why a certificate could not be issued.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CertError {
+    /// No chain was given.
+    #[error("no chains given")]
+    NoChains,
+    /// A chain of order zero has no state.
+    #[error("chain {chain} has order 0")]
+    ZeroOrder { chain: usize },
+    /// The number of gain vectors differs from the number of chains.
+    #[error("{which}: {got} gain vectors for {expected} chains")]
+    GainCount {
+        which: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// A gain vector's length differs from its chain's order.
+    #[error("{which} of chain {chain}: length {got}, order {expected}")]
+    GainLength {
+        chain: usize,
+        which: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// An input matrix or gain contains NaN or ∞.
+    #[error("{what} has a non-finite entry")]
+    NonFinite { what: &'static str },
+    /// The error system is larger than the Lyapunov solver accepts.
+    #[error("error system has {error_dim} states, maximum {max}")]
+    TooLarge { error_dim: usize, max: usize },
+    /// A scalar parameter is out of its range.
+    #[error("invalid {what}: {value}")]
+    InvalidParameter { what: &'static str, value: f64 },
+    /// A given matrix has the wrong shape.
+    #[error("{what} is {rows}×{cols}, expected {expected_rows}×{expected_cols}")]
+    Shape {
+        what: &'static str,
+        rows: usize,
+        cols: usize,
+        expected_rows: usize,
+        expected_cols: usize,
+    },
+    /// The Runge–Kutta tableau is not explicit or not finite.
+    #[error("tableau must be explicit (strictly lower-triangular a, finite a and b)")]
+    InvalidTableau,
+    /// The Lyapunov matrix is not positive definite (it should be, for a stable matrix).
+    #[error("Lyapunov matrix not positive definite: λ_min = {lambda_min}")]
+    NotPositiveDefinite { lambda_min: f64 },
+    /// Matrix powers decay too slowly to sum the series.
+    #[error("powers did not decay below the tail target within {terms} terms")]
+    SlowDecay { terms: usize },
+    /// A Lyapunov/stability step failed; `stage` names which matrix.
+    #[error("{stage}: {source}")]
+    Lyapunov {
+        stage: &'static str,
+        source: LyapError,
+    },
+}
+
+impl From<LyapError> for CertError {
+    fn from(source: LyapError) -> Self {
+        CertError::Lyapunov {
+            stage: "linear algebra",
+            source,
+        }
+    }
+}
+
+fn at(stage: &'static str) -> impl Fn(LyapError) -> CertError {
+    move |source| CertError::Lyapunov { stage, source }
+}
+
+/// Everything [`certify`] needs, as plain data (deserializable from JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CertificateInput {
+    /// Chain orders γᵢ.
+    pub orders: Vec<usize>,
+    /// `K_i` (length γᵢ), `v_i = v_ref,i − K_i(ẑ_i − z_ref,i)`.
+    pub feedback_gains: Vec<Vec<f64>>,
+    /// `L_i` (length γᵢ).
+    pub observer_gains: Vec<Vec<f64>>,
+    /// The continuous-time disturbance bound δ.
+    pub disturbance: Disturbance,
+    /// λ ∈ (0,1) of (27)–(28): larger → smaller radius, slower envelope.
+    #[serde(default = "default_lambda")]
+    pub lambda: f64,
+    /// ‖e(0)‖₂ in error coordinates, for the entry time.
+    pub initial_error: f64,
+    /// The sampled loop, if it is to be certified too.
+    #[serde(default)]
+    pub sampled: Option<SampledInput>,
+}
+
+fn default_lambda() -> f64 {
+    0.5
+}
+
+fn default_margin() -> f64 {
+    0.1
+}
+
+/// The sampled loop: period, cloud integrator, per-sample disturbances.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampledInput {
+    /// Sampling period T > 0.
+    pub period: f64,
+    /// The cloud's observer integrator (ignored for `A_d` if `a_d` is given).
+    pub integrator: Integrator,
+    /// Per-sample disturbance bounds.
+    pub noise: SampledNoise,
+    /// Bounds on the reference, to include the integrator's model mismatch.
+    #[serde(default)]
+    pub reference: Option<ReferenceBound>,
+    /// The discrete error matrix probed from the real cloud step (row-major 2n×2n).
+    #[serde(default)]
+    pub a_d: Option<Vec<Vec<f64>>>,
+    /// Free-response allowance: entry time is for `‖e_k‖ ≤ (1+margin)·radius`.
+    #[serde(default = "default_margin")]
+    pub margin: f64,
+}
+
+/// Per-sample disturbance of the sampled error recursion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SampledNoise {
+    /// ℓ2 bounds on the errors of v (applied and used by the observer), of
+    /// the stored observer state ẑ⁺, and of the measurement y.
+    Channels { v: f64, z: f64, y: f64 },
+    /// `w = G ω`, `‖ω‖₂ ≤ delta`, G given row-major (default: identity).
+    Direct {
+        delta: f64,
+        #[serde(default)]
+        gain: Option<Vec<Vec<f64>>>,
+    },
+}
+
+/// Sup-over-time ℓ2 bounds of the reference, for its per-sample terms.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceBound {
+    /// sup ‖z_ref(t)‖₂.
+    pub z_ref: f64,
+    /// sup ‖v_ref(t)‖₂.
+    pub v_ref: f64,
+    /// sup ‖v̇_ref(t)‖₂ (v_ref is held over a sample by the cloud).
+    pub v_ref_rate: f64,
+}
+
+/// The certificate for the sampled loop.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampledCertificate {
+    pub period: f64,
+    pub integrator: Integrator,
+    /// Whether `a_d` was built here or given by the caller.
+    pub a_d_given: bool,
+    /// Row-major discrete error matrix.
+    pub a_d: Vec<Vec<f64>>,
+    /// Spectral radius of `A_d` (< 1).
+    pub spectral_radius: f64,
+    /// Extreme eigenvalues of the discrete Lyapunov matrix.
+    pub p_lambda_min: f64,
+    pub p_lambda_max: f64,
+    pub dlyap_residual: f64,
+    /// Σ_c ‖E_c‖ bound_c over the noise channels: bound on ‖w_noise‖ per sample.
+    pub delta_noise: f64,
+    /// Same for the reference-driven channels (0 without [`ReferenceBound`]).
+    pub delta_reference: f64,
+    /// Lyapunov radius for δ_d = delta_noise + delta_reference.
+    pub lyapunov: DiscreteLyapunovBound,
+    /// Series radius of the noise channels alone (encrypted − clear loop).
+    pub radius_noise: SeriesBound,
+    /// Series radius of the reference channels alone (clear loop − reference).
+    pub radius_reference: f64,
+    /// Series radius of everything: `radius_noise + radius_reference`.
+    pub radius: f64,
+    pub margin: f64,
+    /// Samples after which `‖e_k‖ ≤ (1+margin)·radius`.
+    pub samples_to_enter: Option<u64>,
+    /// `samples_to_enter · T`.
+    pub time_to_enter: Option<f64>,
+}
+
+/// The practical-stability certificate (Theorem 2), ready for JSON or text.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Certificate {
+    pub orders: Vec<usize>,
+    /// Row-major `A_e = [[A−BK, BK], [0, A−LC]]`, `e = (z − z_ref, z − ẑ)`.
+    pub a_e: Vec<Vec<f64>>,
+    /// Row-major `P`, `A_eᵀP + PA_e = −I`.
+    pub p: Vec<Vec<f64>>,
+    pub lyapunov_residual: f64,
+    /// Eigenvalues of `A_e` as (re, im).
+    pub eigenvalues: Vec<(f64, f64)>,
+    /// λ_P⁻ and λ_P⁺.
+    pub lambda_min: f64,
+    pub lambda_max: f64,
+    /// The continuous disturbance bound δ.
+    pub delta: f64,
+    pub delta_breakdown: Option<DeltaBreakdown>,
+    /// Eq. (28) in full for the chosen λ.
+    pub continuous: ContinuousBound,
+    /// `continuous.radius`.
+    pub radius_continuous: f64,
+    /// `δ ∫‖e^{A_e s}‖ds`: the sharp continuous radius.
+    pub radius_continuous_convolution: f64,
+    /// `continuous.time_to_enter`.
+    pub time_to_enter_continuous: f64,
+    pub sampled: Option<SampledCertificate>,
+    /// `sampled.radius`: what a simulation of the sampled loop should meet.
+    pub radius_sampled: Option<f64>,
+    pub spectral_radius_discrete: Option<f64>,
+    /// What the numbers rely on, in words.
+    pub assumptions: Vec<String>,
+}
+
+impl Certificate {
+    /// Human-readable rendering for `flatcrypt certify`.
+    pub fn to_text(&self) -> String {
+        text::render(self)
+    }
+}
+
+/// Issues the certificate, or says precisely why it cannot.
+pub fn certify(input: &CertificateInput) -> Result<Certificate, CertError> {
+    let sys = chain_system(&input.orders, &input.feedback_gains, &input.observer_gains)?;
+    let e0 = nonneg("initial_error", input.initial_error)?;
+    let (delta, delta_breakdown) = match &input.disturbance {
+        Disturbance::Direct { delta } => (nonneg("delta", *delta)?, None),
+        Disturbance::Paper(c) => {
+            let b = paper_delta(c, &sys)?;
+            (b.delta, Some(b))
+        }
+    };
+    let a_e = error_matrix(&sys);
+    require_hurwitz(&a_e).map_err(at("A_e"))?;
+    let n_e = a_e.nrows();
+    let sol = lyap(&a_e, &DMatrix::identity(n_e, n_e)).map_err(at("A_e"))?;
+    let (lambda_min, lambda_max) = symmetric_extremes(&sol.p).map_err(at("P"))?;
+    let continuous = lyapunov_bound(lambda_min, lambda_max, delta, input.lambda, e0)?;
+    let radius_continuous_convolution = convolution_radius(&a_e, delta)?;
+    let eig = eigenvalues(&a_e).map_err(at("A_e"))?;
+    let sampled = match &input.sampled {
+        Some(s) => Some(certify_sampled(&sys, s, e0)?),
+        None => None,
+    };
+    Ok(Certificate {
+        orders: input.orders.clone(),
+        a_e: rows(&a_e),
+        p: rows(&sol.p),
+        lyapunov_residual: sol.relative_residual,
+        eigenvalues: eig.iter().map(|l| (l.re, l.im)).collect(),
+        lambda_min,
+        lambda_max,
+        delta,
+        delta_breakdown,
+        radius_continuous: continuous.radius,
+        time_to_enter_continuous: continuous.time_to_enter,
+        continuous,
+        radius_continuous_convolution,
+        radius_sampled: sampled.as_ref().map(|s| s.radius),
+        spectral_radius_discrete: sampled.as_ref().map(|s| s.spectral_radius),
+        assumptions: text::assumptions(input),
+        sampled,
+    })
+}
+
+fn certify_sampled(
+    sys: &ChainSystem,
+    s: &SampledInput,
+    e0: f64,
+) -> Result<SampledCertificate, CertError> {
+    let built = sampled_error_system(sys, s.period, &s.integrator)?;
+    let n_e = built.a_d.nrows();
+    let a_d = match &s.a_d {
+        Some(m) => matrix("a_d", m, n_e, n_e)?,
+        None => built.a_d.clone(),
+    };
+    let margin = nonneg("margin", s.margin)?;
+    let noise = match &s.noise {
+        SampledNoise::Channels { v, z, y } => vec![
+            Channel {
+                gain: built.gain_v.clone(),
+                bound: nonneg("noise.v", *v)?,
+            },
+            Channel {
+                gain: built.gain_z.clone(),
+                bound: nonneg("noise.z", *z)?,
+            },
+            Channel {
+                gain: built.gain_y.clone(),
+                bound: nonneg("noise.y", *y)?,
+            },
+        ],
+        SampledNoise::Direct { delta, gain } => {
+            let g = match gain {
+                Some(g) => {
+                    let cols = g.first().map_or(0, Vec::len);
+                    matrix("noise.gain", g, n_e, cols)?
+                }
+                None => DMatrix::identity(n_e, n_e),
+            };
+            vec![Channel {
+                gain: g,
+                bound: nonneg("noise.delta", *delta)?,
+            }]
+        }
+    };
+    let n = sys.state_dim();
+    let reference = match &s.reference {
+        Some(r) => {
+            let mut hold = DMatrix::zeros(n_e, n);
+            hold.view_mut((0, 0), (n, n)).copy_from(&DMatrix::identity(n, n));
+            vec![
+                Channel {
+                    gain: built.gain_reference.clone(),
+                    bound: nonneg("reference.z_ref", r.z_ref)?.hypot(nonneg("reference.v_ref", r.v_ref)?),
+                },
+                Channel {
+                    gain: hold,
+                    bound: reference_hold_mismatch(
+                        &sys.orders,
+                        s.period,
+                        nonneg("reference.v_ref_rate", r.v_ref_rate)?,
+                    ),
+                },
+            ]
+        }
+        None => Vec::new(),
+    };
+    let spectral_radius = require_schur(&a_d).map_err(at("A_d"))?;
+    let sol = dlyap(&a_d, &DMatrix::identity(n_e, n_e)).map_err(at("A_d"))?;
+    let (p_lambda_min, p_lambda_max) = symmetric_extremes(&sol.p).map_err(at("P_d"))?;
+    let delta_noise = channel_sum(&noise)?;
+    let delta_reference = channel_sum(&reference)?;
+    let lyapunov = discrete_lyapunov_bound(
+        p_lambda_min,
+        p_lambda_max,
+        delta_noise + delta_reference,
+        e0,
+        margin,
+    )?;
+    let radius_noise = series_radius(&a_d, &noise)?;
+    let radius_reference = if reference.is_empty() {
+        0.0
+    } else {
+        series_radius(&a_d, &reference)?.radius
+    };
+    let radius = radius_noise.radius + radius_reference;
+    let allowance = margin * radius;
+    let samples_to_enter = if e0 <= allowance {
+        Some(0)
+    } else if allowance == 0.0 {
+        None
+    } else {
+        Some(steps_to_enter(&a_d, e0, allowance)? as u64)
+    };
+    Ok(SampledCertificate {
+        period: s.period,
+        integrator: s.integrator.clone(),
+        a_d_given: s.a_d.is_some(),
+        a_d: rows(&a_d),
+        spectral_radius,
+        p_lambda_min,
+        p_lambda_max,
+        dlyap_residual: sol.relative_residual,
+        delta_noise,
+        delta_reference,
+        lyapunov,
+        radius_noise,
+        radius_reference,
+        radius,
+        margin,
+        samples_to_enter,
+        time_to_enter: samples_to_enter.map(|k| k as f64 * s.period),
+    })
+}
+
+fn channel_sum(channels: &[Channel]) -> Result<f64, CertError> {
+    let mut sum = 0.0;
+    for c in channels {
+        sum += crate::control::lyapunov::spectral_norm(&c.gain)? * c.bound;
+    }
+    Ok(sum)
+}
+
+/// Row-major copy, the layout the JSON certificate uses.
+pub fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+/// A checked `rows × cols` matrix from row-major data.
+pub fn matrix(
+    what: &'static str,
+    data: &[Vec<f64>],
+    rows: usize,
+    cols: usize,
+) -> Result<DMatrix<f64>, CertError> {
+    let got_cols = data.first().map_or(0, Vec::len);
+    if data.len() != rows || data.iter().any(|r| r.len() != cols) {
+        return Err(CertError::Shape {
+            what,
+            rows: data.len(),
+            cols: got_cols,
+            expected_rows: rows,
+            expected_cols: cols,
+        });
+    }
+    if !data.iter().flatten().all(|x| x.is_finite()) {
+        return Err(CertError::NonFinite { what });
+    }
+    Ok(DMatrix::from_fn(rows, cols, |i, j| data[i][j]))
+}
