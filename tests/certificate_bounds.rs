@@ -52,7 +52,12 @@ fn radius_is_linear_in_delta() {
     let b = certify(&unicycle(2e-9)).unwrap();
     let rel = |x: f64, y: f64| (x - y).abs() / y;
     assert!(rel(b.radius_continuous, 2.0 * a.radius_continuous) < 1e-12);
-    assert!(rel(b.radius_continuous_convolution, 2.0 * a.radius_continuous_convolution) < 1e-12);
+    assert!(
+        rel(
+            b.radius_continuous_convolution,
+            2.0 * a.radius_continuous_convolution
+        ) < 1e-12
+    );
     // The convolution radius is never above the Lyapunov infimum (both bound the same thing,
     // the convolution one without conservatism) and never below the scalar floor δ/|λ_max(A_e)|.
     assert!(a.radius_continuous_convolution <= a.continuous.radius_infimum);
@@ -126,20 +131,35 @@ fn paper_constants_follow_22_to_25() {
 fn bad_inputs_are_structured_errors() {
     let mut i = unicycle(1e-9);
     i.feedback_gains[1].pop();
-    assert!(matches!(certify(&i), Err(CertError::GainLength { chain: 1, .. })));
+    assert!(matches!(
+        certify(&i),
+        Err(CertError::GainLength { chain: 1, .. })
+    ));
     let mut i = unicycle(1e-9);
     i.observer_gains[0][0] = -10.0; // A − LC no longer Hurwitz
-    assert!(matches!(certify(&i), Err(CertError::Lyapunov { stage: "A_e", .. })));
+    assert!(matches!(
+        certify(&i),
+        Err(CertError::Lyapunov { stage: "A_e", .. })
+    ));
     let mut i = unicycle(1e-9);
     i.orders = vec![2, 0];
-    assert!(matches!(certify(&i), Err(CertError::GainLength { .. }) | Err(CertError::ZeroOrder { .. })));
+    assert!(matches!(
+        certify(&i),
+        Err(CertError::GainLength { .. }) | Err(CertError::ZeroOrder { .. })
+    ));
     let mut i = unicycle(f64::NAN);
-    assert!(matches!(certify(&i), Err(CertError::InvalidParameter { what: "delta", .. })));
+    assert!(matches!(
+        certify(&i),
+        Err(CertError::InvalidParameter { what: "delta", .. })
+    ));
     i = unicycle(1e-9);
     i.orders = vec![5, 5];
     i.feedback_gains = vec![vec![1.0; 5]; 2];
     i.observer_gains = vec![vec![1.0; 5]; 2];
-    assert!(matches!(certify(&i), Err(CertError::TooLarge { error_dim: 20, .. })));
+    assert!(matches!(
+        certify(&i),
+        Err(CertError::TooLarge { error_dim: 20, .. })
+    ));
     i = unicycle(1e-9);
     i.feedback_gains[0][1] = f64::INFINITY;
     assert!(matches!(certify(&i), Err(CertError::NonFinite { .. })));

@@ -77,14 +77,26 @@ fn structured_errors() {
     assert!(matches!(lyap(&a, &eye(2)), Err(LyapError::Singular { .. })));
     // Eigenvalues 2 and 1/2 multiply to one: no unique discrete solution.
     let a = DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 0.5]);
-    assert!(matches!(dlyap(&a, &eye(2)), Err(LyapError::Singular { .. })));
+    assert!(matches!(
+        dlyap(&a, &eye(2)),
+        Err(LyapError::Singular { .. })
+    ));
     // A rotation has |λ| = 1.
     let r = DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0]);
-    assert!(matches!(dlyap(&r, &eye(2)), Err(LyapError::Singular { .. })));
-    assert!(matches!(require_schur(&r), Err(LyapError::NotSchurStable { .. })));
+    assert!(matches!(
+        dlyap(&r, &eye(2)),
+        Err(LyapError::Singular { .. })
+    ));
+    assert!(matches!(
+        require_schur(&r),
+        Err(LyapError::NotSchurStable { .. })
+    ));
     // A pure integrator is not Hurwitz, and λ = 0 + 0 is singular.
     let z = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, -1.0]);
-    assert!(matches!(require_hurwitz(&z), Err(LyapError::NotHurwitz { .. })));
+    assert!(matches!(
+        require_hurwitz(&z),
+        Err(LyapError::NotHurwitz { .. })
+    ));
     assert!(matches!(lyap(&z, &eye(2)), Err(LyapError::Singular { .. })));
     let nan = DMatrix::from_element(2, 2, f64::NAN);
     assert!(matches!(lyap(&nan, &eye(2)), Err(LyapError::NonFinite)));
@@ -96,7 +108,10 @@ fn structured_errors() {
         lyap(&-eye(2), &eye(3)),
         Err(LyapError::DimensionMismatch { a: 2, q: 3 })
     ));
-    assert!(matches!(lyap(&-eye(17), &eye(17)), Err(LyapError::TooLarge { .. })));
+    assert!(matches!(
+        lyap(&-eye(17), &eye(17)),
+        Err(LyapError::TooLarge { .. })
+    ));
 }
 
 /// A random matrix shifted so that its spectral abscissa is `-margin`.

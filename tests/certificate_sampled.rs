@@ -3,9 +3,8 @@
 //! must stay inside the certified radius.
 
 use flatcrypt::control::certificate::{
-    CertificateInput, Disturbance, Integrator, ReferenceBound, SampledInput, SampledNoise,
-    chain_system, certify, convolution_radius, error_matrix, increment_matrix,
-    sampled_error_system,
+    CertificateInput, Disturbance, Integrator, ReferenceBound, SampledInput, SampledNoise, certify,
+    chain_system, convolution_radius, error_matrix, increment_matrix, sampled_error_system,
 };
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
@@ -38,7 +37,12 @@ fn sampled(period: f64, integrator: Integrator, noise: SampledNoise) -> SampledI
 }
 
 /// One explicit RK step of `x' = f(x)`, written independently of the library.
-fn rk_step(x: &DVector<f64>, t: f64, scheme: &Integrator, f: &dyn Fn(&DVector<f64>) -> DVector<f64>) -> DVector<f64> {
+fn rk_step(
+    x: &DVector<f64>,
+    t: f64,
+    scheme: &Integrator,
+    f: &dyn Fn(&DVector<f64>) -> DVector<f64>,
+) -> DVector<f64> {
     match scheme {
         Integrator::Euler => x + f(x) * t,
         Integrator::Heun => {
@@ -74,7 +78,12 @@ fn loop_step(
     vref: &DVector<f64>,
     noise: (&DVector<f64>, &DVector<f64>, &DVector<f64>),
 ) {
-    let sys = chain_system(&[2, 2], &[K.to_vec(), K.to_vec()], &[L.to_vec(), L.to_vec()]).unwrap();
+    let sys = chain_system(
+        &[2, 2],
+        &[K.to_vec(), K.to_vec()],
+        &[L.to_vec(), L.to_vec()],
+    )
+    .unwrap();
     let v = vref - &sys.k * (&s.zh - zref) + noise.0;
     let y = &sys.c * &s.z + noise.2;
     let (a, b, c, l) = (sys.a.clone(), sys.b.clone(), sys.c.clone(), sys.l.clone());
@@ -93,7 +102,12 @@ fn error(s: &Loop, zref: &DVector<f64>) -> DVector<f64> {
 
 #[test]
 fn a_d_matches_a_probed_simulation_of_the_loop() {
-    let sys = chain_system(&[2, 2], &[K.to_vec(), K.to_vec()], &[L.to_vec(), L.to_vec()]).unwrap();
+    let sys = chain_system(
+        &[2, 2],
+        &[K.to_vec(), K.to_vec()],
+        &[L.to_vec(), L.to_vec()],
+    )
+    .unwrap();
     let zero = DVector::zeros(4);
     let zero2 = DVector::zeros(2);
     for scheme in [Integrator::Euler, Integrator::Heun, Integrator::Rk4] {
@@ -105,15 +119,25 @@ fn a_d_matches_a_probed_simulation_of_the_loop() {
             let mut e = DVector::zeros(8);
             e[j] = 1.0;
             let x = e.rows(0, 4).into_owned();
-            let mut s = Loop { z: x.clone(), zh: &x - e.rows(4, 4) };
+            let mut s = Loop {
+                z: x.clone(),
+                zh: &x - e.rows(4, 4),
+            };
             loop_step(&mut s, t, &scheme, &zero, &zero2, (&zero2, &zero, &zero2));
             probed.set_column(j, &error(&s, &zero));
         }
-        assert!((&probed - &built.a_d).norm() < 1e-12, "{scheme:?}: {}", &probed - &built.a_d);
+        assert!(
+            (&probed - &built.a_d).norm() < 1e-12,
+            "{scheme:?}: {}",
+            &probed - &built.a_d
+        );
         // Reference gain: a constant reference offset z_ref with e = 0.
         let zr = DVector::from_vec(vec![0.3, -0.2, 0.5, 0.7]);
         let vr = DVector::from_vec(vec![0.4, -0.9]);
-        let mut s = Loop { z: zr.clone(), zh: zr.clone() };
+        let mut s = Loop {
+            z: zr.clone(),
+            zh: zr.clone(),
+        };
         loop_step(&mut s, t, &scheme, &zr, &vr, (&zero2, &zero, &zero2));
         // x⁺ uses z_ref(t_{k+1}) = Φ z_ref + Γ v_ref (a reference exact under ZOH).
         let (phi, gamma) = flatcrypt::control::certificate::zoh_chains(&[2, 2], t);
@@ -122,7 +146,10 @@ fn a_d_matches_a_probed_simulation_of_the_loop() {
         let mut rv = DVector::zeros(6);
         rv.rows_mut(0, 4).copy_from(&zr);
         rv.rows_mut(4, 2).copy_from(&vr);
-        assert!((e_next - &built.gain_reference * rv).norm() < 1e-12, "{scheme:?}");
+        assert!(
+            (e_next - &built.gain_reference * rv).norm() < 1e-12,
+            "{scheme:?}"
+        );
     }
 }
 
@@ -134,14 +161,22 @@ fn generic_tableau_reproduces_rk4() {
     let i = DMatrix::<f64>::identity(2, 2);
     let series = &i + &tf / 2.0 + &tf * &tf / 6.0 + &tf * &tf * &tf / 24.0;
     assert!((&rk4 - series).norm() < 1e-14);
-    let bad = Integrator::Tableau { a: vec![vec![1.0]], b: vec![1.0] };
+    let bad = Integrator::Tableau {
+        a: vec![vec![1.0]],
+        b: vec![1.0],
+    };
     assert!(increment_matrix(&bad, &f, 0.1).is_err());
 }
 
 #[test]
 fn sampled_is_schur_stable_and_tends_to_continuous() {
     let delta_c = 1e-9;
-    let sys = chain_system(&[2, 2], &[K.to_vec(), K.to_vec()], &[L.to_vec(), L.to_vec()]).unwrap();
+    let sys = chain_system(
+        &[2, 2],
+        &[K.to_vec(), K.to_vec()],
+        &[L.to_vec(), L.to_vec()],
+    )
+    .unwrap();
     let conv = convolution_radius(&error_matrix(&sys), delta_c).unwrap();
     let cont = certify(&unicycle(None)).unwrap();
     for scheme in [Integrator::Euler, Integrator::Rk4] {
@@ -149,23 +184,45 @@ fn sampled_is_schur_stable_and_tends_to_continuous() {
         let mut lyap_gaps = Vec::new();
         for t in [0.01, 0.003, 0.001] {
             // A continuous disturbance of size δ acts as ≈ Tδ per sample.
-            let s = sampled(t, scheme.clone(), SampledNoise::Direct { delta: t * delta_c, gain: None });
+            let s = sampled(
+                t,
+                scheme.clone(),
+                SampledNoise::Direct {
+                    delta: t * delta_c,
+                    gain: None,
+                },
+            );
             let c = certify(&unicycle(Some(s))).unwrap();
             let d = c.sampled.unwrap();
             // Slowest pole −1: ρ(A_d) ≈ 1 − T.
             assert!(d.spectral_radius < 1.0);
-            assert!((d.spectral_radius - (1.0 - t)).abs() < 2.0 * t * t, "{scheme:?} T={t}: {}", d.spectral_radius);
+            assert!(
+                (d.spectral_radius - (1.0 - t)).abs() < 2.0 * t * t,
+                "{scheme:?} T={t}: {}",
+                d.spectral_radius
+            );
             series.push(d.radius);
             lyap_gaps.push((d.lyapunov.radius / cont.continuous.radius_infimum - 1.0).abs());
         }
         // Series radius: T Σ‖A_d^k‖ δ → ∫‖e^{A_e s}‖ds δ. The sequence contracts, and lies
         // within 1 % of the (0.5 %-conservative) convolution bound.
-        assert!((series[2] - series[1]).abs() < (series[1] - series[0]).abs(), "{scheme:?} {series:?}");
-        assert!((series[2] / conv - 1.0).abs() < 0.01, "{scheme:?} {series:?} vs {conv}");
+        assert!(
+            (series[2] - series[1]).abs() < (series[1] - series[0]).abs(),
+            "{scheme:?} {series:?}"
+        );
+        assert!(
+            (series[2] / conv - 1.0).abs() < 0.01,
+            "{scheme:?} {series:?} vs {conv}"
+        );
         // Lyapunov radius → 2(λ_P⁺)^{3/2}δ/√λ_P⁻, the continuous infimum over λ.
-        assert!(lyap_gaps[2] < lyap_gaps[1] && lyap_gaps[1] < lyap_gaps[0], "{scheme:?} {lyap_gaps:?}");
+        assert!(
+            lyap_gaps[2] < lyap_gaps[1] && lyap_gaps[1] < lyap_gaps[0],
+            "{scheme:?} {lyap_gaps:?}"
+        );
         assert!(lyap_gaps[2] < 0.02, "{scheme:?} {lyap_gaps:?}");
-        println!("{scheme:?}: series {series:?} (convolution {conv:.4e}), Lyapunov gaps {lyap_gaps:?}");
+        println!(
+            "{scheme:?}: series {series:?} (convolution {conv:.4e}), Lyapunov gaps {lyap_gaps:?}"
+        );
     }
 }
 
@@ -180,7 +237,14 @@ fn on_sphere(rng: &mut ChaCha8Rng, n: usize, bound: f64) -> DVector<f64> {
 fn linear_recursion_stays_inside_the_sampled_radius() {
     let t = 0.01;
     let delta_d = 1e-9;
-    let mut input = unicycle(Some(sampled(t, Integrator::Rk4, SampledNoise::Direct { delta: delta_d, gain: None })));
+    let mut input = unicycle(Some(sampled(
+        t,
+        Integrator::Rk4,
+        SampledNoise::Direct {
+            delta: delta_d,
+            gain: None,
+        },
+    )));
     input.initial_error = 1e-6;
     let c = certify(&input).unwrap();
     let d = c.sampled.unwrap();
@@ -200,8 +264,12 @@ fn linear_recursion_stays_inside_the_sampled_radius() {
         }
     }
     assert!(worst > 0.0);
-    println!("k* = {k_star}, worst/limit = {:.3}, series radius {:.3e}, Lyapunov radius {:.3e}",
-        worst / limit, d.radius, d.lyapunov.radius);
+    println!(
+        "k* = {k_star}, worst/limit = {:.3}, series radius {:.3e}, Lyapunov radius {:.3e}",
+        worst / limit,
+        d.radius,
+        d.lyapunov.radius
+    );
     assert!(d.radius <= d.lyapunov.radius);
 }
 
@@ -212,13 +280,28 @@ fn sampled_loop_on_the_circle_stays_inside_the_radius() {
     // bounded errors on v, ẑ⁺ and y as CKKS would add.
     let t = 0.01;
     let (nv, nz, ny) = (1e-7, 1e-7, 1e-7);
-    let mut s = sampled(t, Integrator::Euler, SampledNoise::Channels { v: nv, z: nz, y: ny });
+    let mut s = sampled(
+        t,
+        Integrator::Euler,
+        SampledNoise::Channels {
+            v: nv,
+            z: nz,
+            y: ny,
+        },
+    );
     // ‖z_ref‖ = √2, ‖v_ref‖ = 1, ‖v̇_ref‖ = 1 for the circle.
-    s.reference = Some(ReferenceBound { z_ref: 2f64.sqrt(), v_ref: 1.0, v_ref_rate: 1.0 });
+    s.reference = Some(ReferenceBound {
+        z_ref: 2f64.sqrt(),
+        v_ref: 1.0,
+        v_ref_rate: 1.0,
+    });
     let mut input = unicycle(Some(s));
     let zref = |tk: f64| DVector::from_vec(vec![tk.sin(), tk.cos(), -tk.cos(), tk.sin()]);
     let vref = |tk: f64| DVector::from_vec(vec![-tk.sin(), tk.cos()]);
-    let mut state = Loop { z: DVector::from_vec(vec![0.5, 0.8, 3.5, 0.5]), zh: DVector::zeros(4) };
+    let mut state = Loop {
+        z: DVector::from_vec(vec![0.5, 0.8, 3.5, 0.5]),
+        zh: DVector::zeros(4),
+    };
     state.zh[0] = state.z[0];
     state.zh[2] = state.z[2];
     input.initial_error = error(&state, &zref(0.0)).norm();
@@ -239,12 +322,22 @@ fn sampled_loop_on_the_circle_stays_inside_the_radius() {
         let w_v = on_sphere(&mut rng, sys_v, nv);
         let w_z = on_sphere(&mut rng, 4, nz);
         let w_y = on_sphere(&mut rng, sys_v, ny);
-        loop_step(&mut state, t, &Integrator::Euler, &zref(tk), &vref(tk), (&w_v, &w_z, &w_y));
+        loop_step(
+            &mut state,
+            t,
+            &Integrator::Euler,
+            &zref(tk),
+            &vref(tk),
+            (&w_v, &w_z, &w_y),
+        );
         // The plant integrates v held; the reference moves with its true v_ref(t).
     }
     println!(
         "k* = {k_star} ({:.2} s), worst/limit = {:.3}, noise radius {:.3e}, reference radius {:.3e}",
-        k_star as f64 * t, worst / limit, d.radius_noise.radius, d.radius_reference
+        k_star as f64 * t,
+        worst / limit,
+        d.radius_noise.radius,
+        d.radius_reference
     );
     // The reference-driven term dominates the CKKS-sized noise at T = 0.01.
     assert!(d.radius_reference > d.radius_noise.radius);

@@ -100,10 +100,11 @@ fn solve(a: &DMatrix<f64>, q: &DMatrix<f64>, kind: Kind) -> Result<LyapSolution,
     let scale = a.norm().max(1.0);
     let eig = eigenvalues(a)?;
     let closest = closest_degeneracy(&eig, kind);
-    let tol = 1e-10 * match kind {
-        Kind::Continuous => scale,
-        Kind::Discrete => scale * scale,
-    };
+    let tol = 1e-10
+        * match kind {
+            Kind::Continuous => scale,
+            Kind::Discrete => scale * scale,
+        };
     if closest <= tol {
         return Err(LyapError::Singular { closest });
     }
@@ -255,13 +256,17 @@ pub fn symmetric_extremes(p: &DMatrix<f64>) -> Result<(f64, f64), LyapError> {
     if !p.iter().all(|x| x.is_finite()) {
         return Err(LyapError::NonFinite);
     }
-    let eig = p
-        .clone()
-        .try_symmetric_eigen(f64::EPSILON, 10_000)
-        .ok_or(LyapError::NoConvergence {
-            what: "symmetric eigen",
-        })?;
-    let lo = eig.eigenvalues.iter().copied().fold(f64::INFINITY, f64::min);
+    let eig =
+        p.clone()
+            .try_symmetric_eigen(f64::EPSILON, 10_000)
+            .ok_or(LyapError::NoConvergence {
+                what: "symmetric eigen",
+            })?;
+    let lo = eig
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     let hi = eig
         .eigenvalues
         .iter()

@@ -343,11 +343,13 @@ fn certify_sampled(
     let reference = match &s.reference {
         Some(r) => {
             let mut hold = DMatrix::zeros(n_e, n);
-            hold.view_mut((0, 0), (n, n)).copy_from(&DMatrix::identity(n, n));
+            hold.view_mut((0, 0), (n, n))
+                .copy_from(&DMatrix::identity(n, n));
             vec![
                 Channel {
                     gain: built.gain_reference.clone(),
-                    bound: nonneg("reference.z_ref", r.z_ref)?.hypot(nonneg("reference.v_ref", r.v_ref)?),
+                    bound: nonneg("reference.z_ref", r.z_ref)?
+                        .hypot(nonneg("reference.v_ref", r.v_ref)?),
                 },
                 Channel {
                     gain: hold,

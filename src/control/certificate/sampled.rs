@@ -67,7 +67,9 @@ pub fn increment_matrix(
     let explicit = s > 0
         && a.len() == s
         && a.iter().enumerate().all(|(i, row)| {
-            row.len() == s && row[i..].iter().all(|&x| x == 0.0) && row.iter().all(|x| x.is_finite())
+            row.len() == s
+                && row[i..].iter().all(|&x| x == 0.0)
+                && row.iter().all(|x| x.is_finite())
         })
         && b.iter().all(|x| x.is_finite());
     if !explicit {
@@ -184,7 +186,12 @@ pub fn sampled_error_system(
 pub fn reference_hold_mismatch(orders: &[usize], period: f64, rate: f64) -> f64 {
     let worst = orders
         .iter()
-        .map(|&g| (0..g).map(|k| taylor(period, k).powi(2)).sum::<f64>().sqrt())
+        .map(|&g| {
+            (0..g)
+                .map(|k| taylor(period, k).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
         .fold(0.0, f64::max);
     rate * period * period / 2.0 * worst
 }

@@ -85,7 +85,11 @@ pub fn steps_to_enter(a: &DMatrix<f64>, e0: f64, allowance: f64) -> Result<usize
                 if ok {
                     // Smallest such k: scan back while windows still pass.
                     let mut best = k;
-                    while best > 0 && norms[best - 1..best - 1 + w].iter().all(|&x| x * e0 <= allowance) {
+                    while best > 0
+                        && norms[best - 1..best - 1 + w]
+                            .iter()
+                            .all(|&x| x * e0 <= allowance)
+                    {
                         best -= 1;
                     }
                     return Ok(best);

@@ -26,7 +26,9 @@ pub(super) fn assumptions(input: &CertificateInput) -> Vec<String> {
             a.push("A_d supplied by the caller (probed from the cloud code); noise gains still from the built model".to_string());
         }
         if let SampledNoise::Channels { .. } = s.noise {
-            a.push("per-sample l2 bounds on the errors of v, of the stored z_hat and of y".to_string());
+            a.push(
+                "per-sample l2 bounds on the errors of v, of the stored z_hat and of y".to_string(),
+            );
         }
         if s.reference.is_none() {
             a.push("no reference bound given: the integrator's model mismatch driven by z_ref, v_ref is NOT included (sampled radius covers encrypted minus clear loop only)".to_string());
@@ -39,7 +41,11 @@ pub(super) fn assumptions(input: &CertificateInput) -> Vec<String> {
 pub(super) fn render(c: &Certificate) -> String {
     let mut s = String::new();
     // Writing to a String cannot fail; the results are ignored deliberately.
-    let _ = writeln!(s, "Practical-stability certificate (Theorem 2), chains {:?}", c.orders);
+    let _ = writeln!(
+        s,
+        "Practical-stability certificate (Theorem 2), chains {:?}",
+        c.orders
+    );
     let _ = writeln!(s, "  eigenvalues of A_e:");
     for (re, im) in &c.eigenvalues {
         let _ = writeln!(s, "    {re:+.6} {im:+.6}i");
@@ -60,9 +66,17 @@ pub(super) fn render(c: &Certificate) -> String {
     let _ = writeln!(s, "  delta = {:.6e}", c.delta);
     let _ = writeln!(s, "  continuous, lambda = {}:", k.lambda);
     let _ = writeln!(s, "    radius (Khalil)            {:.6e}", k.radius);
-    let _ = writeln!(s, "    radius (paper (28) literal) {:.6e}", k.radius_paper_literal);
+    let _ = writeln!(
+        s,
+        "    radius (paper (28) literal) {:.6e}",
+        k.radius_paper_literal
+    );
     let _ = writeln!(s, "    radius infimum (lambda->1) {:.6e}", k.radius_infimum);
-    let _ = writeln!(s, "    radius (convolution)       {:.6e}", c.radius_continuous_convolution);
+    let _ = writeln!(
+        s,
+        "    radius (convolution)       {:.6e}",
+        c.radius_continuous_convolution
+    );
     let _ = writeln!(
         s,
         "    envelope {:.4} exp(-{:.6} t) ||e(0)||, inside after t = {:.4} s",
@@ -87,10 +101,26 @@ pub(super) fn render(c: &Certificate) -> String {
             "    per-sample bound: noise {:.6e} + reference {:.6e}",
             d.delta_noise, d.delta_reference
         );
-        let _ = writeln!(s, "    radius (Lyapunov)          {:.6e}", d.lyapunov.radius);
-        let _ = writeln!(s, "    radius (series, noise)     {:.6e}", d.radius_noise.radius);
-        let _ = writeln!(s, "    radius (series, reference) {:.6e}", d.radius_reference);
-        let _ = writeln!(s, "    radius (series, total)     {:.6e}  <- compare simulations with this", d.radius);
+        let _ = writeln!(
+            s,
+            "    radius (Lyapunov)          {:.6e}",
+            d.lyapunov.radius
+        );
+        let _ = writeln!(
+            s,
+            "    radius (series, noise)     {:.6e}",
+            d.radius_noise.radius
+        );
+        let _ = writeln!(
+            s,
+            "    radius (series, reference) {:.6e}",
+            d.radius_reference
+        );
+        let _ = writeln!(
+            s,
+            "    radius (series, total)     {:.6e}  <- compare simulations with this",
+            d.radius
+        );
         match (d.samples_to_enter, d.time_to_enter) {
             (Some(n), Some(t)) => {
                 let _ = writeln!(
@@ -100,7 +130,10 @@ pub(super) fn render(c: &Certificate) -> String {
                 );
             }
             _ => {
-                let _ = writeln!(s, "    radius is zero: the ball is approached, never entered");
+                let _ = writeln!(
+                    s,
+                    "    radius is zero: the ball is approached, never entered"
+                );
             }
         }
     }
