@@ -276,13 +276,19 @@ fn linear_recursion_stays_inside_the_sampled_radius() {
 #[test]
 fn sampled_loop_on_the_circle_stays_inside_the_radius() {
     // The whole loop of the paper's example in Brunovsky coordinates: unit-circle
-    // reference, Euler observer on the cloud (the cheapest in depth), random
-    // bounded errors on v, ẑ⁺ and y as CKKS would add.
+    // reference, the observer integrated on the cloud, random bounded errors on
+    // v, ẑ⁺ and y as CKKS would add.
+    for scheme in [Integrator::Euler, Integrator::Rk4] {
+        circle_loop(scheme);
+    }
+}
+
+fn circle_loop(scheme: Integrator) {
     let t = 0.01;
     let (nv, nz, ny) = (1e-7, 1e-7, 1e-7);
     let mut s = sampled(
         t,
-        Integrator::Euler,
+        scheme.clone(),
         SampledNoise::Channels {
             v: nv,
             z: nz,
@@ -298,6 +304,7 @@ fn sampled_loop_on_the_circle_stays_inside_the_radius() {
     let mut input = unicycle(Some(s));
     let zref = |tk: f64| DVector::from_vec(vec![tk.sin(), tk.cos(), -tk.cos(), tk.sin()]);
     let vref = |tk: f64| DVector::from_vec(vec![-tk.sin(), tk.cos()]);
+    // Observer initialized at the first measurement (paper-notes.md).
     let mut state = Loop {
         z: DVector::from_vec(vec![0.5, 0.8, 3.5, 0.5]),
         zh: DVector::zeros(4),
@@ -311,34 +318,62 @@ fn sampled_loop_on_the_circle_stays_inside_the_radius() {
     let limit = (1.0 + d.margin) * d.radius;
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut worst: f64 = 0.0;
-    let sys_v = 2;
     for k in 0..k_star + 2000 {
         let tk = k as f64 * t;
+        // The reference moves with its true v_ref(t); the loop holds v_ref(t_k).
         let e = error(&state, &zref(tk)).norm();
         if k >= k_star {
             worst = worst.max(e);
-            assert!(e <= limit, "sample {k}: {e} > {limit}");
+            assert!(e <= limit, "{scheme:?} sample {k}: {e} > {limit}");
         }
-        let w_v = on_sphere(&mut rng, sys_v, nv);
+        let w_v = on_sphere(&mut rng, 2, nv);
         let w_z = on_sphere(&mut rng, 4, nz);
-        let w_y = on_sphere(&mut rng, sys_v, ny);
+        let w_y = on_sphere(&mut rng, 2, ny);
         loop_step(
             &mut state,
             t,
-            &Integrator::Euler,
+            &scheme,
             &zref(tk),
             &vref(tk),
             (&w_v, &w_z, &w_y),
         );
-        // The plant integrates v held; the reference moves with its true v_ref(t).
     }
     println!(
-        "k* = {k_star} ({:.2} s), worst/limit = {:.3}, noise radius {:.3e}, reference radius {:.3e}",
+        "{scheme:?}: k* = {k_star} ({:.2} s), worst ‖e‖ = {worst:.3e}, worst/limit = {:.3}, noise radius {:.3e}, reference radius {:.3e}",
         k_star as f64 * t,
         worst / limit,
         d.radius_noise.radius,
         d.radius_reference
     );
-    // The reference-driven term dominates the CKKS-sized noise at T = 0.01.
+    // The reference-driven (sampling) term dominates the CKKS-sized noise at T = 0.01.
     assert!(d.radius_reference > d.radius_noise.radius);
+}
+
+#[test]
+fn unicycle_sampled_certificates_print() {
+    // The numbers quoted in docs/certificate.md (δ = 1e-9, T = 0.01, circle reference).
+    for scheme in [Integrator::Euler, Integrator::Rk4] {
+        let mut s = sampled(
+            t_doc(),
+            scheme,
+            SampledNoise::Channels {
+                v: 1e-9,
+                z: 1e-9,
+                y: 1e-9,
+            },
+        );
+        s.reference = Some(ReferenceBound {
+            z_ref: 2f64.sqrt(),
+            v_ref: 1.0,
+            v_ref_rate: 1.0,
+        });
+        let c = certify(&unicycle(Some(s))).unwrap();
+        let d = c.sampled.as_ref().unwrap();
+        assert!(d.radius_noise.radius < d.lyapunov.radius);
+        println!("{}", c.to_text());
+    }
+}
+
+fn t_doc() -> f64 {
+    0.01
 }
