@@ -12,16 +12,20 @@
 pub mod brunovsky;
 pub mod continuous;
 pub mod disturbance;
+mod error;
+mod input;
 pub mod sampled;
 pub mod series;
 mod text;
 
 use nalgebra::DMatrix;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 pub use brunovsky::{ChainSystem, chain_system, error_matrix};
 pub use continuous::{ContinuousBound, convolution_radius, lyapunov_bound};
 pub use disturbance::{DeltaBreakdown, Disturbance, PaperConstants, paper_delta};
+pub use error::CertError;
+pub use input::{CertificateInput, ReferenceBound, SampledInput, SampledNoise};
 pub use sampled::{
     DiscreteLyapunovBound, Integrator, SampledErrorSystem, discrete_lyapunov_bound,
     increment_matrix, reference_hold_mismatch, sampled_error_system, zoh_chains,
@@ -29,156 +33,10 @@ pub use sampled::{
 pub use series::{Channel, SeriesBound, series_radius, steps_to_enter};
 
 use crate::control::lyapunov::{
-    LyapError, dlyap, eigenvalues, lyap, require_hurwitz, require_schur, symmetric_extremes,
+    dlyap, eigenvalues, lyap, require_hurwitz, require_schur, symmetric_extremes,
 };
 use disturbance::nonneg;
-
-/// Why a certificate could not be issued.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CertError {
-    /// No chain was given.
-    #[error("no chains given")]
-    NoChains,
-    /// A chain of order zero has no state.
-    #[error("chain {chain} has order 0")]
-    ZeroOrder { chain: usize },
-    /// The number of gain vectors differs from the number of chains.
-    #[error("{which}: {got} gain vectors for {expected} chains")]
-    GainCount {
-        which: &'static str,
-        expected: usize,
-        got: usize,
-    },
-    /// A gain vector's length differs from its chain's order.
-    #[error("{which} of chain {chain}: length {got}, order {expected}")]
-    GainLength {
-        chain: usize,
-        which: &'static str,
-        expected: usize,
-        got: usize,
-    },
-    /// An input matrix or gain contains NaN or ∞.
-    #[error("{what} has a non-finite entry")]
-    NonFinite { what: &'static str },
-    /// The error system is larger than the Lyapunov solver accepts.
-    #[error("error system has {error_dim} states, maximum {max}")]
-    TooLarge { error_dim: usize, max: usize },
-    /// A scalar parameter is out of its range.
-    #[error("invalid {what}: {value}")]
-    InvalidParameter { what: &'static str, value: f64 },
-    /// A given matrix has the wrong shape.
-    #[error("{what} is {rows}×{cols}, expected {expected_rows}×{expected_cols}")]
-    Shape {
-        what: &'static str,
-        rows: usize,
-        cols: usize,
-        expected_rows: usize,
-        expected_cols: usize,
-    },
-    /// The Runge–Kutta tableau is not explicit or not finite.
-    #[error("tableau must be explicit (strictly lower-triangular a, finite a and b)")]
-    InvalidTableau,
-    /// The Lyapunov matrix is not positive definite (it should be, for a stable matrix).
-    #[error("Lyapunov matrix not positive definite: λ_min = {lambda_min}")]
-    NotPositiveDefinite { lambda_min: f64 },
-    /// Matrix powers decay too slowly to sum the series.
-    #[error("powers did not decay below the tail target within {terms} terms")]
-    SlowDecay { terms: usize },
-    /// A Lyapunov/stability step failed; `stage` names which matrix.
-    #[error("{stage}: {source}")]
-    Lyapunov {
-        stage: &'static str,
-        source: LyapError,
-    },
-}
-
-impl From<LyapError> for CertError {
-    fn from(source: LyapError) -> Self {
-        CertError::Lyapunov {
-            stage: "linear algebra",
-            source,
-        }
-    }
-}
-
-fn at(stage: &'static str) -> impl Fn(LyapError) -> CertError {
-    move |source| CertError::Lyapunov { stage, source }
-}
-
-/// Everything [`certify`] needs, as plain data (deserializable from JSON).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CertificateInput {
-    /// Chain orders γᵢ.
-    pub orders: Vec<usize>,
-    /// `K_i` (length γᵢ), `v_i = v_ref,i − K_i(ẑ_i − z_ref,i)`.
-    pub feedback_gains: Vec<Vec<f64>>,
-    /// `L_i` (length γᵢ).
-    pub observer_gains: Vec<Vec<f64>>,
-    /// The continuous-time disturbance bound δ.
-    pub disturbance: Disturbance,
-    /// λ ∈ (0,1) of (27)–(28): larger → smaller radius, slower envelope.
-    #[serde(default = "default_lambda")]
-    pub lambda: f64,
-    /// ‖e(0)‖₂ in error coordinates, for the entry time.
-    pub initial_error: f64,
-    /// The sampled loop, if it is to be certified too.
-    #[serde(default)]
-    pub sampled: Option<SampledInput>,
-}
-
-fn default_lambda() -> f64 {
-    0.5
-}
-
-fn default_margin() -> f64 {
-    0.1
-}
-
-/// The sampled loop: period, cloud integrator, per-sample disturbances.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SampledInput {
-    /// Sampling period T > 0.
-    pub period: f64,
-    /// The cloud's observer integrator (ignored for `A_d` if `a_d` is given).
-    pub integrator: Integrator,
-    /// Per-sample disturbance bounds.
-    pub noise: SampledNoise,
-    /// Bounds on the reference, to include the integrator's model mismatch.
-    #[serde(default)]
-    pub reference: Option<ReferenceBound>,
-    /// The discrete error matrix probed from the real cloud step (row-major 2n×2n).
-    #[serde(default)]
-    pub a_d: Option<Vec<Vec<f64>>>,
-    /// Free-response allowance: entry time is for `‖e_k‖ ≤ (1+margin)·radius`.
-    #[serde(default = "default_margin")]
-    pub margin: f64,
-}
-
-/// Per-sample disturbance of the sampled error recursion.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum SampledNoise {
-    /// ℓ2 bounds on the errors of v (applied and used by the observer), of
-    /// the stored observer state ẑ⁺, and of the measurement y.
-    Channels { v: f64, z: f64, y: f64 },
-    /// `w = G ω`, `‖ω‖₂ ≤ delta`, G given row-major (default: identity).
-    Direct {
-        delta: f64,
-        #[serde(default)]
-        gain: Option<Vec<Vec<f64>>>,
-    },
-}
-
-/// Sup-over-time ℓ2 bounds of the reference, for its per-sample terms.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ReferenceBound {
-    /// sup ‖z_ref(t)‖₂.
-    pub z_ref: f64,
-    /// sup ‖v_ref(t)‖₂.
-    pub v_ref: f64,
-    /// sup ‖v̇_ref(t)‖₂ (v_ref is held over a sample by the cloud).
-    pub v_ref_rate: f64,
-}
+use error::at;
 
 /// The certificate for the sampled loop.
 #[derive(Debug, Clone, PartialEq, Serialize)]
