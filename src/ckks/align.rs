@@ -4,13 +4,14 @@
 use super::ciphertext::{Ciphertext, TensorCiphertext};
 use super::error::CkksError;
 use super::evaluator::{Evaluator, same_scale};
+use std::borrow::Cow;
 
 impl Evaluator {
     /// Brings `hi` (level > target, or equal level with a different scale)
     /// to `level` at a scale ≈ `scale`: drop to level + 1, multiply by
     /// K = round(scale·q_{level+1}/hi.scale), rescale. The recorded scale is
     /// hi.scale·K/q_{level+1}, within a relative 1/(2K) of `scale`.
-    fn bring_to(
+    pub(crate) fn bring_to(
         &self,
         op: &'static str,
         hi: &Ciphertext,
@@ -33,8 +34,8 @@ impl Evaluator {
     }
 
     /// The operands of a linear operation at one level and (up to a relative
-    /// max(2^-40, 1/(2K))) one scale:
-    /// - same level, same scale (within 2^-40): unchanged;
+    /// max(2^-32, 1/(2K))) one scale:
+    /// - same level, same scale (within 2^-32): unchanged;
     /// - different levels: the higher one is dropped to the lower level, and
     ///   if the scales differ it is multiplied by the integer
     ///   K = round(s_low·q/s_high) at level+1 and rescaled;
@@ -82,7 +83,11 @@ impl Evaluator {
     /// product has the same scale the tensors are summed, relinearized once
     /// and rescaled once; otherwise each product is relinearized and
     /// rescaled and the results added with alignment. Level − 1.
-    pub fn dot(&self, a: &[&Ciphertext], b: &[&Ciphertext]) -> Result<Ciphertext, CkksError> {
+    pub fn dot<'a>(
+        &self,
+        a: &[&'a Ciphertext],
+        b: &[&'a Ciphertext],
+    ) -> Result<Ciphertext, CkksError> {
         if a.len() != b.len() || a.is_empty() {
             return Err(CkksError::DotLengths {
                 a: a.len(),
@@ -93,14 +98,30 @@ impl Evaluator {
         if level == 0 {
             return Err(CkksError::LevelExhausted { op: "dot", level });
         }
+        // Operands above the lowest level are aligned to its level and to
+        // the scale of an operand already there, as in `tensor`.
+        let target = a
+            .iter()
+            .chain(b)
+            .find(|c| c.level == level)
+            .map_or(a[0].scale, |c| c.scale);
+        let at = |c: &&'a Ciphertext| -> Result<Cow<'a, Ciphertext>, CkksError> {
+            if c.level == level {
+                Ok(Cow::Borrowed(*c))
+            } else {
+                self.bring_to("dot", c, level, target).map(Cow::Owned)
+            }
+        };
+        let a: Vec<Cow<Ciphertext>> = a.iter().map(at).collect::<Result<_, _>>()?;
+        let b: Vec<Cow<Ciphertext>> = b.iter().map(at).collect::<Result<_, _>>()?;
         let s0 = a[0].scale * b[0].scale;
         if a.iter()
-            .zip(b)
+            .zip(&b)
             .all(|(x, y)| same_scale(x.scale * y.scale, s0))
         {
             let mut acc: Option<TensorCiphertext> = None;
-            for (x, y) in a.iter().zip(b) {
-                let t = self.tensor(&self.drop_level(x, level)?, &self.drop_level(y, level)?)?;
+            for (x, y) in a.iter().zip(&b) {
+                let t = self.tensor(x, y)?;
                 match &mut acc {
                     None => acc = Some(t),
                     Some(s) => self.tensor_add_assign(s, &t),
@@ -110,17 +131,18 @@ impl Evaluator {
             let acc = acc.ok_or(CkksError::DotLengths { a: 0, b: 0 })?;
             return self.rescale(&self.relinearize(&acc)?);
         }
-        let mut sum = self.mul_relin_rescale(a[0], b[0])?;
-        for (x, y) in a.iter().zip(b).skip(1) {
+        let mut sum = self.mul_relin_rescale(&a[0], &b[0])?;
+        for (x, y) in a.iter().zip(&b).skip(1) {
             sum = self.add(&sum, &self.mul_relin_rescale(x, y)?)?;
         }
         Ok(sum)
     }
 
-    /// Σ cᵢ·ctᵢ for f64 constants. If the ciphertexts share level and scale,
-    /// each cᵢ is encoded as the integer round(cᵢ·q_ℓ), the products are
-    /// summed and rescaled once (one level; all-integer constants with
-    /// |c| ≤ 2^20 use no level). Otherwise falls back to `mul_const` + `add`.
+    /// Σ cᵢ·ctᵢ for f64 constants. If the ciphertexts share level and scale
+    /// s, each cᵢ is encoded as the integer round(cᵢ·s), the products are
+    /// summed and rescaled once (one level, scale s²/q_ℓ as in `mul_const`;
+    /// all-integer constants with |c| ≤ 2^20 use no level). Otherwise falls
+    /// back to `mul_const` + `add`.
     pub fn dot_const(&self, cts: &[&Ciphertext], consts: &[f64]) -> Result<Ciphertext, CkksError> {
         if cts.len() != consts.len() || cts.is_empty() {
             return Err(CkksError::DotLengths {
@@ -143,11 +165,7 @@ impl Evaluator {
             }
             return Ok(sum);
         }
-        let q = if integers {
-            1.0
-        } else {
-            self.params.q()[l0] as f64
-        };
+        let q = if integers { 1.0 } else { s0 };
         let m = self.params.q_moduli(l0);
         let mut acc: Option<Ciphertext> = None;
         for (c, &k) in cts.iter().zip(consts) {

@@ -153,9 +153,11 @@ impl Evaluator {
     }
 
     /// a · c. An integer |c| ≤ 2^20 multiplies exactly without consuming a
-    /// level. Any other c is encoded as the integer K = round(c·q_ℓ) (scale
-    /// q_ℓ) and the product rescaled: one level, scale unchanged (up to f64
-    /// rounding), value error |c − K/q_ℓ|·|x| ≤ |x|/(2·q_ℓ).
+    /// level. Any other c is encoded as the integer K = round(c·s) at the
+    /// ciphertext's own scale s and the product rescaled: one level, scale
+    /// s²/q_ℓ — the scale a ciphertext product of two operands at s gets, so
+    /// constant and ciphertext products at one level add without alignment.
+    /// Value error |c − K/s|·|x| ≤ |x|/(2s).
     pub fn mul_const(&self, a: &Ciphertext, c: f64) -> Result<Ciphertext, CkksError> {
         self.check(a)?;
         if !c.is_finite() {
@@ -170,9 +172,8 @@ impl Evaluator {
                 level: 0,
             });
         }
-        let q = self.params.q()[a.level] as f64;
-        let mut x = self.mul_integer(a, (c * q).round());
-        x.scale = a.scale * q;
+        let mut x = self.mul_integer(a, (c * a.scale).round());
+        x.scale = a.scale * a.scale;
         self.rescale(&x)
     }
 
@@ -192,11 +193,26 @@ impl Evaluator {
     }
 
     /// The degree-2 product (a0b0, a0b1 + a1b0, a1b1); the operand at the
-    /// higher level is dropped first. Scale = a.scale · b.scale.
+    /// higher level is first aligned to the other's level and scale (see
+    /// [`Evaluator::align`]). Scale = a.scale · b.scale.
     pub fn tensor(&self, a: &Ciphertext, b: &Ciphertext) -> Result<TensorCiphertext, CkksError> {
         self.check(a)?;
         self.check(b)?;
-        let level = a.level.min(b.level);
+        // The higher operand is brought to the lower one's level *and scale*
+        // (as additions do), so products at one level share one scale.
+        let converted;
+        let (a, b) = match a.level.cmp(&b.level) {
+            std::cmp::Ordering::Greater => {
+                converted = self.bring_to("mul", a, b.level, b.scale)?;
+                (&converted, b)
+            }
+            std::cmp::Ordering::Less => {
+                converted = self.bring_to("mul", b, a.level, a.scale)?;
+                (a, &converted)
+            }
+            std::cmp::Ordering::Equal => (a, b),
+        };
+        let level = a.level;
         let scale = a.scale * b.scale;
         check_scale(&self.params, "mul", scale, level)?;
         let plans = self.params.q_plans(level);
@@ -375,8 +391,10 @@ impl Evaluator {
     }
 }
 
-/// Relative tolerance under which two scales count as equal: 2^-40.
-pub const SCALE_TOLERANCE: f64 = 9.094947017729282e-13;
+/// Relative tolerance under which two scales count as equal: 2^-32. The
+/// residual mismatch (in practice ~2^-41, from rounding an alignment
+/// constant) is part of the value error, and `Bound` charges it.
+pub const SCALE_TOLERANCE: f64 = 2.3283064365386963e-10; // 2^-32
 
 /// Whether two scales are equal up to [`SCALE_TOLERANCE`].
 pub fn same_scale(a: f64, b: f64) -> bool {

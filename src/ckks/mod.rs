@@ -11,7 +11,7 @@
 //! | `add`, `sub` (ct, ct) | min of the two (after alignment) | the target's (see below) |
 //! | `add_plain`, `add_const`, `neg` | unchanged | unchanged |
 //! | `mul_const(c)`, c integer, \|c\| ≤ 2^20 | unchanged | unchanged |
-//! | `mul_const(c)`, other c | −1 | unchanged (c encoded as round(c·q_ℓ), then rescale) |
+//! | `mul_const(c)`, other c | −1 | s²/q_ℓ (c encoded as round(c·s), then rescale) |
 //! | `mul_plain` | unchanged | s·s_pt |
 //! | `mul` (tensor + relinearize) | min | s₁·s₂ |
 //! | `rescale` | −1 | s/q_ℓ |
@@ -20,7 +20,7 @@
 //! | `drop_level` | chosen | unchanged |
 //!
 //! **Alignment on add.** Operands at the same level whose scales agree to a
-//! relative 2^-40 are added directly. Otherwise the operand at the higher
+//! relative 2^-32 are added directly. Otherwise the operand at the higher
 //! level (or `a`, at equal levels) is dropped to one level above the target,
 //! multiplied by the exact integer K = round(s_target·q/s_self) and rescaled
 //! by q; its recorded scale s_self·K/q is exact (up to f64 rounding), and it
@@ -41,7 +41,7 @@
 //! - key switching (relinearize, rotate): √(N/2)·√(dnum·N·σ²·(Q_j/P)²/12 + (1 + 2N/3)/12),
 //!   with Q_j the largest digit product — ≈ 1.1·N when Q_j ≈ P, dnum = 3;
 //!   in `mul_relin_rescale` it is then divided by q_ℓ;
-//! - constants in `mul_const`: |c − round(c·q_ℓ)/q_ℓ| ≤ 1/(2·q_ℓ) per unit of |x|;
+//! - constants in `mul_const`: |c − round(c·s)/s| ≤ 1/(2·s) per unit of |x|;
 //!   in `add_const`: ≤ 1/(2·scale) absolute.
 //!
 //! At N = 2^14, Δ = 2^40: fresh pk ≈ 2^-28.6, symmetric ≈ 2^-31.8,

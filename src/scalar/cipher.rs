@@ -78,9 +78,7 @@ impl Cipher {
         match (&self.0, &other.0) {
             (Inner::Failed(_), _) => self,
             (_, Inner::Failed(g)) => Cipher(Inner::Failed(g.clone())),
-            (Inner::Ok { .. }, Inner::Ok { ct: b, .. }) => {
-                self.unary(op, |ev, a| f(ev, a, b))
-            }
+            (Inner::Ok { .. }, Inner::Ok { ct: b, .. }) => self.unary(op, |ev, a| f(ev, a, b)),
         }
     }
 
@@ -101,7 +99,11 @@ impl Cipher {
             .ok_or_else(|| Fault::new("dot", "an empty sum has no evaluation context"))
     }
 
-    fn from_result(op: &'static str, ctx: Arc<Evaluator>, r: Result<Ciphertext, CkksError>) -> Self {
+    fn from_result(
+        op: &'static str,
+        ctx: Arc<Evaluator>,
+        r: Result<Ciphertext, CkksError>,
+    ) -> Self {
         match r {
             Ok(ct) => Cipher(Inner::Ok { ctx, ct }),
             Err(e) => Cipher(Inner::Failed(fault(op, e))),

@@ -5,7 +5,7 @@
 //! value can carry a fleet (lane = robot); the clear and fixed-point domains
 //! carry one lane per value.
 
-use super::{Cipher, Fault, Scalar};
+use super::{Bound, Cipher, Fault, Fixed, NoiseModel, Scalar};
 use crate::ckks::{
     CkksError, Decryptor, Encoder, Evaluator, KeyGenerator, Params, SecretKey, SymmetricEncryptor,
 };
@@ -82,6 +82,69 @@ impl Domain for Clear {
             Some(f) => Err(f.into()),
             None => Ok(vec![*value]),
         }
+    }
+}
+
+/// Quantized fixed point with `frac_bits` fractional bits: what an
+/// integer-based encrypted controller would compute.
+#[derive(Debug, Clone, Copy)]
+pub struct Quantized {
+    /// Fractional bits of every value.
+    pub frac_bits: u32,
+}
+
+impl Domain for Quantized {
+    type Value = Fixed;
+
+    fn encode(&mut self, lanes: &[f64]) -> Result<Fixed, DomainError> {
+        let v = Fixed::from_f64(single_lane("quantized", lanes)?, self.frac_bits);
+        match v.fault() {
+            Some(f) => Err(f.into()),
+            None => Ok(v),
+        }
+    }
+
+    fn decode(&mut self, value: &Fixed) -> Result<Vec<f64>, DomainError> {
+        Ok(vec![value.to_f64()?])
+    }
+}
+
+/// The dry run: fresh values are noise bounds under a model, so a circuit's
+/// error and depth are known before anything is encrypted. Decoding gives
+/// the nominal (clear) value; the bound is read from the value itself.
+#[derive(Debug, Clone)]
+pub struct Predicted {
+    model: Arc<NoiseModel>,
+}
+
+impl Predicted {
+    /// Fresh bounds under `model`.
+    pub fn new(model: NoiseModel) -> Self {
+        Predicted {
+            model: Arc::new(model),
+        }
+    }
+
+    /// The model every value of this domain is tracked under.
+    pub fn model(&self) -> &Arc<NoiseModel> {
+        &self.model
+    }
+}
+
+impl Domain for Predicted {
+    type Value = Bound;
+
+    fn encode(&mut self, lanes: &[f64]) -> Result<Bound, DomainError> {
+        check_finite(lanes)?;
+        let b = Bound::fresh(&self.model, lanes);
+        match b.fault() {
+            Some(f) => Err(f.into()),
+            None => Ok(b),
+        }
+    }
+
+    fn decode(&mut self, value: &Bound) -> Result<Vec<f64>, DomainError> {
+        Ok(vec![value.nominal()?])
     }
 }
 

@@ -19,7 +19,7 @@ mod cipher;
 mod domain;
 
 pub use cipher::Cipher;
-pub use domain::{Clear, Domain, DomainError, Encrypted};
+pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized};
 
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};

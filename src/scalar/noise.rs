@@ -14,12 +14,12 @@
 /// multiplies the ciphertext coefficients by the integer, fixed point the raw
 /// word. Shared by [`Fixed`](super::Fixed) and the default models so both take
 /// the same path.
-pub const EXACT_INTEGER_LIMIT: f64 = 65536.0;
+pub const EXACT_INTEGER_LIMIT: f64 = crate::ckks::EXACT_INTEGER_LIMIT;
 
 /// Largest relative scale mismatch tolerated when adding two CKKS values at
 /// different scales (the mismatch is charged to the error bound; beyond this
 /// the add is a fault).
-pub const DEFAULT_SCALE_TOLERANCE: f64 = 1.0 / 1024.0;
+pub const DEFAULT_SCALE_TOLERANCE: f64 = crate::ckks::SCALE_TOLERANCE;
 
 /// Whether the constants bound every error (default) or only with high
 /// probability (tighter, a 6σ bound on a variance model).
@@ -328,5 +328,26 @@ impl NoiseModel {
             }
             Chain::Endless { .. } => 63.0,
         }
+    }
+}
+
+impl NoiseModel {
+    /// The worst-case model of an engine parameter set, for values encrypted
+    /// as `encryption` says (the plant encrypts symmetrically).
+    pub fn from_params(
+        params: &crate::ckks::Params,
+        encryption: FreshEncryption,
+    ) -> Result<NoiseModel, NoiseModelError> {
+        NoiseModel::ckks(&CkksNoiseParams {
+            ring_degree: params.n(),
+            sigma: crate::math::sampler::SIGMA,
+            hamming_weight: None,
+            moduli: params.q().iter().map(|&q| q as f64).collect(),
+            special_moduli: params.special_primes().iter().map(|&p| p as f64).collect(),
+            digits: params.dnum(),
+            scale: params.default_scale(),
+            tightness: Tightness::WorstCase,
+            encryption,
+        })
     }
 }

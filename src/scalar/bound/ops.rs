@@ -63,11 +63,69 @@ fn common_scale(
     Ok((s_max, charge))
 }
 
-/// a ± b: errors and magnitudes add; level min, depth max.
+/// Brings `hi` to `level` at ≈ `scale` as the engine's alignment does: a
+/// level drop if the scales already agree, else a multiplication by the
+/// integer K = round(scale·q/s) one level above and a rescale, which records
+/// the scale s·K/q and adds the rescale rounding noise.
+fn bring_to(op: &'static str, hi: &Live, level: usize, scale: f64) -> Result<Live, Fault> {
+    let model = &hi.model;
+    if (hi.scale - scale).abs() <= model.scale_tolerance() * hi.scale.max(scale) {
+        return Ok(Live {
+            level,
+            ..hi.clone()
+        });
+    }
+    let Some((q, _)) = model.rescale_step(level + 1) else {
+        return Err(Fault::new(
+            op,
+            "scales differ and no level is left to align them",
+        ));
+    };
+    let k = (scale * q / hi.scale).round();
+    let converted = hi.scale * k / q;
+    Ok(Live {
+        error: hi.error + model.rescale_noise() / converted,
+        level,
+        depth: hi.depth.max(model.top_level().saturating_sub(level)),
+        scale: converted,
+        ..hi.clone()
+    })
+}
+
+/// The operands of a linear operation brought to one level and (within the
+/// tolerance) one scale, mirroring `ckks::Evaluator::align`: the higher
+/// operand is converted down; at equal levels with different scales `a` is
+/// converted one level down and `b` dropped.
+fn align(op: &'static str, a: &Live, b: &Live) -> Result<(Live, Live), Fault> {
+    let tolerance = a.model.scale_tolerance();
+    let same = (a.scale - b.scale).abs() <= tolerance * a.scale.max(b.scale);
+    Ok(if a.level == b.level && same {
+        (a.clone(), b.clone())
+    } else if a.level == b.level {
+        let Some(l) = a.level.checked_sub(1) else {
+            return Err(Fault::new(
+                op,
+                "scales differ at level 0 and cannot be aligned",
+            ));
+        };
+        let y = Live {
+            level: l,
+            ..b.clone()
+        };
+        (bring_to(op, a, l, b.scale)?, y)
+    } else if a.level > b.level {
+        (bring_to(op, a, b.level, b.scale)?, b.clone())
+    } else {
+        (a.clone(), bring_to(op, b, a.level, a.scale)?)
+    })
+}
+
+/// a ± b: errors and magnitudes add after alignment; level min, depth max.
 fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault> {
     let operands = live(op, &[a, b])?;
     // `live` returns one entry per operand: exactly two here.
-    let (x, y) = (operands[0], operands[1]);
+    let (x, y) = align(op, operands[0], operands[1])?;
+    let (x, y) = (&x, &y);
     let (scale, charge) = common_scale(
         op,
         x.model.scale_tolerance(),
@@ -97,10 +155,26 @@ fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault>
 /// at ℓ = the lowest operand level, which must have a prime to rescale by.
 pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, Fault> {
     lengths(op, a.len(), b.len())?;
-    let xs = live(op, &[a, b].concat())?;
-    let (xs, ys) = xs.split_at(a.len());
+    let all = live(op, &[a, b].concat())?;
+    let level = all.iter().map(|l| l.level).min().unwrap_or(0);
+    // Operands above the lowest level are converted to it, at the scale of
+    // an operand already there (the engine's `tensor`/`dot`).
+    let target = all
+        .iter()
+        .find(|l| l.level == level)
+        .map_or(all[0].scale, |l| l.scale);
+    let all = all
+        .iter()
+        .map(|l| {
+            if l.level == level {
+                Ok((*l).clone())
+            } else {
+                bring_to(op, l, level, target)
+            }
+        })
+        .collect::<Result<Vec<Live>, Fault>>()?;
+    let (xs, ys) = all.split_at(a.len());
     let model = Arc::clone(&xs[0].model);
-    let level = xs.iter().chain(ys).map(|l| l.level).min().unwrap_or(0);
     let Some((q, level_out)) = model.rescale_step(level) else {
         return Err(Fault::new(
             op,
@@ -140,9 +214,9 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
 }
 
 /// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ, no
-/// level. Otherwise each cᵢ is encoded at scale q_ℓ (rounding e_c ≤ 1/(2q_ℓ)),
-/// multiplied, summed and rescaled once: the scale is unchanged and
-/// ε = Σ(|cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ) + B_scale/s.
+/// level. Otherwise each cᵢ is encoded at the operands' scale s (rounding
+/// e_c ≤ 1/(2s)), multiplied, summed and rescaled once: the scale becomes
+/// s²/q_ℓ and ε = Σ(|cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ) + B_scale/(s²/q_ℓ).
 pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Live, Fault> {
     lengths(op, c.len(), b.len())?;
     if let Some(bad) = c.iter().find(|k| !k.is_finite()) {
@@ -168,7 +242,7 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
         .iter()
         .zip(&ys)
         .map(|(&k, y)| {
-            let e_c = step.map_or(0.0, |(q, _)| model.encode_error(k, q));
+            let e_c = step.map_or(0.0, |_| model.encode_error(k, y.scale));
             let nu = k.abs() * y.magnitude;
             (
                 nu,
@@ -182,6 +256,9 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
         .iter()
         .zip(&c[1..])
         .fold(ys[0].nominal * c[0], |acc, (y, &k)| acc + y.nominal * k);
+    // Each constant is encoded at the operands' scale s, so the rescaled
+    // result is at s²/q_ℓ, like a product of two values at s.
+    let scale = step.map_or(scale, |(q, _)| scale * scale / q);
     let rescale_error = if exact {
         0.0
     } else {
