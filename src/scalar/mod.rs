@@ -6,6 +6,8 @@
 //! cloud computes must be a polynomial circuit, and the type system keeps it
 //! so. Anything nonlinear is a plant-side feature (see `flat`).
 
+pub mod jet;
+
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};
 
