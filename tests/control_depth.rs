@@ -1,0 +1,103 @@
+//! Multiplicative depth of one sample, measured by running the generic
+//! circuit on a counting scalar: ct×ct and ct×const cost one level each,
+//! additions take the max. Inputs (ẑ, y, references, gains) are fresh.
+
+use flatcrypt::control::{ChainPoles, Chains, CloudGains, Gains, Integrator, Secret, real_poles};
+use flatcrypt::scalar::{Fault, Scalar};
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Depth of a value (test-only; the real dry run is `scalar::Bound`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Depth(usize);
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $cost:expr) => {
+        impl $tr for Depth {
+            type Output = Depth;
+            fn $f(self, r: Depth) -> Depth {
+                Depth(self.0.max(r.0) + $cost)
+            }
+        }
+        impl<'a> $tr<&'a Depth> for Depth {
+            type Output = Depth;
+            fn $f(self, r: &Depth) -> Depth {
+                Depth(self.0.max(r.0) + $cost)
+            }
+        }
+    };
+}
+binop!(Add, add, 0);
+binop!(Sub, sub, 0);
+binop!(Mul, mul, 1);
+
+impl Add<f64> for Depth {
+    type Output = Depth;
+    fn add(self, _: f64) -> Depth {
+        self
+    }
+}
+impl Sub<f64> for Depth {
+    type Output = Depth;
+    fn sub(self, _: f64) -> Depth {
+        self
+    }
+}
+impl Mul<f64> for Depth {
+    type Output = Depth;
+    fn mul(self, _: f64) -> Depth {
+        Depth(self.0 + 1)
+    }
+}
+impl Neg for Depth {
+    type Output = Depth;
+    fn neg(self) -> Depth {
+        self
+    }
+}
+impl Scalar for Depth {
+    fn from_fault(_: Fault) -> Self {
+        Depth(usize::MAX / 2)
+    }
+    fn fault(&self) -> Option<Fault> {
+        None
+    }
+}
+
+/// (depth of ẑ⁺, depth of v) with clear and with scalar-held gains.
+fn depths(integrator: Integrator) -> [(usize, usize); 2] {
+    let chains = Chains::new(&[2, 4]).unwrap();
+    let poles2 = ChainPoles {
+        feedback: real_poles(&[-1.0, -3.0]),
+        observer: real_poles(&[-4.0, -6.0]),
+    };
+    let poles4 = ChainPoles {
+        feedback: real_poles(&[-1.0; 4]),
+        observer: real_poles(&[-4.0; 4]),
+    };
+    let gains = Gains::per_chain(&chains, &[poles2, poles4]).unwrap();
+    let clear = CloudGains::design(&chains, &gains, 0.05, integrator).unwrap();
+    let secret = clear.map(|_| Secret(Depth(0)));
+    let fresh = |n: usize| vec![Depth(0); n];
+    let (n, p) = (chains.dim(), chains.count());
+    let deepest = |s: &flatcrypt::control::Sample<Depth>| {
+        (
+            s.z_hat.iter().map(|d| d.0).max().unwrap(),
+            s.v.iter().map(|d| d.0).max().unwrap(),
+        )
+    };
+    let a = clear
+        .sample(&fresh(n), &fresh(p), &fresh(n), &fresh(p))
+        .unwrap();
+    let b = secret
+        .sample(&fresh(n), &fresh(p), &fresh(n), &fresh(p))
+        .unwrap();
+    [deepest(&a), deepest(&b)]
+}
+
+#[test]
+fn depth_per_sample_is_the_order_of_the_scheme() {
+    for integrator in [Integrator::Euler, Integrator::Heun, Integrator::Rk4] {
+        let p = integrator.order();
+        assert_eq!(depths(integrator), [(p, 1), (p, 1)], "{integrator:?}");
+    }
+}
