@@ -10,6 +10,12 @@
 //! Layers, each depending only on those listed before it:
 //! [`math`] → [`ckks`] → [`scalar`] → [`control`] → [`flat`] → [`closed_loop`].
 
+// Lets `flat_system!` name `::flatcrypt` from inside this crate too.
+extern crate self as flatcrypt;
+
+/// Builds a flat system from a compact description (see `docs/flat-systems.md`).
+pub use flatcrypt_macros::flat_system;
+
 pub mod ckks;
 pub mod cli;
 pub mod closed_loop;

@@ -1,1 +1,13 @@
-//! Flat systems: the `FlatSystem` trait, reference trajectories and the built-in systems.
+//! Flat systems: the [`FlatSystem`] trait, reference trajectories, the
+//! flatness self-check and the built-in systems (made with [`crate::flat_system!`]).
+
+pub mod check;
+pub mod error;
+pub mod references;
+pub mod system;
+pub mod systems;
+
+pub use check::SelfCheck;
+pub use error::{FlatError, check_len};
+pub use references::{Reference, ReferenceSample};
+pub use system::{FlatSystem, SystemInfo};
