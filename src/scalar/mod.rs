@@ -20,6 +20,7 @@ mod domain;
 
 pub use cipher::Cipher;
 pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized};
+pub mod jet;
 
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};
