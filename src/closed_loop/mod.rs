@@ -1,9 +1,17 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
 
+pub mod cloud;
+pub mod config;
+pub mod error;
 pub mod latency;
 pub mod ode;
+pub mod plant;
 pub mod plot;
 pub mod progress;
 pub mod record;
 pub mod report;
+pub mod run;
 pub mod transport;
+
+pub use config::{LoopConfig, ObserverInit};
+pub use error::LoopError;

@@ -42,6 +42,11 @@ pub trait Domain {
 
     /// The lanes of a value, or the fault it carries.
     fn decode(&mut self, value: &Self::Value) -> Result<Vec<f64>, DomainError>;
+
+    /// Bytes the value takes on the wire (plain scalars: 8).
+    fn wire_len(&self, _value: &Self::Value) -> usize {
+        8
+    }
 }
 
 pub(crate) fn check_finite(lanes: &[f64]) -> Result<(), DomainError> {

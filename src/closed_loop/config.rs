@@ -1,0 +1,77 @@
+//! What a closed-loop run needs: system-independent options with the
+//! paper's defaults.
+
+use crate::control::{ChainPoles, Integrator, real_poles};
+use crate::flat::Reference;
+
+/// How the observer starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObserverInit {
+    /// ẑ(0) = (z(0), 0, …): the first measurement, zero derivatives (default).
+    Measured,
+    /// ẑ(0) = 0, as in the paper (hits v = 0 for the unicycle).
+    Zero,
+}
+
+/// Options of one run; every mode of the run shares them.
+#[derive(Debug, Clone)]
+pub struct LoopConfig {
+    /// Simulated time, seconds.
+    pub horizon: f64,
+    /// Sample period T, seconds.
+    pub period: f64,
+    /// Scheme integrating the observer over a sample on the cloud.
+    pub integrator: Integrator,
+    /// Observer start.
+    pub observer_init: ObserverInit,
+    /// Flat-output reference.
+    pub reference: Reference,
+    /// Initial plant state (the system's default when `None`).
+    pub initial_state: Option<Vec<f64>>,
+    /// Gains sent encrypted (the paper) or known in the clear to the cloud.
+    pub encrypted_gains: bool,
+    /// Fractional bits of the quantized mode.
+    pub frac_bits: u32,
+    /// Features beyond this magnitude count as a singularity.
+    pub feature_limit: f64,
+}
+
+impl Default for LoopConfig {
+    /// The paper's Section IV, sampled at 10 ms.
+    fn default() -> Self {
+        LoopConfig {
+            horizon: 15.0,
+            period: 0.01,
+            integrator: Integrator::Euler,
+            observer_init: ObserverInit::Measured,
+            reference: Reference::paper_circle(),
+            initial_state: None,
+            encrypted_gains: true,
+            frac_bits: 24,
+            feature_limit: 1e6,
+        }
+    }
+}
+
+impl LoopConfig {
+    /// Number of samples over the horizon.
+    pub fn steps(&self) -> usize {
+        (self.horizon / self.period).round() as usize
+    }
+}
+
+/// Default poles of a chain of order γ: the paper's (−1, −3) feedback and
+/// (−4, −6) observer for γ = 2, and evenly spread real poles otherwise.
+pub fn default_poles(order: usize) -> ChainPoles {
+    let real = |ps: Vec<f64>| real_poles(&ps);
+    match order {
+        2 => ChainPoles {
+            feedback: real(vec![-1.0, -3.0]),
+            observer: real(vec![-4.0, -6.0]),
+        },
+        n => ChainPoles {
+            feedback: real((1..=n).map(|i| -(i as f64)).collect()),
+            observer: real((1..=n).map(|i| -3.0 - i as f64).collect()),
+        },
+    }
+}

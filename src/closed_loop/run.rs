@@ -1,0 +1,319 @@
+//! One closed-loop run in one mode, written once over a [`Domain`]: the
+//! plant measures, computes its features and encodes; the cloud steps the
+//! observer and feedback; the plant decodes, refreshes its estimate and
+//! applies the input over the next sample.
+
+use super::cloud::{self, CloudError, Downlink, Uplink};
+use super::config::{LoopConfig, ObserverInit, default_poles};
+use super::error::LoopError;
+use super::plant::{Plant, PlantError};
+use super::progress::Progress;
+use super::record::Recording;
+use crate::control::{ChainPoles, CloudGains, Gain, Gains, Secret};
+use crate::flat::{FlatSystem, ReferenceSample};
+use crate::scalar::{Domain, DomainError, Scalar};
+use std::time::{Duration, Instant};
+
+/// What a run measured besides the recorded trajectory.
+#[derive(Debug, Clone, Default)]
+pub struct RunStats {
+    /// Samples completed.
+    pub steps: usize,
+    /// Plant encode + cloud + plant decode, per sample.
+    pub latencies: Vec<Duration>,
+    /// Payload bytes plant → cloud, per sample (first sample: also the gains).
+    pub bytes_up: usize,
+    /// Payload bytes cloud → plant, per sample.
+    pub bytes_down: usize,
+}
+
+/// The design-time gains of `system` for a run: per chain, the default
+/// poles of its order, T and the integrator folded in.
+pub fn design_gains<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+) -> Result<CloudGains<f64>, LoopError> {
+    let chains = system.info().chains()?;
+    let poles: Vec<ChainPoles> = chains.orders().iter().map(|&g| default_poles(g)).collect();
+    let gains = Gains::per_chain(&chains, &poles)?;
+    Ok(CloudGains::design(
+        &chains,
+        &gains,
+        cfg.period,
+        cfg.integrator,
+    )?)
+}
+
+/// The initial plant state: the configured one, the paper's for the
+/// unicycle-like systems, else the reference at t = 0 moved by 0.5 in every
+/// flat output.
+pub fn initial_state<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+) -> Result<Vec<f64>, LoopError> {
+    if let Some(x) = &cfg.initial_state {
+        return Ok(x.clone());
+    }
+    let info = system.info();
+    if info.states == ["x", "y", "theta", "v"] {
+        return Ok(vec![0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0]);
+    }
+    let chains = info.chains()?;
+    let mut z = cfg.reference.sample(0.0, &chains)?.z_ref;
+    for i in 0..chains.count() {
+        z[chains.range(i).start] += 0.5;
+    }
+    Ok(system.state(&z)?)
+}
+
+/// The first estimate ẑ(0).
+fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64> {
+    let mut z = Vec::new();
+    for (yi, &g) in y.iter().zip(orders) {
+        z.push(match init {
+            ObserverInit::Measured => *yi,
+            ObserverInit::Zero => 0.0,
+        });
+        z.extend(std::iter::repeat_n(0.0, g - 1));
+    }
+    z
+}
+
+/// Runs the loop in one domain (`mode` names it in records and errors).
+/// Every completed sample is recorded even if a later one fails.
+/// `inspect` sees every cloud answer (the `Bound` run reads its error bounds there).
+#[allow(clippy::too_many_arguments)]
+pub fn run<Sys: FlatSystem, D: Domain>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    domain: &mut D,
+    mode: &str,
+    rec: &mut Recording,
+    progress: &Progress,
+    mut inspect: impl FnMut(&Downlink<D::Value>),
+) -> Result<RunStats, LoopError> {
+    let design = design_gains(system, cfg)?;
+    let t0 = Instant::now();
+    if cfg.encrypted_gains {
+        let mut failed = None;
+        let gains = design.map(|&g| {
+            Secret(domain.encode(&[g]).unwrap_or_else(|e| {
+                failed.get_or_insert(e);
+                D::Value::from_fault(crate::scalar::Fault::new("encode gain", "see error"))
+            }))
+        });
+        if let Some(e) = failed {
+            return Err(LoopError::Domain {
+                mode: mode.into(),
+                t: 0.0,
+                source: e,
+            });
+        }
+        let mut stats = run_with(
+            system,
+            cfg,
+            domain,
+            &gains,
+            mode,
+            rec,
+            progress,
+            &mut inspect,
+        )?;
+        if let Some(first) = stats.latencies.first_mut() {
+            *first += t0.elapsed().saturating_sub(*first);
+        }
+        Ok(stats)
+    } else {
+        run_with(
+            system,
+            cfg,
+            domain,
+            &design,
+            mode,
+            rec,
+            progress,
+            &mut inspect,
+        )
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    domain: &mut D,
+    gains: &CloudGains<G>,
+    mode: &str,
+    rec: &mut Recording,
+    progress: &Progress,
+    inspect: &mut impl FnMut(&Downlink<D::Value>),
+) -> Result<RunStats, LoopError> {
+    let info = system.info();
+    let chains = info.chains()?;
+    let extension: Vec<usize> = info
+        .extension
+        .iter()
+        .filter_map(|e| info.states.iter().position(|s| s == e))
+        .collect();
+    let mut plant = Plant::new(system, initial_state(system, cfg)?);
+    let t_at = |k: usize| k as f64 * cfg.period;
+    let flat = |t: f64, source| LoopError::Flat {
+        mode: mode.into(),
+        t,
+        source,
+    };
+    let dom = |t: f64, source| LoopError::Domain {
+        mode: mode.into(),
+        t,
+        source,
+    };
+    let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
+    let mut z_hat = initial_estimate(&y0, chains.orders(), cfg.observer_init);
+    let mut stats = RunStats::default();
+    let mut previous_extension: Option<Vec<f64>> = None;
+
+    for k in 0..cfg.steps() {
+        let t = t_at(k);
+        let y = plant.measure().map_err(|e| flat(t, e))?;
+        let ReferenceSample { z_ref, v_ref } =
+            cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
+        check_extension(
+            system,
+            mode,
+            t,
+            cfg.period,
+            plant.state(),
+            &extension,
+            &mut previous_extension,
+        )?;
+
+        let started = Instant::now();
+        // Plant: features from the estimate, with the extension states
+        // (controller integrators) known exactly.
+        let mut x_hat = system.state(&z_hat).map_err(|e| flat(t, e))?;
+        for &i in &extension {
+            x_hat[i] = plant.state()[i];
+        }
+        let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
+        check_features(system, mode, t, cfg.feature_limit, &features)?;
+
+        let mut encode_all = |xs: &[f64]| -> Result<Vec<D::Value>, DomainError> {
+            xs.iter().map(|&x| domain.encode(&[x])).collect()
+        };
+        let up = Uplink {
+            z_hat: encode_all(&z_hat).map_err(|e| dom(t, e))?,
+            y: encode_all(&y).map_err(|e| dom(t, e))?,
+            z_ref: encode_all(&z_ref).map_err(|e| dom(t, e))?,
+            v_ref: encode_all(&v_ref).map_err(|e| dom(t, e))?,
+            features: encode_all(&features).map_err(|e| dom(t, e))?,
+        };
+        stats.bytes_up = [&up.z_hat, &up.y, &up.z_ref, &up.v_ref, &up.features]
+            .iter()
+            .flat_map(|v| v.iter())
+            .map(|v| domain.wire_len(v))
+            .sum();
+
+        // Cloud.
+        let down = cloud::step(system, gains, &up).map_err(|e| match e {
+            CloudError::Control(c) => LoopError::Control(c),
+            CloudError::Flat(f) => flat(t, f),
+        })?;
+        inspect(&down);
+        stats.bytes_down = down
+            .z_hat
+            .iter()
+            .chain(&down.input)
+            .map(|v| domain.wire_len(v))
+            .sum();
+
+        // Plant: decode, refresh the estimate, apply the input.
+        let mut decode_all = |xs: &[D::Value]| -> Result<Vec<f64>, DomainError> {
+            xs.iter().map(|x| domain.decode(x).map(|l| l[0])).collect()
+        };
+        let next = decode_all(&down.z_hat).map_err(|e| dom(t, e))?;
+        let cloud_out = decode_all(&down.input).map_err(|e| dom(t, e))?;
+        let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
+        stats.latencies.push(started.elapsed());
+
+        let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
+        rec.push(mode, t, plant.state(), &x_ref, &u)?;
+        plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
+            PlantError::Flat(f) => flat(t, f),
+            PlantError::Ode(o) => LoopError::Ode {
+                mode: mode.into(),
+                t,
+                source: o,
+            },
+        })?;
+        z_hat = next;
+        stats.steps = k + 1;
+        progress.step();
+    }
+    Ok(stats)
+}
+
+/// The system's own words for its singularity (its guard evaluated where
+/// every derivative vanishes), or a generic description.
+fn singularity_reason<Sys: FlatSystem>(system: &Sys, what: &str) -> String {
+    let dim = system.info().chains().map(|c| c.dim()).unwrap_or(0);
+    match system.singularity(&vec![0.0; dim]) {
+        Err(crate::flat::FlatError::Singular { reason, .. }) => reason.to_string(),
+        _ => format!("{what} = 0"),
+    }
+}
+
+/// A dynamic-extension state (the unicycle's and the car's v, the PVTOL's
+/// thrust) is the denominator of Ψ: reaching or crossing zero between two
+/// samples is the singularity of eq. (30), reported at the interpolated time.
+fn check_extension<Sys: FlatSystem>(
+    system: &Sys,
+    mode: &str,
+    t: f64,
+    period: f64,
+    x: &[f64],
+    extension: &[usize],
+    previous: &mut Option<Vec<f64>>,
+) -> Result<(), LoopError> {
+    let now: Vec<f64> = extension.iter().map(|&i| x[i]).collect();
+    if let Some(before) = previous.as_ref() {
+        for (j, (&b, &a)) in before.iter().zip(&now).enumerate() {
+            if b.signum() != a.signum() || a.abs() < 1e-9 {
+                let name = system.info().states[extension[j]];
+                let hit =
+                    t - period + period * b.abs() / (b.abs() + a.abs()).max(f64::MIN_POSITIVE);
+                return Err(LoopError::Singular {
+                    mode: mode.into(),
+                    t: hit,
+                    feature: name,
+                    value: 0.0,
+                    reason: format!(
+                        "{name} crossed 0 between samples; {}",
+                        singularity_reason(system, name)
+                    ),
+                });
+            }
+        }
+    }
+    *previous = Some(now);
+    Ok(())
+}
+
+fn check_features<Sys: FlatSystem>(
+    system: &Sys,
+    mode: &str,
+    t: f64,
+    limit: f64,
+    features: &[f64],
+) -> Result<(), LoopError> {
+    let info = system.info();
+    match features.iter().position(|f| !(f.abs() <= limit)) {
+        Some(i) => Err(LoopError::Singular {
+            mode: mode.into(),
+            t,
+            feature: info.features.get(i).copied().unwrap_or("?"),
+            value: features[i],
+            reason: singularity_reason(system, "a denominator"),
+        }),
+        None => Ok(()),
+    }
+}
