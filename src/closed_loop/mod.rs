@@ -5,12 +5,14 @@ pub mod config;
 pub mod error;
 pub mod latency;
 pub mod ode;
+pub mod params;
 pub mod plant;
 pub mod plot;
 pub mod progress;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod simulate;
 pub mod transport;
 
 pub use config::{LoopConfig, ObserverInit};

@@ -1,0 +1,46 @@
+//! Choosing CKKS parameters for a loop from the depth `Bound` reports.
+
+use crate::ckks::{ModuliSpec, Params, ParamsError, ParamsLiteral, SecretDistribution, SecurityLevel};
+
+/// How `simulate` picks the CKKS parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamsChoice {
+    /// The paper's ring, N = 2^14, Δ = 2^40, with as many 40-bit primes as
+    /// the loop's depth needs.
+    Seed,
+    /// The smallest 128-bit-secure ring for the depth.
+    Auto,
+}
+
+/// The chain for `depth` rescalings per sample: a 60-bit base prime, one
+/// 40-bit prime per level, one 60-bit special prime, Δ = 2^40.
+pub fn literal(log_n: u32, depth: usize) -> ParamsLiteral {
+    let mut moduli = vec![60];
+    moduli.extend(std::iter::repeat_n(40, depth));
+    ParamsLiteral {
+        log_n,
+        moduli: ModuliSpec::Bits(moduli),
+        special: ModuliSpec::Bits(vec![60]),
+        log_scale: 40,
+        secret: SecretDistribution::UniformTernary,
+        security: SecurityLevel::Bits128,
+        dnum: None,
+    }
+}
+
+/// Parameters for a loop of `depth` levels per sample.
+pub fn choose(choice: ParamsChoice, depth: usize) -> Result<Params, ParamsError> {
+    match choice {
+        ParamsChoice::Seed => Params::new(literal(14, depth)),
+        ParamsChoice::Auto => {
+            let mut last = None;
+            for log_n in 12..=15 {
+                match Params::new(literal(log_n, depth)) {
+                    Ok(p) => return Ok(p),
+                    Err(e) => last = Some(e),
+                }
+            }
+            Err(last.unwrap_or(ParamsError::EmptyModuli { what: "ring" }))
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! `flatcrypt simulate`: the loop in every requested mode, side by side,
+//! with the trajectory, Figure 2 and a report written to one directory.
+
+use super::config::LoopConfig;
+use super::error::LoopError;
+use super::latency::LatencyMs;
+use super::params::{ParamsChoice, choose};
+use super::plot::{Panel, Role, Series, path_figure, states_figure};
+use super::progress::Progress;
+use super::record::Recording;
+use super::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
+use super::run::{RunStats, run};
+use crate::ckks::Params;
+use crate::flat::systems::{SystemVisitor, visit};
+use crate::flat::FlatSystem;
+use crate::scalar::{Bound, Clear, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Which runs `simulate` performs (the `Bound` dry run always runs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// f64 only.
+    Clear,
+    /// f64 and fixed point.
+    Quantized,
+    /// f64 and CKKS.
+    Encrypted,
+    /// All of them.
+    All,
+}
+
+/// Everything `simulate` needs.
+#[derive(Debug, Clone)]
+pub struct SimulateOptions {
+    /// Built-in system name.
+    pub system: String,
+    /// Runs to perform.
+    pub mode: Mode,
+    /// Loop options.
+    pub config: LoopConfig,
+    /// CKKS parameter choice.
+    pub params: ParamsChoice,
+    /// Output directory.
+    pub out: PathBuf,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Deterministic keys and noise (reproducible runs; INSECURE).
+    pub seed: Option<[u8; 32]>,
+}
+
+/// What `simulate` wrote and measured.
+#[derive(Debug)]
+pub struct Simulation {
+    /// The report (also in `report.json`).
+    pub report: Report,
+    /// The recorded trajectories of every mode.
+    pub recording: Recording,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs the simulation, writing what was recorded even when a run fails.
+pub fn simulate(opts: &SimulateOptions) -> Result<Simulation, LoopError> {
+    visit(&opts.system, Visitor(opts))?
+}
+
+struct Visitor<'a>(&'a SimulateOptions);
+
+impl SystemVisitor for Visitor<'_> {
+    type Output = Result<Simulation, LoopError>;
+    fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
+        simulate_system(system, self.0)
+    }
+}
+
+/// The dry run: depth per sample and the largest predicted error of what
+/// the cloud returns, under the noise model of `params`.
+fn predict<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    params: &Params,
+    rec: &mut Recording,
+) -> Result<(usize, f64, RunStats), LoopError> {
+    let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
+        .map_err(|e| LoopError::Crypto(e.to_string()))?;
+    let top = model.top_level();
+    let mut domain = Predicted::new(model);
+    let (mut depth, mut error) = (0usize, 0.0f64);
+    let mut inspect = |d: &super::cloud::Downlink<Bound>| {
+        for b in d.z_hat.iter().chain(&d.input) {
+            if let (Ok(l), Ok(e)) = (b.level(), b.error()) {
+                depth = depth.max(top - l);
+                error = error.max(e);
+            }
+        }
+    };
+    let hidden = Progress::new(0, "", true);
+    let stats = run(system, cfg, &mut domain, "bound", rec, &hidden, &mut inspect)?;
+    Ok((depth, error, stats))
+}
+
+fn simulate_system<Sys: FlatSystem>(system: &Sys, opts: &SimulateOptions) -> Result<Simulation, LoopError> {
+    let info = system.info();
+    let cfg = &opts.config;
+    if !(cfg.period > 0.0 && cfg.horizon > 0.0 && cfg.period.is_finite() && cfg.horizon.is_finite()) {
+        return Err(LoopError::Option(format!(
+            "horizon ({}) and period ({}) must be positive and finite",
+            cfg.horizon, cfg.period
+        )));
+    }
+    std::fs::create_dir_all(&opts.out).map_err(|e| LoopError::Io {
+        path: opts.out.display().to_string(),
+        source: e,
+    })?;
+    let refs: Vec<String> = info.states.iter().map(|s| format!("{s}_ref")).collect();
+    let mut rec = Recording::new(info.states.iter().copied(), refs, info.inputs.iter().copied())?;
+    let csv = opts.out.join("trajectory.csv");
+    let outcome = run_modes(system, opts, &mut rec);
+    let report = rec.write_csv_then(&csv, outcome)?;
+    let mut files = vec![csv];
+    files.extend(figures(system, &rec, opts)?);
+    let json = opts.out.join("report.json");
+    report.write_json(&json)?;
+    files.push(json);
+    Ok(Simulation {
+        report,
+        recording: rec,
+        files,
+    })
+}
+
+fn run_modes<Sys: FlatSystem>(
+    system: &Sys,
+    opts: &SimulateOptions,
+    rec: &mut Recording,
+) -> Result<Report, LoopError> {
+    let cfg = &opts.config;
+    let info = system.info();
+    // Depth first, on a generous chain, then the parameters for that depth.
+    let mut scratch = Recording::new(info.states.iter().copied(), info.states.iter().copied(), info.inputs.iter().copied())?;
+    let probe_cfg = LoopConfig {
+        horizon: cfg.period,
+        ..cfg.clone()
+    };
+    let generous = Params::new(super::params::literal(15, 12))?;
+    let (depth, _, _) = predict(system, &probe_cfg, &generous, &mut scratch)?;
+    let params = choose(opts.params, depth)?;
+
+    let bar = |label: &str| Progress::new(cfg.steps() as u64, label, opts.quiet);
+    let p = bar("clear");
+    run(system, cfg, &mut Clear, "clear", rec, &p, |_| ())?;
+    p.finish();
+    let (_, predicted, _) = predict(system, cfg, &params, &mut scratch)?;
+
+    let mut stats = RunStats::default();
+    if matches!(opts.mode, Mode::Quantized | Mode::All) {
+        let p = bar("quantized");
+        let mut q = Quantized {
+            frac_bits: cfg.frac_bits,
+        };
+        run(system, cfg, &mut q, "quantized", rec, &p, |_| ())?;
+        p.finish();
+    }
+    if matches!(opts.mode, Mode::Encrypted | Mode::All) {
+        let mut domain = match opts.seed {
+            Some(seed) => Encrypted::from_seed_insecure(&params, seed, 1, &[]),
+            None => Encrypted::generate(&params, 1, &[]),
+        }
+        .map_err(|e| LoopError::Crypto(e.to_string()))?;
+        let p = bar("encrypted");
+        stats = run(system, cfg, &mut domain, "encrypted", rec, &p, |_| ())?;
+        p.finish();
+    }
+
+    let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
+        if rec.modes().contains(&mode) {
+            Ok(max_abs_state_diff(rec, "encrypted", "clear")
+                .map(|_| ())
+                .and_then(|_| max_abs_state_diff(rec, mode, "clear"))?)
+        } else {
+            Ok(BTreeMap::new())
+        }
+    };
+    let mut tracking = BTreeMap::new();
+    for mode in rec.modes() {
+        tracking.insert(mode.to_string(), final_tracking_error(system, rec, mode)?);
+    }
+    let lit = params.literal();
+    let bits = |p: &[u64]| p.iter().map(|q| 64 - q.leading_zeros()).collect::<Vec<u32>>();
+    Ok(Report {
+        system: info.name.to_string(),
+        params: ParamsReport {
+            log_n: lit.log_n,
+            moduli_bits: bits(params.q()),
+            special_bits: bits(params.special_primes()),
+            log_scale: lit.log_scale,
+            security_bits: params.security_bits(),
+        },
+        depth_per_step: depth as u32,
+        steps: cfg.steps(),
+        period: cfg.period,
+        latency_ms: LatencyMs::from_durations(&stats.latencies).unwrap_or(LatencyMs { p50: 0.0, p99: 0.0 }),
+        bytes_per_step: BytesPerStep {
+            up: stats.bytes_up as u64,
+            down: stats.bytes_down as u64,
+        },
+        max_abs_encrypted_minus_clear: diff("encrypted")?,
+        max_abs_quantized_minus_clear: diff("quantized")?,
+        predicted_error_bound: Some(ErrorBound::Uniform(predicted)),
+        final_tracking_error: tracking,
+        certificate: None,
+    })
+}
+
+/// ‖h(x) − h(x_ref)‖ at the last sample of `mode`: the flat-output error.
+fn final_tracking_error<Sys: FlatSystem>(system: &Sys, rec: &Recording, mode: &str) -> Result<f64, LoopError> {
+    let Some(last) = rec.mode_rows(mode).last() else {
+        return Ok(f64::NAN);
+    };
+    let z = system.flat_outputs(&last.state)?;
+    let z_ref = system.flat_outputs(&last.reference)?;
+    Ok(z.iter().zip(&z_ref).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+}
+
+/// Figure 2 (three state panels) and the path of the flat outputs.
+fn figures<Sys: FlatSystem>(system: &Sys, rec: &Recording, opts: &SimulateOptions) -> Result<Vec<PathBuf>, LoopError> {
+    let info = system.info();
+    let shown: Vec<&str> = info
+        .states
+        .iter()
+        .filter(|s| !info.extension.contains(s))
+        .take(3)
+        .copied()
+        .collect();
+    let role = |mode: &str| match mode {
+        "encrypted" => Role::Encrypted,
+        "quantized" => Role::Quantized,
+        _ => Role::Clear,
+    };
+    let modes = rec.modes();
+    let mut panels = Vec::new();
+    for s in &shown {
+        let mut series = vec![Series {
+            label: "reference".into(),
+            role: Role::Reference,
+            points: rec.series("clear", &format!("{s}_ref"))?,
+        }];
+        for m in &modes {
+            series.push(Series {
+                label: m.to_string(),
+                role: role(m),
+                points: rec.series(m, s)?,
+            });
+        }
+        panels.push(Panel {
+            y_label: if *s == "theta" { "θ [rad]".into() } else { s.to_string() },
+            series,
+        });
+    }
+    let title = format!("{}: states against time", info.name);
+    let mut files = states_figure(&opts.out, &title, "t [s]", &panels)?;
+    let path_of = |mode: &str, reference: bool| -> Vec<(f64, f64)> {
+        rec.mode_rows(mode)
+            .filter_map(|r| system.flat_outputs(if reference { &r.reference } else { &r.state }).ok())
+            .filter(|z| z.len() >= 2)
+            .map(|z| (z[0], z[1]))
+            .collect()
+    };
+    let mut path = vec![Series {
+        label: "reference".into(),
+        role: Role::Reference,
+        points: path_of("clear", true),
+    }];
+    for m in &modes {
+        path.push(Series {
+            label: m.to_string(),
+            role: role(m),
+            points: path_of(m, false),
+        });
+    }
+    files.push(path_figure(&opts.out, &format!("{}: flat outputs", info.name), &path)?);
+    Ok(files)
+}
