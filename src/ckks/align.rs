@@ -4,6 +4,7 @@
 use super::ciphertext::{Ciphertext, TensorCiphertext};
 use super::error::CkksError;
 use super::evaluator::{Evaluator, same_scale};
+use std::borrow::Cow;
 
 impl Evaluator {
     /// Brings `hi` (level > target, or equal level with a different scale)
@@ -45,17 +46,17 @@ impl Evaluator {
     /// The result of the operation takes the scale of the target (the lower
     /// operand, or `b`); the converted operand's actual scale is recorded
     /// exactly and differs from it by the relative amount above.
-    pub fn align(
+    pub fn align<'a>(
         &self,
         op: &'static str,
-        a: &Ciphertext,
-        b: &Ciphertext,
-    ) -> Result<(Ciphertext, Ciphertext), CkksError> {
+        a: &'a Ciphertext,
+        b: &'a Ciphertext,
+    ) -> Result<(Cow<'a, Ciphertext>, Cow<'a, Ciphertext>), CkksError> {
         self.check(a)?;
         self.check(b)?;
-        let (mut x, y) = if a.level == b.level {
+        let (x, y) = if a.level == b.level {
             if same_scale(a.scale, b.scale) {
-                (a.clone(), b.clone())
+                return Ok((Cow::Borrowed(a), Cow::Borrowed(b)));
             } else if a.level == 0 {
                 return Err(CkksError::ScaleMismatch {
                     op,
@@ -65,16 +66,19 @@ impl Evaluator {
             } else {
                 let l = a.level - 1;
                 let y = self.drop_level(b, l)?;
-                (self.bring_to(op, a, l, b.scale)?, y)
+                (Cow::Owned(self.bring_to(op, a, l, b.scale)?), Cow::Owned(y))
             }
         } else if a.level > b.level {
-            (self.bring_to(op, a, b.level, b.scale)?, b.clone())
+            (
+                Cow::Owned(self.bring_to(op, a, b.level, b.scale)?),
+                Cow::Borrowed(b),
+            )
         } else {
-            (a.clone(), self.bring_to(op, b, a.level, a.scale)?)
+            (
+                Cow::Borrowed(a),
+                Cow::Owned(self.bring_to(op, b, a.level, a.scale)?),
+            )
         };
-        // Linear combination of two encodings at scales within the tolerance:
-        // the sum is read at the target scale.
-        x.scale = y.scale;
         Ok((x, y))
     }
 

@@ -53,19 +53,27 @@ impl Evaluator {
 
     /// a + b, aligning levels and scales first (see [`Evaluator::align`]).
     pub fn add(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        let (mut x, y) = self.align("add", a, b)?;
+        let (x, y) = self.align("add", a, b)?;
+        let mut x = x.into_owned();
         let m = self.params.q_moduli(x.level);
         x.c0.add_assign(&y.c0, m);
         x.c1.add_assign(&y.c1, m);
+        // Operands at scales within the tolerance: the result is read at the
+        // target scale (b's, or the lower operand's; see `align`).
+        x.scale = y.scale;
         Ok(x)
     }
 
     /// a − b, aligning levels and scales first.
     pub fn sub(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        let (mut x, y) = self.align("sub", a, b)?;
+        let (x, y) = self.align("sub", a, b)?;
+        let mut x = x.into_owned();
         let m = self.params.q_moduli(x.level);
         x.c0.sub_assign(&y.c0, m);
         x.c1.sub_assign(&y.c1, m);
+        // Operands at scales within the tolerance: the result is read at the
+        // target scale (b's, or the lower operand's; see `align`).
+        x.scale = y.scale;
         Ok(x)
     }
 

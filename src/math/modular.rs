@@ -11,6 +11,8 @@ pub struct Modulus {
     p: u64,
     /// floor(2^128 / p) as (low, high) words.
     ratio: (u64, u64),
+    /// floor(2^64 / p), for single-word Barrett reduction.
+    ratio64: u64,
 }
 
 /// A constant `w` prepared for fast multiplication modulo `p`
@@ -40,6 +42,7 @@ impl Modulus {
         Some(Modulus {
             p,
             ratio: (r as u64, (r >> 64) as u64),
+            ratio64: ((1u128 << 64) / p as u128) as u64,
         })
     }
 
@@ -90,10 +93,13 @@ impl Modulus {
         if r >= self.p { r - self.p } else { r }
     }
 
-    /// x mod p for any u64.
+    /// x mod p for any u64 (single-word Barrett: the quotient estimate is
+    /// off by at most one, fixed by one conditional subtraction).
     #[inline]
     pub fn reduce(&self, x: u64) -> u64 {
-        self.reduce_u128(x as u128)
+        let q = ((x as u128 * self.ratio64 as u128) >> 64) as u64;
+        let r = x.wrapping_sub(q.wrapping_mul(self.p));
+        if r >= self.p { r - self.p } else { r }
     }
 
     /// (a · b) mod p for a, b < 2^64.
@@ -111,7 +117,8 @@ impl Modulus {
         }
     }
 
-    /// (x · w) mod p for x < p, using the precomputed quotient.
+    /// (x · w) mod p for any x < 2^64, using the precomputed quotient (the
+    /// quotient estimate is off by at most one).
     #[inline]
     pub fn mul_shoup(&self, x: u64, w: ShoupConst) -> u64 {
         let q = ((x as u128 * w.w_shoup as u128) >> 64) as u64;
@@ -200,9 +207,13 @@ mod tests {
         }
 
         #[test]
+        fn word_barrett_matches_rem(p in 2u64..(1u64 << 62), x in any::<u64>()) {
+            prop_assert_eq!(Modulus::new(p).unwrap().reduce(x), x % p);
+        }
+
+        #[test]
         fn shoup_matches_mul(p in 2u64..(1u64 << 62), x in any::<u64>(), w in any::<u64>()) {
             let m = Modulus::new(p).unwrap();
-            let x = x % p;
             prop_assert_eq!(m.mul_shoup(x, m.shoup(w)), ((x as u128 * (w % p) as u128) % p as u128) as u64);
         }
 

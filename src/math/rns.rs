@@ -106,14 +106,14 @@ pub struct BasisConverter {
     /// 1/q_i.
     q_inv_f64: Vec<f64>,
     /// qhat_mod_b[j][i] = (Q/q_i) mod b_j.
-    qhat_mod_b: Vec<Vec<u64>>,
-    /// Q mod b_j.
-    q_mod_b: Vec<u64>,
+    qhat_mod_b: Vec<Vec<ShoupConst>>,
+    /// v_q_mod_b[j][v] = v·Q mod b_j for v = 0..=from.len().
+    v_q_mod_b: Vec<Vec<u64>>,
 }
 
 impl BasisConverter {
     /// A converter from `from` to `to`; `None` if the moduli of `from` are
-    /// not pairwise coprime or more than 15 (lazy 128-bit accumulation).
+    /// not pairwise coprime or more than 15.
     pub fn new(from: &[Modulus], to: &[Modulus]) -> Option<Self> {
         if from.is_empty() || from.len() > 15 {
             return None;
@@ -131,16 +131,26 @@ impl BasisConverter {
             .collect::<Option<Vec<_>>>()?;
         let qhat_mod_b = to
             .iter()
-            .map(|b| (0..from.len()).map(|i| prod_except(b, i)).collect())
+            .map(|b| {
+                (0..from.len())
+                    .map(|i| b.shoup(prod_except(b, i)))
+                    .collect()
+            })
             .collect();
-        let q_mod_b = to.iter().map(|b| prod_except(b, usize::MAX)).collect();
+        let v_q_mod_b = to
+            .iter()
+            .map(|b| {
+                let q = prod_except(b, usize::MAX);
+                (0..=from.len() as u64).map(|v| b.mul(v, q)).collect()
+            })
+            .collect();
         Some(BasisConverter {
             from: from.to_vec(),
             to: to.to_vec(),
             qhat_inv,
             q_inv_f64: from.iter().map(|m| 1.0 / m.value() as f64).collect(),
             qhat_mod_b,
-            q_mod_b,
+            v_q_mod_b,
         })
     }
 
@@ -156,29 +166,58 @@ impl BasisConverter {
 
     /// `input`: from_len() limbs of n coefficients (limb-major, coefficient
     /// form); `output`: to_len() limbs of n coefficients. n = input.len() /
-    /// from_len(); mismatched lengths convert only the common prefix.
+    /// from_len(); a short `output` receives only its complete limbs.
     pub fn convert(&self, input: &[u64], output: &mut [u64]) {
         let k = self.from.len();
         let n = input.len() / k;
-        let mut y = [0u64; 16];
-        for c in 0..n {
-            let mut frac = 0.0f64;
-            for i in 0..k {
-                let m = &self.from[i];
-                y[i] = m.mul_shoup(input[i * n + c], self.qhat_inv[i]);
-                frac += y[i] as f64 * self.q_inv_f64[i];
+        if n == 0 {
+            return;
+        }
+        if k == 1 {
+            // One source prime q: the centered value is x − q·[x > q/2].
+            let q = self.from[0].value();
+            for ((out, b), vq) in output
+                .chunks_exact_mut(n)
+                .zip(&self.to)
+                .zip(&self.v_q_mod_b)
+            {
+                let one = b.shoup(1);
+                for (o, &x) in out.iter_mut().zip(&input[..n]) {
+                    let r = b.mul_shoup(x, one);
+                    *o = if x > q / 2 { b.sub(r, vq[1]) } else { r };
+                }
             }
-            let v = frac.round() as u64;
-            for (j, b) in self.to.iter().enumerate() {
-                let row = &self.qhat_mod_b[j];
-                let mut acc: u128 = 0;
-                for i in 0..k {
-                    acc += y[i] as u128 * row[i] as u128;
+            return;
+        }
+        // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} (in place of a copy) and
+        // the overflow count v = round(Σ y_i / q_i) ∈ 0..=k.
+        let mut y = input[..k * n].to_vec();
+        let mut frac = vec![0.0f64; n];
+        for (i, (limb, m)) in y.chunks_exact_mut(n).zip(&self.from).enumerate() {
+            let (w, inv) = (self.qhat_inv[i], self.q_inv_f64[i]);
+            let trivial = w.w == 1;
+            for (yc, f) in limb.iter_mut().zip(frac.iter_mut()) {
+                if !trivial {
+                    *yc = m.mul_shoup(*yc, w);
                 }
-                let s = b.reduce_u128(acc);
-                if let Some(o) = output.get_mut(j * n + c) {
-                    *o = b.sub(s, b.mul(v, self.q_mod_b[j]));
+                *f += *yc as f64 * inv;
+            }
+        }
+        let v: Vec<u8> = frac.iter().map(|f| f.round() as u8).collect();
+        // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q modulo b_j.
+        for ((out, b), (row, vq)) in output
+            .chunks_exact_mut(n)
+            .zip(&self.to)
+            .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
+        {
+            out.iter_mut().for_each(|o| *o = 0);
+            for (yl, &w) in y.chunks_exact(n).zip(row) {
+                for (o, &yc) in out.iter_mut().zip(yl) {
+                    *o = b.add(*o, b.mul_shoup(yc, w));
                 }
+            }
+            for (o, &vc) in out.iter_mut().zip(&v) {
+                *o = b.sub(*o, vq[vc as usize]);
             }
         }
     }
@@ -218,6 +257,20 @@ mod tests {
             let mut out = vec![0u64; p.len()];
             conv.convert(&input, &mut out);
             let expect: Vec<u64> = p.iter().map(|&m| x.rem_euclid(m as i128) as u64).collect();
+            prop_assert_eq!(out, expect);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn single_prime_conversion_is_centered(x in -(1i128 << 38)..(1i128 << 38)) {
+            let (q, p) = basis();
+            let from = [Modulus::new(q[0]).unwrap()];
+            let to: Vec<Modulus> = p.iter().chain(&q[1..]).map(|&v| Modulus::new(v).unwrap()).collect();
+            let conv = BasisConverter::new(&from, &to).unwrap();
+            let mut out = vec![0u64; to.len()];
+            conv.convert(&[x.rem_euclid(q[0] as i128) as u64], &mut out);
+            let expect: Vec<u64> = to.iter().map(|m| x.rem_euclid(m.value() as i128) as u64).collect();
             prop_assert_eq!(out, expect);
         }
     }

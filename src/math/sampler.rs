@@ -91,18 +91,27 @@ impl Sampler {
     /// n coefficients from the discrete Gaussian of width σ = 3.2 truncated
     /// at ±19 (cumulative table with 63-bit resolution).
     pub fn gaussian(&mut self, n: usize) -> Vec<i64> {
-        (0..n)
-            .map(|_| {
-                let r = self.rng.next_u64();
+        let cdt = self.cdt;
+        let mut out = Vec::with_capacity(n);
+        let mut buf = [0u8; 2048];
+        while out.len() < n {
+            self.rng.fill_bytes(&mut buf);
+            let take = (n - out.len()).min(buf.len() / 8);
+            out.extend(buf.chunks_exact(8).take(take).map(|b| {
+                let mut w = [0u8; 8];
+                w.copy_from_slice(b);
+                let r = u64::from_le_bytes(w);
                 let u = r >> 1;
-                let k = self
-                    .cdt
-                    .iter()
-                    .position(|&c| u < c)
-                    .unwrap_or(GAUSSIAN_BOUND as usize) as i64;
+                // Branch-free inverse CDT: k = #{entries ≤ u} (the last entry
+                // is 2^64 − 1 > u, so k ≤ GAUSSIAN_BOUND).
+                let mut k = 0i64;
+                for &c in &cdt {
+                    k += (u >= c) as i64;
+                }
                 if r & 1 == 1 { -k } else { k }
-            })
-            .collect()
+            }));
+        }
+        out
     }
 
     /// One standard normal variate (Box–Muller), for noise flooding.
