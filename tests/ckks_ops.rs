@@ -1,0 +1,187 @@
+//! Every homomorphic operation against f64 on random vectors, at the small
+//! INSECURE test parameters (N = 2^11, Δ = 2^40), asserting a minimum
+//! precision in bits (−log2 of the largest slot error, values in [−1, 1]).
+mod ckks_support;
+use ckks_support::*;
+use flatcrypt::ckks::*;
+use proptest::prelude::*;
+use std::sync::Mutex;
+use std::sync::OnceLock;
+
+fn kit() -> &'static Mutex<Kit> {
+    static KIT: OnceLock<Mutex<Kit>> = OnceLock::new();
+    KIT.get_or_init(|| Mutex::new(Kit::new(Params::insecure_test(), &[1, 5, -3])))
+}
+
+fn zip(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| f(*x, *y)).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    #[test]
+    fn linear_ops_match_f64(s1 in any::<u64>(), s2 in any::<u64>(), c in -4.0f64..4.0) {
+        let mut k = kit().lock().unwrap();
+        let n = k.params.slots();
+        let (a, b) = (values(n, s1), values(n, s2));
+        let (ca, cb) = (k.encrypt(&a), k.encrypt(&b));
+        let ev = &k.ev;
+        prop_assert!(precision_bits(&k.decrypt(&ev.add(&ca, &cb).unwrap()), &zip(&a, &b, |x, y| x + y)) > 27.0);
+        prop_assert!(precision_bits(&k.decrypt(&ev.sub(&ca, &cb).unwrap()), &zip(&a, &b, |x, y| x - y)) > 27.0);
+        prop_assert!(precision_bits(&k.decrypt(&ev.neg(&ca).unwrap()), &zip(&a, &b, |x, _| -x)) > 28.0);
+        prop_assert!(precision_bits(&k.decrypt(&ev.add_const(&ca, c).unwrap()), &zip(&a, &b, |x, _| x + c)) > 28.0);
+        let m = ev.mul_const(&ca, c).unwrap();
+        prop_assert_eq!(m.level(), ca.level() - 1);
+        prop_assert_eq!(m.scale(), ca.scale());
+        prop_assert!(precision_bits(&k.decrypt(&m), &zip(&a, &b, |x, _| x * c)) > 26.0);
+        let m3 = ev.mul_const(&ca, -3.0).unwrap();
+        prop_assert_eq!(m3.level(), ca.level());
+        prop_assert!(precision_bits(&k.decrypt(&m3), &zip(&a, &b, |x, _| -3.0 * x)) > 26.0);
+        let pb = k.enc.encode(&b, ca.level(), ca.scale()).unwrap();
+        prop_assert!(precision_bits(&k.decrypt(&ev.add_plain(&ca, &pb).unwrap()), &zip(&a, &b, |x, y| x + y)) > 27.0);
+        let mp = ev.rescale(&ev.mul_plain(&ca, &pb).unwrap()).unwrap();
+        prop_assert!(precision_bits(&k.decrypt(&mp), &zip(&a, &b, |x, y| x * y)) > 26.0);
+    }
+
+    #[test]
+    fn multiply_chain_of_depth_two_keeps_25_bits(s1 in any::<u64>(), s2 in any::<u64>(), s3 in any::<u64>()) {
+        let mut k = kit().lock().unwrap();
+        let n = k.params.slots();
+        let (a, b, c) = (values(n, s1), values(n, s2), values(n, s3));
+        let (ca, cb, cc) = (k.encrypt(&a), k.encrypt(&b), k.encrypt(&c));
+        let ab = k.ev.mul_relin_rescale(&ca, &cb).unwrap();
+        let q = k.params.q()[ca.level()] as f64;
+        prop_assert_eq!(ab.scale(), ca.scale() * cb.scale() / q);
+        let abc = k.ev.mul_relin_rescale(&ab, &cc).unwrap();
+        prop_assert_eq!(abc.level(), ca.level() - 2);
+        let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] * c[i]).collect();
+        let bits = precision_bits(&k.decrypt(&abc), &want);
+        prop_assert!(bits >= 25.0, "{bits}");
+        // dot = one relinearization and one rescale for the whole sum.
+        let d = k.ev.dot(&[&ca, &cb], &[&cb, &cc]).unwrap();
+        prop_assert_eq!(d.level(), ca.level() - 1);
+        let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] + b[i] * c[i]).collect();
+        prop_assert!(precision_bits(&k.decrypt(&d), &want) > 25.0);
+        let dc = k.ev.dot_const(&[&ca, &cb], &[0.25, -1.5]).unwrap();
+        let want: Vec<f64> = (0..n).map(|i| 0.25 * a[i] - 1.5 * b[i]).collect();
+        prop_assert!(precision_bits(&k.decrypt(&dc), &want) > 25.0);
+    }
+
+    #[test]
+    fn rotations_and_conjugation(s1 in any::<u64>()) {
+        let mut k = kit().lock().unwrap();
+        let n = k.params.slots();
+        let a = values(n, s1);
+        let ca = k.encrypt(&a);
+        for step in [1i64, 5, -3] {
+            let r = k.ev.rotate(&ca, step).unwrap();
+            let want: Vec<f64> = (0..n).map(|i| a[(i as i64 + step).rem_euclid(n as i64) as usize]).collect();
+            prop_assert!(precision_bits(&k.decrypt(&r), &want) > 25.0, "step {step}");
+        }
+        prop_assert!(precision_bits(&k.decrypt(&k.ev.conjugate(&ca).unwrap()), &a) > 25.0);
+        prop_assert_eq!(k.ev.rotate(&ca, 2).unwrap_err(), CkksError::MissingGaloisKey { step: 2 });
+        prop_assert!(precision_bits(&k.decrypt(&k.ev.rotate(&ca, n as i64).unwrap()), &a) > 28.0);
+    }
+
+    #[test]
+    fn addition_across_levels_aligns_scales_exactly(s1 in any::<u64>(), s2 in any::<u64>()) {
+        let mut k = kit().lock().unwrap();
+        let n = k.params.slots();
+        let (a, b) = (values(n, s1), values(n, s2));
+        let (ca, cb) = (k.encrypt(&a), k.encrypt(&b));
+        let ab = k.ev.mul_relin_rescale(&ca, &cb).unwrap(); // level L−1, scale Δ²/q_L ≠ Δ
+        prop_assert!(!same_scale(ab.scale(), ca.scale()));
+        for (x, y) in [(&ab, &ca), (&ca, &ab)] {
+            let s = k.ev.add(x, y).unwrap();
+            prop_assert_eq!(s.level(), ab.level()); // the fresh operand is aligned by one rescale
+            let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] + a[i]).collect();
+            prop_assert!(precision_bits(&k.decrypt(&s), &want) > 25.0);
+        }
+        // Same level, different scales: costs one level.
+        let a1 = k.ev.drop_level(&ca, ab.level()).unwrap();
+        let s = k.ev.add(&a1, &ab).unwrap();
+        prop_assert_eq!(s.level(), ab.level() - 1);
+        let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] + a[i]).collect();
+        prop_assert!(precision_bits(&k.decrypt(&s), &want) > 25.0);
+    }
+}
+
+#[test]
+fn seeded_and_full_symmetric_encryption_agree() {
+    let mut k = kit().lock().unwrap();
+    let n = k.params.slots();
+    let a = values(n, 77);
+    let pt = k
+        .enc
+        .encode(&a, k.params.max_level(), k.params.default_scale())
+        .unwrap();
+    let seeded = k.ske.encrypt_seeded(&pt).unwrap();
+    let full = seeded.expand(&k.params).unwrap();
+    assert_eq!(full.level(), seeded.level());
+    assert!(precision_bits(&k.decrypt(&full), &a) > 30.0);
+    let other = k.ske.encrypt(&pt).unwrap();
+    assert_ne!(other, full); // fresh seed and noise every time
+    assert!(precision_bits(&k.decrypt(&other), &a) > 30.0);
+}
+
+#[test]
+fn errors_are_structured() {
+    let mut k = kit().lock().unwrap();
+    let a = vec![0.5; 8];
+    let mut c = k.encrypt(&a);
+    for _ in 0..k.params.max_level() {
+        c = k.ev.mul_const(&c, 0.5).unwrap();
+    }
+    assert_eq!(c.level(), 0);
+    assert_eq!(
+        k.ev.rescale(&c).unwrap_err(),
+        CkksError::LevelExhausted {
+            op: "rescale",
+            level: 0
+        }
+    );
+    assert!(matches!(
+        k.ev.mul_relin_rescale(&c, &c),
+        Err(CkksError::LevelExhausted { .. })
+    ));
+    let other = Params::new(ParamsLiteral {
+        log_scale: 39,
+        ..k.params.literal().clone()
+    })
+    .unwrap();
+    let foreign = Kit::new(other, &[]).encrypt(&a);
+    assert!(matches!(
+        k.ev.add(&c, &foreign),
+        Err(CkksError::ParamsMismatch { .. })
+    ));
+    assert!(matches!(
+        k.enc.encode(&[f64::NAN], 0, 2f64.powi(40)),
+        Err(CkksError::NonFinite { index: 0 })
+    ));
+    assert!(matches!(
+        k.enc.encode(&[1e6], 0, 2f64.powi(40)),
+        Err(CkksError::ValueTooLarge { .. })
+    ));
+    assert!(matches!(
+        k.enc.encode(&[1.0], 0, 2f64.powi(60)),
+        Err(CkksError::ScaleOutOfRange { .. })
+    ));
+}
+
+#[test]
+fn flooded_decryption_adds_the_promised_noise() {
+    let mut k = kit().lock().unwrap();
+    let n = k.params.slots();
+    let a = values(n, 5);
+    let c = k.encrypt(&a);
+    let bound = 2f64.powi(-25);
+    let got = k.dec.decrypt_flooded(&c, bound, 20).unwrap();
+    let err: Vec<f64> = got.iter().zip(&a).map(|(g, w)| g - w).collect();
+    let std = (err.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
+    let expect = 2f64.powi(10) * bound * (n as f64).sqrt();
+    assert!(
+        std > 0.7 * expect && std < 1.3 * expect,
+        "{std} vs {expect}"
+    );
+}
