@@ -40,29 +40,29 @@ pub fn run(params: &Params, reps: usize) -> Result<Vec<(&'static str, f64)>, sup
     let pt = enc.encode(&values, l, s)?;
     let ct = pke.encrypt(&pt)?;
     let ct_mul = ev.mul(&ct, &ct)?;
-    let mut out = Vec::new();
-    // The closures below re-run operations that already succeeded once above
-    // on the same inputs, so their results can be ignored.
-    out.push((
-        "encode",
-        median_ms(reps, || drop(enc.encode(&values, l, s))),
-    ));
-    out.push(("encrypt_pk", median_ms(reps, || drop(pke.encrypt(&pt)))));
-    out.push((
-        "encrypt_seeded",
-        median_ms(reps, || drop(ske.encrypt_seeded(&pt))),
-    ));
-    out.push(("decrypt", median_ms(reps, || drop(dec.decrypt_decode(&ct)))));
-    out.push(("add", median_ms(reps, || drop(ev.add(&ct, &ct)))));
-    out.push((
-        "mul_plain",
-        median_ms(reps, || drop(ev.mul_plain(&ct, &pt))),
-    ));
-    out.push((
-        "mul_relin_rescale",
-        median_ms(reps, || drop(ev.mul_relin_rescale(&ct, &ct))),
-    ));
-    out.push(("rotate", median_ms(reps, || drop(ev.rotate(&ct, 1)))));
-    out.push(("rescale", median_ms(reps, || drop(ev.rescale(&ct_mul)))));
-    Ok(out)
+    // The closures re-run operations that already succeeded once above on
+    // the same inputs, so their results can be ignored.
+    Ok(vec![
+        (
+            "encode",
+            median_ms(reps, || drop(enc.encode(&values, l, s))),
+        ),
+        ("encrypt_pk", median_ms(reps, || drop(pke.encrypt(&pt)))),
+        (
+            "encrypt_seeded",
+            median_ms(reps, || drop(ske.encrypt_seeded(&pt))),
+        ),
+        ("decrypt", median_ms(reps, || drop(dec.decrypt_decode(&ct)))),
+        ("add", median_ms(reps, || drop(ev.add(&ct, &ct)))),
+        (
+            "mul_plain",
+            median_ms(reps, || drop(ev.mul_plain(&ct, &pt))),
+        ),
+        (
+            "mul_relin_rescale",
+            median_ms(reps, || drop(ev.mul_relin_rescale(&ct, &ct))),
+        ),
+        ("rotate", median_ms(reps, || drop(ev.rotate(&ct, 1)))),
+        ("rescale", median_ms(reps, || drop(ev.rescale(&ct_mul)))),
+    ])
 }

@@ -58,6 +58,7 @@ mod evaluator;
 mod fft;
 mod keys;
 mod keyswitch;
+mod levels;
 mod params;
 mod security;
 

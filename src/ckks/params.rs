@@ -5,11 +5,12 @@
 
 use super::error::ParamsError;
 use super::fft::SpecialFft;
+use super::levels::{LevelCtx, level_ctx};
 use super::security::{self, SecurityLevel};
-use crate::math::modular::{Modulus, ShoupConst};
+use crate::math::modular::Modulus;
 use crate::math::ntt::NttPlan;
 use crate::math::primes::{is_ntt_friendly, ntt_primes};
-use crate::math::rns::{BasisConverter, MAX_LIMBS, RnsBasis};
+use crate::math::rns::{MAX_LIMBS, RnsBasis};
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -47,26 +48,6 @@ pub struct ParamsLiteral {
     pub security: SecurityLevel,
     /// Key-switching digits; `None` = ⌈(L+1)/K⌉ (digits of K limbs, K special primes).
     pub dnum: Option<usize>,
-}
-
-/// Per-level constants for a ciphertext with limbs q_0..=q_ℓ.
-#[derive(Clone, Debug)]
-pub(crate) struct LevelCtx {
-    /// q_0..q_ℓ followed by the special primes.
-    pub qp_moduli: Vec<Modulus>,
-    pub qp_plans: Vec<NttPlan>,
-    /// Key-switching digits (limb ranges within 0..=ℓ).
-    pub digits: Vec<Range<usize>>,
-    /// ModUp converters, one per digit: digit limbs → (other limbs of Q_ℓ, then P).
-    pub modup: Vec<BasisConverter>,
-    /// ModDown converter P → Q_ℓ.
-    pub moddown: BasisConverter,
-    /// P^{-1} mod q_i, i ≤ ℓ.
-    pub p_inv: Vec<ShoupConst>,
-    /// q_ℓ^{-1} mod q_i, i < ℓ (empty at level 0).
-    pub rescale_inv: Vec<ShoupConst>,
-    /// log2(Q_ℓ).
-    pub log_q: f64,
 }
 
 pub(crate) struct ParamsInner {
@@ -197,15 +178,15 @@ impl Params {
             });
         }
         let log_qp = log2_prod(&q) + log2_prod(&p);
-        if let Some(limit) = security::max_log_qp(lit.log_n, lit.security) {
-            if log_qp > limit as f64 {
-                return Err(ParamsError::Insecure {
-                    log_qp,
-                    limit,
-                    n,
-                    level: lit.security.bits(),
-                });
-            }
+        if let Some(limit) = security::max_log_qp(lit.log_n, lit.security)
+            && log_qp > limit as f64
+        {
+            return Err(ParamsError::Insecure {
+                log_qp,
+                limit,
+                n,
+                level: lit.security.bits(),
+            });
         }
         let min_q_bits = q
             .iter()
@@ -372,57 +353,4 @@ impl Params {
             self.0.q.len() + (k - l - 1)
         }
     }
-}
-
-fn level_ctx(
-    l: usize,
-    moduli: &[Modulus],
-    plans: &[NttPlan],
-    limbs: usize,
-    digits: &[Range<usize>],
-) -> Option<LevelCtx> {
-    let idx: Vec<usize> = (0..=l).chain(limbs..moduli.len()).collect();
-    let qp_moduli: Vec<Modulus> = idx.iter().map(|&i| moduli[i]).collect();
-    let qp_plans: Vec<NttPlan> = idx.iter().map(|&i| plans[i].clone()).collect();
-    let digits: Vec<Range<usize>> = digits
-        .iter()
-        .filter(|d| d.start <= l)
-        .map(|d| d.start..d.end.min(l + 1))
-        .collect();
-    let modup = digits
-        .iter()
-        .map(|d| {
-            let to: Vec<Modulus> = qp_moduli
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| !d.contains(k))
-                .map(|(_, m)| *m)
-                .collect();
-            BasisConverter::new(&moduli[d.clone()], &to)
-        })
-        .collect::<Option<Vec<_>>>()?;
-    let special = &moduli[limbs..];
-    let moddown = BasisConverter::new(special, &moduli[..=l])?;
-    let p_inv = moduli[..=l]
-        .iter()
-        .map(|m| {
-            let prod = special.iter().fold(1, |a, s| m.mul(a, s.value()));
-            m.inv(prod).map(|v| m.shoup(v))
-        })
-        .collect::<Option<Vec<_>>>()?;
-    let rescale_inv = moduli[..l]
-        .iter()
-        .map(|m| m.inv(moduli[l].value()).map(|v| m.shoup(v)))
-        .collect::<Option<Vec<_>>>()?;
-    let log_q = moduli[..=l].iter().map(|m| (m.value() as f64).log2()).sum();
-    Some(LevelCtx {
-        qp_moduli,
-        qp_plans,
-        digits,
-        modup,
-        moddown,
-        p_inv,
-        rescale_inv,
-        log_q,
-    })
 }

@@ -42,7 +42,7 @@ impl std::fmt::Debug for NttPlan {
 fn primitive_root_2n(m: &Modulus, n: usize) -> Option<u64> {
     let p = m.value();
     let two_n = 2 * n as u64;
-    if (p - 1) % two_n != 0 {
+    if !(p - 1).is_multiple_of(two_n) {
         return None;
     }
     (2..p.min(1 << 20))

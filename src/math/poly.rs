@@ -40,7 +40,7 @@ impl<R> RnsPoly<R> {
     /// Wraps raw limb-major data; `None` unless n > 0 divides its length.
     /// The caller vouches that entries are reduced and in representation R.
     pub fn from_raw(n: usize, data: Vec<u64>) -> Option<Self> {
-        (n > 0 && data.len() % n == 0).then_some(RnsPoly {
+        (n > 0 && data.len().is_multiple_of(n)).then_some(RnsPoly {
             n,
             data,
             _repr: PhantomData,

@@ -76,8 +76,8 @@ impl RnsBasis {
         for i in 0..k {
             let m = &self.moduli[i];
             let mut t = x(i);
-            for j in 0..i {
-                t = m.mul(m.sub(t, m.reduce(d[j])), self.garner[i][j]);
+            for (&dj, &g) in d[..i].iter().zip(&self.garner[i]) {
+                t = m.mul(m.sub(t, m.reduce(dj)), g);
             }
             d[i] = t;
         }
