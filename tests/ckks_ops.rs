@@ -33,7 +33,8 @@ proptest! {
         prop_assert!(precision_bits(&k.decrypt(&ev.add_const(&ca, c).unwrap()), &zip(&a, &b, |x, _| x + c)) > 28.0);
         let m = ev.mul_const(&ca, c).unwrap();
         prop_assert_eq!(m.level(), ca.level() - 1);
-        prop_assert_eq!(m.scale(), ca.scale());
+        let q_top = k.params.q()[ca.level()] as f64;
+        prop_assert_eq!(m.scale(), ca.scale() * ca.scale() / q_top);
         prop_assert!(precision_bits(&k.decrypt(&m), &zip(&a, &b, |x, _| x * c)) > 26.0);
         let m3 = ev.mul_const(&ca, -3.0).unwrap();
         prop_assert_eq!(m3.level(), ca.level());

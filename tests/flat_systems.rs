@@ -79,8 +79,11 @@ fn a_wrong_map_fails_the_self_check() {
         fn singularity(&self, z: &[f64]) -> Result<(), FlatError> {
             self.0.singularity(z)
         }
-        fn features<R: flatcrypt::scalar::jet::Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> {
-            self.0.features(z)
+        fn state_features<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            x: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            self.0.state_features(x)
         }
         fn cloud_input<S: flatcrypt::scalar::Scalar>(
             &self,

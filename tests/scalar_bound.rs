@@ -53,7 +53,7 @@ proptest! {
         let clear: f64 = c.eval(&xs);
         let b = c.eval(&fresh(&m, &xs));
         prop_assert!(b.fault().is_none(), "unexpected fault {:?}", b.fault());
-        let depth = c.depth(&exact_integer(&m));
+        let depth = c.depth(&exact_integer(&m), true);
         prop_assert_eq!(b.nominal().unwrap().to_bits(), clear.to_bits());
         prop_assert_eq!(b.depth().unwrap(), depth);
         prop_assert_eq!(b.level().unwrap(), 5 - depth);
@@ -116,11 +116,12 @@ fn fresh_and_product_errors_follow_the_documented_formulas() {
     assert_eq!(xy.scale().unwrap(), scale_out);
     assert_eq!((xy.level().unwrap(), xy.depth().unwrap()), (2, 1));
 
-    // x·0.3: encoded at q₃, rescaled, scale unchanged.
+    // x·0.3: encoded at the value's scale Δ, rescaled by q₃: scale Δ²/q₃,
+    // the scale of a product of two fresh values.
     let xc = x.clone() * 0.3;
-    let expected = 0.3 * e + (0.75 + e) * 0.5 / q3 + b_scale / DELTA;
+    let expected = 0.3 * e + (0.75 + e) * 0.5 / DELTA + b_scale / scale_out;
     assert!((xc.error().unwrap() / expected - 1.0).abs() < 1e-12);
-    assert_eq!((xc.scale().unwrap(), xc.level().unwrap()), (DELTA, 2));
+    assert_eq!((xc.scale().unwrap(), xc.level().unwrap()), (scale_out, 2));
     // x·3: exact integer, no level.
     let x3 = x.clone() * 3.0;
     assert_eq!(x3.error().unwrap(), 3.0 * e);
@@ -184,14 +185,19 @@ fn mismatched_operands_are_faults() {
             .fault()
             .is_some()
     );
-    // Δ = 2^44 over primes ≈ 2^40: after a product the scale is 2^48.
+    // Δ = 2^44 over primes ≈ 2^40: after a product the scale is 2^48, and
+    // adding a fresh value aligns it (as the engine does) at the product's
+    // level, charging the rescale of the conversion.
     let big = model(&CkksNoiseParams {
         scale: 2f64.powi(44),
         ..p
     });
     let y = Bound::fresh_value(&big, 0.5);
-    let fault = ((y.clone() * &y) + y).fault().expect("scale mismatch");
-    assert!(fault.reason.contains("scale mismatch"), "{fault}");
+    let yy = y.clone() * &y;
+    let sum = yy.clone() + y.clone();
+    assert!(sum.fault().is_none(), "{:?}", sum.fault());
+    assert_eq!(sum.level().unwrap(), yy.level().unwrap());
+    assert!(sum.error().unwrap() > yy.error().unwrap() + y.error().unwrap());
 }
 
 #[test]

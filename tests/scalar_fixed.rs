@@ -43,7 +43,7 @@ proptest! {
             "fixed {fixed} vs clear {clear}: |Δ| = {:e} > ε = {eps:e}", (fixed - clear).abs());
         prop_assert!(clear.abs() <= nu * (1.0 + 1e-12) + 1e-300, "ν = {nu} < |{clear}|");
         prop_assert_eq!(bound.nominal().unwrap().to_bits(), clear.to_bits());
-        prop_assert_eq!(bound.depth().unwrap(), c.depth(&exact_integer));
+        prop_assert_eq!(bound.depth().unwrap(), c.depth(&exact_integer, false));
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! Choosing CKKS parameters for a loop from the depth `Bound` reports.
 
-use crate::ckks::{ModuliSpec, Params, ParamsError, ParamsLiteral, SecretDistribution, SecurityLevel};
+use crate::ckks::{
+    ModuliSpec, Params, ParamsError, ParamsLiteral, SecretDistribution, SecurityLevel,
+};
 
 /// How `simulate` picks the CKKS parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -11,8 +11,8 @@ use super::record::Recording;
 use super::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
 use super::run::{RunStats, run};
 use crate::ckks::Params;
-use crate::flat::systems::{SystemVisitor, visit};
 use crate::flat::FlatSystem;
+use crate::flat::systems::{SystemVisitor, visit};
 use crate::scalar::{Bound, Clear, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -96,14 +96,26 @@ fn predict<Sys: FlatSystem>(
         }
     };
     let hidden = Progress::new(0, "", true);
-    let stats = run(system, cfg, &mut domain, "bound", rec, &hidden, &mut inspect)?;
+    let stats = run(
+        system,
+        cfg,
+        &mut domain,
+        "bound",
+        rec,
+        &hidden,
+        &mut inspect,
+    )?;
     Ok((depth, error, stats))
 }
 
-fn simulate_system<Sys: FlatSystem>(system: &Sys, opts: &SimulateOptions) -> Result<Simulation, LoopError> {
+fn simulate_system<Sys: FlatSystem>(
+    system: &Sys,
+    opts: &SimulateOptions,
+) -> Result<Simulation, LoopError> {
     let info = system.info();
     let cfg = &opts.config;
-    if !(cfg.period > 0.0 && cfg.horizon > 0.0 && cfg.period.is_finite() && cfg.horizon.is_finite()) {
+    if !(cfg.period > 0.0 && cfg.horizon > 0.0 && cfg.period.is_finite() && cfg.horizon.is_finite())
+    {
         return Err(LoopError::Option(format!(
             "horizon ({}) and period ({}) must be positive and finite",
             cfg.horizon, cfg.period
@@ -114,7 +126,11 @@ fn simulate_system<Sys: FlatSystem>(system: &Sys, opts: &SimulateOptions) -> Res
         source: e,
     })?;
     let refs: Vec<String> = info.states.iter().map(|s| format!("{s}_ref")).collect();
-    let mut rec = Recording::new(info.states.iter().copied(), refs, info.inputs.iter().copied())?;
+    let mut rec = Recording::new(
+        info.states.iter().copied(),
+        refs,
+        info.inputs.iter().copied(),
+    )?;
     let csv = opts.out.join("trajectory.csv");
     let outcome = run_modes(system, opts, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
@@ -138,7 +154,11 @@ fn run_modes<Sys: FlatSystem>(
     let cfg = &opts.config;
     let info = system.info();
     // Depth first, on a generous chain, then the parameters for that depth.
-    let mut scratch = Recording::new(info.states.iter().copied(), info.states.iter().copied(), info.inputs.iter().copied())?;
+    let mut scratch = Recording::new(
+        info.states.iter().copied(),
+        info.states.iter().copied(),
+        info.inputs.iter().copied(),
+    )?;
     let probe_cfg = LoopConfig {
         horizon: cfg.period,
         ..cfg.clone()
@@ -187,7 +207,11 @@ fn run_modes<Sys: FlatSystem>(
         tracking.insert(mode.to_string(), final_tracking_error(system, rec, mode)?);
     }
     let lit = params.literal();
-    let bits = |p: &[u64]| p.iter().map(|q| 64 - q.leading_zeros()).collect::<Vec<u32>>();
+    let bits = |p: &[u64]| {
+        p.iter()
+            .map(|q| 64 - q.leading_zeros())
+            .collect::<Vec<u32>>()
+    };
     Ok(Report {
         system: info.name.to_string(),
         params: ParamsReport {
@@ -200,7 +224,8 @@ fn run_modes<Sys: FlatSystem>(
         depth_per_step: depth as u32,
         steps: cfg.steps(),
         period: cfg.period,
-        latency_ms: LatencyMs::from_durations(&stats.latencies).unwrap_or(LatencyMs { p50: 0.0, p99: 0.0 }),
+        latency_ms: LatencyMs::from_durations(&stats.latencies)
+            .unwrap_or(LatencyMs { p50: 0.0, p99: 0.0 }),
         bytes_per_step: BytesPerStep {
             up: stats.bytes_up as u64,
             down: stats.bytes_down as u64,
@@ -214,17 +239,29 @@ fn run_modes<Sys: FlatSystem>(
 }
 
 /// ‖h(x) − h(x_ref)‖ at the last sample of `mode`: the flat-output error.
-fn final_tracking_error<Sys: FlatSystem>(system: &Sys, rec: &Recording, mode: &str) -> Result<f64, LoopError> {
+fn final_tracking_error<Sys: FlatSystem>(
+    system: &Sys,
+    rec: &Recording,
+    mode: &str,
+) -> Result<f64, LoopError> {
     let Some(last) = rec.mode_rows(mode).last() else {
         return Ok(f64::NAN);
     };
     let z = system.flat_outputs(&last.state)?;
     let z_ref = system.flat_outputs(&last.reference)?;
-    Ok(z.iter().zip(&z_ref).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+    Ok(z.iter()
+        .zip(&z_ref)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt())
 }
 
 /// Figure 2 (three state panels) and the path of the flat outputs.
-fn figures<Sys: FlatSystem>(system: &Sys, rec: &Recording, opts: &SimulateOptions) -> Result<Vec<PathBuf>, LoopError> {
+fn figures<Sys: FlatSystem>(
+    system: &Sys,
+    rec: &Recording,
+    opts: &SimulateOptions,
+) -> Result<Vec<PathBuf>, LoopError> {
     let info = system.info();
     let shown: Vec<&str> = info
         .states
@@ -254,7 +291,11 @@ fn figures<Sys: FlatSystem>(system: &Sys, rec: &Recording, opts: &SimulateOption
             });
         }
         panels.push(Panel {
-            y_label: if *s == "theta" { "θ [rad]".into() } else { s.to_string() },
+            y_label: if *s == "theta" {
+                "θ [rad]".into()
+            } else {
+                s.to_string()
+            },
             series,
         });
     }
@@ -262,7 +303,11 @@ fn figures<Sys: FlatSystem>(system: &Sys, rec: &Recording, opts: &SimulateOption
     let mut files = states_figure(&opts.out, &title, "t [s]", &panels)?;
     let path_of = |mode: &str, reference: bool| -> Vec<(f64, f64)> {
         rec.mode_rows(mode)
-            .filter_map(|r| system.flat_outputs(if reference { &r.reference } else { &r.state }).ok())
+            .filter_map(|r| {
+                system
+                    .flat_outputs(if reference { &r.reference } else { &r.state })
+                    .ok()
+            })
             .filter(|z| z.len() >= 2)
             .map(|z| (z[0], z[1]))
             .collect()
@@ -279,6 +324,10 @@ fn figures<Sys: FlatSystem>(system: &Sys, rec: &Recording, opts: &SimulateOption
             points: path_of(m, false),
         });
     }
-    files.push(path_figure(&opts.out, &format!("{}: flat outputs", info.name), &path)?);
+    files.push(path_figure(
+        &opts.out,
+        &format!("{}: flat outputs", info.name),
+        &path,
+    )?);
     Ok(files)
 }

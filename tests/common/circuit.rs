@@ -63,10 +63,14 @@ impl Circuit {
     }
 
     /// Rescales on the longest path: products of values count one; constant
-    /// products count one unless every constant is an exact small integer
-    /// (`exact_integer`, the engine's rule), which multiply without rescale.
-    pub fn depth(&self, exact_integer: &dyn Fn(f64) -> bool) -> usize {
-        let d = |c: &Circuit| c.depth(exact_integer);
+    /// products count one unless the constant is an exact small integer
+    /// (`exact_integer`, the engine's rule), which multiplies without rescale.
+    ///
+    /// `leveled` says whether values carry levels (CKKS): there a sum of
+    /// constant products over operands at different depths multiplies term
+    /// by term, while fixed point rescales the whole sum once.
+    pub fn depth(&self, exact_integer: &dyn Fn(f64) -> bool, leveled: bool) -> usize {
+        let d = |c: &Circuit| c.depth(exact_integer, leveled);
         match self {
             Circuit::Input(_) => 0,
             Circuit::Add(a, b) | Circuit::Sub(a, b) => d(a).max(d(b)),
@@ -74,6 +78,14 @@ impl Circuit {
             Circuit::Neg(a) | Circuit::AddConst(a, _) | Circuit::SubConst(a, _) => d(a),
             Circuit::MulConst(a, c) => d(a) + usize::from(!exact_integer(*c)),
             Circuit::Dot(pairs) => pairs.iter().map(|(a, b)| d(a).max(d(b))).max().unwrap_or(0) + 1,
+            // Operands at one level are rescaled once if any constant is not
+            // an exact integer; operands at different levels are multiplied
+            // one by one. Both give the longest term path.
+            Circuit::DotConst(terms) if leveled => terms
+                .iter()
+                .map(|(c, t)| d(t) + usize::from(!exact_integer(*c)))
+                .max()
+                .unwrap_or(0),
             Circuit::DotConst(terms) => {
                 let all_exact = terms.iter().all(|t| exact_integer(t.0));
                 terms.iter().map(|t| d(&t.1)).max().unwrap_or(0) + usize::from(!all_exact)

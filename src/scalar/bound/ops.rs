@@ -224,6 +224,20 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
     }
     let ys = live(op, b)?;
     let model = Arc::clone(&ys[0].model);
+    // Operands at different levels or scales: the engine multiplies each
+    // and adds with alignment; mirror that.
+    let tolerance = model.scale_tolerance();
+    let uniform = ys.iter().all(|y| {
+        y.level == ys[0].level
+            && (y.scale - ys[0].scale).abs() <= tolerance * y.scale.max(ys[0].scale)
+    });
+    if !uniform && c.len() > 1 {
+        let mut acc = Bound(dot_const(op, &c[..1], &b[..1]));
+        for (k, y) in c[1..].iter().zip(&b[1..]) {
+            acc = Bound(sum(op, &acc, &Bound(dot_const(op, &[*k], &[*y])), 1.0));
+        }
+        return acc.0;
+    }
     let level = ys.iter().map(|l| l.level).min().unwrap_or(0);
     let depth = ys.iter().map(|l| l.depth).max().unwrap_or(0);
     let exact = c.iter().all(|&k| model.is_exact_integer(k));
