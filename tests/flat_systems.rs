@@ -2,7 +2,9 @@
 //! singularity detection, the registry.
 
 use flatcrypt::control::Chains;
-use flatcrypt::flat::systems::{self, DoubleIntegrator, KinematicCar, Pvtol, SystemVisitor, Unicycle};
+use flatcrypt::flat::systems::{
+    self, DoubleIntegrator, KinematicCar, Pvtol, SystemVisitor, Unicycle,
+};
 use flatcrypt::flat::{FlatError, FlatSystem, Reference};
 use flatcrypt::scalar::jet::Jet;
 
@@ -24,8 +26,20 @@ fn every_built_in_system_passes_its_flatness_self_check() {
     }
     // The generated inherent method runs the same check.
     assert!(Unicycle::default().self_check(8, 1).unwrap().worst() <= 1e-9);
-    assert!(Pvtol { eps: 0.3, g: 9.81 }.self_check(8, 2).unwrap().worst() <= 1e-9);
-    assert!(KinematicCar { wheelbase: 2.0 }.self_check(8, 3).unwrap().worst() <= 1e-9);
+    assert!(
+        Pvtol { eps: 0.3, g: 9.81 }
+            .self_check(8, 2)
+            .unwrap()
+            .worst()
+            <= 1e-9
+    );
+    assert!(
+        KinematicCar { wheelbase: 2.0 }
+            .self_check(8, 3)
+            .unwrap()
+            .worst()
+            <= 1e-9
+    );
 }
 
 #[test]
@@ -33,17 +47,54 @@ fn a_wrong_map_fails_the_self_check() {
     // A car whose dynamics use a different wheelbase than its Ψ: flat maps no longer match.
     struct Wrong(KinematicCar);
     impl FlatSystem for Wrong {
-        fn info(&self) -> flatcrypt::flat::SystemInfo { self.0.info() }
-        fn dynamics<R: flatcrypt::scalar::jet::Real>(&self, x: &[R], u: &[R]) -> Result<Vec<R>, FlatError> {
-            KinematicCar { wheelbase: self.0.wheelbase * 1.01 }.dynamics(x, u)
+        fn info(&self) -> flatcrypt::flat::SystemInfo {
+            self.0.info()
         }
-        fn flat_outputs<R: flatcrypt::scalar::jet::Real>(&self, x: &[R]) -> Result<Vec<R>, FlatError> { self.0.flat_outputs(x) }
-        fn state<R: flatcrypt::scalar::jet::Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> { self.0.state(z) }
-        fn input<R: flatcrypt::scalar::jet::Real>(&self, z: &[R], v: &[R]) -> Result<Vec<R>, FlatError> { self.0.input(z, v) }
-        fn singularity(&self, z: &[f64]) -> Result<(), FlatError> { self.0.singularity(z) }
-        fn features<R: flatcrypt::scalar::jet::Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> { self.0.features(z) }
-        fn cloud_input<S: flatcrypt::scalar::Scalar>(&self, f: &[S], v: &[S]) -> Result<Vec<S>, FlatError> { self.0.cloud_input(f, v) }
-        fn plant_input(&self, c: &[f64]) -> Result<Vec<f64>, FlatError> { self.0.plant_input(c) }
+        fn dynamics<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            x: &[R],
+            u: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            KinematicCar {
+                wheelbase: self.0.wheelbase * 1.01,
+            }
+            .dynamics(x, u)
+        }
+        fn flat_outputs<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            x: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            self.0.flat_outputs(x)
+        }
+        fn state<R: flatcrypt::scalar::jet::Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> {
+            self.0.state(z)
+        }
+        fn input<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            z: &[R],
+            v: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            self.0.input(z, v)
+        }
+        fn singularity(&self, z: &[f64]) -> Result<(), FlatError> {
+            self.0.singularity(z)
+        }
+        fn state_features<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            x: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            self.0.state_features(x)
+        }
+        fn cloud_input<S: flatcrypt::scalar::Scalar>(
+            &self,
+            f: &[S],
+            v: &[S],
+        ) -> Result<Vec<S>, FlatError> {
+            self.0.cloud_input(f, v)
+        }
+        fn plant_input(&self, c: &[f64]) -> Result<Vec<f64>, FlatError> {
+            self.0.plant_input(c)
+        }
     }
     let report = flatcrypt::flat::check::self_check(&Wrong(KinematicCar::default()), 8, 5).unwrap();
     assert!(report.dynamics > 1e-4, "{report:?}");
@@ -78,15 +129,27 @@ fn singularities_are_named_errors() {
     let sys = Unicycle::default();
     // Observer at the paper's initial estimate ẑ = 0: v = 0.
     match sys.features(&[0.0; 4]) {
-        Err(FlatError::Singular { system: "unicycle", reason }) => assert!(reason.contains("v = 0")),
+        Err(FlatError::Singular {
+            system: "unicycle",
+            reason,
+        }) => assert!(reason.contains("v = 0")),
         other => panic!("expected a singularity, got {other:?}"),
     }
-    assert!(matches!(sys.input(&[0.0; 4], &[1.0, 0.0]), Err(FlatError::Singular { .. })));
+    assert!(matches!(
+        sys.input(&[0.0; 4], &[1.0, 0.0]),
+        Err(FlatError::Singular { .. })
+    ));
     // PVTOL in free fall: z̈ = (0, −g).
     let pvtol = Pvtol::default();
     let mut z = vec![0.0; 8];
     z[6] = -9.81;
-    assert!(matches!(pvtol.state(&z), Err(FlatError::Singular { system: "pvtol", .. })));
+    assert!(matches!(
+        pvtol.state(&z),
+        Err(FlatError::Singular {
+            system: "pvtol",
+            ..
+        })
+    ));
     z[6] = 0.0;
     assert!(pvtol.state(&z).is_ok());
     // Jets are checked on their values too.
@@ -97,7 +160,14 @@ fn singularities_are_named_errors() {
 #[test]
 fn wrong_lengths_are_errors_not_panics() {
     let sys = DoubleIntegrator::default();
-    assert!(matches!(sys.state(&[0.0; 3]), Err(FlatError::Dimension { expected: 4, got: 3, .. })));
+    assert!(matches!(
+        sys.state(&[0.0; 3]),
+        Err(FlatError::Dimension {
+            expected: 4,
+            got: 3,
+            ..
+        })
+    ));
     assert!(sys.input(&[0.0; 4], &[0.0]).is_err());
     assert!(sys.dynamics(&[0.0; 4], &[0.0; 3]).is_err());
     assert!(sys.cloud_input::<f64>(&[1.0], &[0.0, 0.0]).is_err());
@@ -107,11 +177,21 @@ fn wrong_lengths_are_errors_not_panics() {
 #[test]
 fn the_registry_lists_and_finds_every_system() {
     let names: Vec<&str> = systems::all().iter().map(|s| s.name).collect();
-    assert_eq!(names, ["unicycle", "double-integrator", "kinematic-car", "pvtol"]);
+    assert_eq!(
+        names,
+        ["unicycle", "double-integrator", "kinematic-car", "pvtol"]
+    );
     let pvtol = systems::by_name("pvtol").unwrap();
     assert_eq!(pvtol.orders, &[4, 4]);
     assert_eq!(pvtol.extension, &["xi", "xid"]);
-    assert!(matches!(systems::by_name("cartpole"), Err(FlatError::UnknownSystem { .. })));
+    assert!(matches!(
+        systems::by_name("cartpole"),
+        Err(FlatError::UnknownSystem { .. })
+    ));
     let text = systems::describe_all();
-    assert!(text.contains("unicycle") && text.contains("z1 (γ=2)") && text.contains("dynamic extension: v"));
+    assert!(
+        text.contains("unicycle")
+            && text.contains("z1 (γ=2)")
+            && text.contains("dynamic extension: v")
+    );
 }

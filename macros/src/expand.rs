@@ -39,7 +39,10 @@ impl Spec {
     }
 
     fn flat_limits(&self, with_input: bool) -> Vec<(String, usize)> {
-        self.outputs.iter().map(|(n, g)| (n.to_string(), if with_input { *g } else { g - 1 })).collect()
+        self.outputs
+            .iter()
+            .map(|(n, g)| (n.to_string(), if with_input { *g } else { g - 1 }))
+            .collect()
     }
 
     fn body(&self, e: &Expr, flat: &[(String, usize)], errors: &mut Vec<syn::Error>) -> Expr {
@@ -70,7 +73,13 @@ impl Spec {
             strs(&cloud_names),
         );
         let params_bind = self.params_bind();
-        let (x_src, u_src, f_src, v_src, w_src) = (format_ident!("__x"), format_ident!("__u"), format_ident!("__f"), format_ident!("__v"), format_ident!("__w"));
+        let (x_src, u_src, f_src, v_src, w_src) = (
+            format_ident!("__x"),
+            format_ident!("__u"),
+            format_ident!("__f"),
+            format_ident!("__v"),
+            format_ident!("__w"),
+        );
         let bind_x = bind(&self.states, &x_src);
         let bind_u = bind(&self.inputs, &u_src);
         let bind_f = bind(&feat_names, &f_src);
@@ -84,9 +93,21 @@ impl Spec {
         let flat_map = self.body(&self.flat_map, &[], &mut errors);
         let state_map = self.body(&self.state_map, &lim_state, &mut errors);
         let input_map = self.body(&self.input_map, &lim_input, &mut errors);
-        let feat_exprs: Vec<Expr> = self.features.iter().map(|f| self.body(&f.expr, &[], &mut errors)).collect();
-        let cloud_exprs: Vec<Expr> = self.cloud.iter().map(|f| self.body(&f.expr, &[], &mut errors)).collect();
-        let guard_conds: Vec<Expr> = self.guards.iter().map(|g| self.body(&g.cond, &lim_state, &mut errors)).collect();
+        let feat_exprs: Vec<Expr> = self
+            .features
+            .iter()
+            .map(|f| self.body(&f.expr, &[], &mut errors))
+            .collect();
+        let cloud_exprs: Vec<Expr> = self
+            .cloud
+            .iter()
+            .map(|f| self.body(&f.expr, &[], &mut errors))
+            .collect();
+        let guard_conds: Vec<Expr> = self
+            .guards
+            .iter()
+            .map(|g| self.body(&g.cond, &lim_state, &mut errors))
+            .collect();
         let guard_reasons = self.guards.iter().map(|g| &g.reason);
         let plant = match &self.plant_input {
             Some(e) => {
@@ -122,7 +143,10 @@ impl Spec {
             len("cloud outputs", quote!(#nc), quote!(#w_src.len())),
             len("Brunovsky state z", quote!(#n), quote!(__z.len())),
         );
-        let self_check_doc = format!(" Flatness self-check of `{}` at `points` random smooth flat-output jets (see `flatcrypt::flat::check`).", self.name.value());
+        let self_check_doc = format!(
+            " Flatness self-check of `{}` at `points` random smooth flat-output jets (see `flatcrypt::flat::check`).",
+            self.name.value()
+        );
         Ok(quote! {
             #(#attrs)*
             #[derive(Debug, Clone, Copy, PartialEq)]
@@ -196,10 +220,9 @@ impl Spec {
                     Ok(::std::vec::Vec::from(__out))
                 }
 
-                fn features<R: #fc::scalar::jet::Real>(&self, __z: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                fn state_features<R: #fc::scalar::jet::Real>(&self, #x_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
                     use #fc::scalar::jet::Real as _;
-                    let #x_src = self.state(__z)?;
-                    #params_bind #bind_x
+                    #len_x #params_bind #bind_x
                     #( let #feat_names: R = #feat_exprs; )*
                     Ok(vec![#(#feat_names),*])
                 }

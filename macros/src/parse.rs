@@ -55,16 +55,36 @@ pub const KEYS: &[(&str, Kind, &str)] = &[
     ("states", Kind::Names, "state names [x, y, ...]"),
     ("extension", Kind::Names, "dynamic-extension states [v]"),
     ("inputs", Kind::Names, "input names [a, omega]"),
-    ("flat_outputs", Kind::Outputs, "flat outputs with orders [z1: 2, z2: 2]"),
+    (
+        "flat_outputs",
+        Kind::Outputs,
+        "flat outputs with orders [z1: 2, z2: 2]",
+    ),
     ("flat_inputs", Kind::Names, "flat input names [v1, v2]"),
     ("dynamics", Kind::Map, "f(x, u): [expr per state]"),
     ("flat_map", Kind::Map, "h(x): [expr per flat output]"),
     ("state_map", Kind::Map, "Φ: [expr per state] over z1[0..γ]"),
     ("input_map", Kind::Map, "Ψ: [expr per input] over z1[0..=γ]"),
-    ("features", Kind::NamedList, "plant-side features [c = theta.cos(), ...] over states"),
-    ("cloud_input", Kind::NamedList, "cloud polynomial [a = c * v1 + ..., ...] over features and flat inputs"),
-    ("plant_input", Kind::Map, "input from the cloud outputs (optional)"),
-    ("singular", Kind::Guards, "[condition => \"reason\", ...] over z1[0..γ] (optional)"),
+    (
+        "features",
+        Kind::NamedList,
+        "plant-side features [c = theta.cos(), ...] over states",
+    ),
+    (
+        "cloud_input",
+        Kind::NamedList,
+        "cloud polynomial [a = c * v1 + ..., ...] over features and flat inputs",
+    ),
+    (
+        "plant_input",
+        Kind::Map,
+        "input from the cloud outputs (optional)",
+    ),
+    (
+        "singular",
+        Kind::Guards,
+        "[condition => \"reason\", ...] over z1[0..γ] (optional)",
+    ),
 ];
 
 #[derive(Clone, Copy, PartialEq)]
@@ -81,7 +101,10 @@ impl Parse for FlatOutput {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let name = input.parse()?;
         input.parse::<Token![:]>()?;
-        Ok(FlatOutput { name, order: input.parse()? })
+        Ok(FlatOutput {
+            name,
+            order: input.parse()?,
+        })
     }
 }
 
@@ -89,7 +112,10 @@ impl Parse for Named {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let name = input.parse()?;
         input.parse::<Token![=]>()?;
-        Ok(Named { name, expr: input.parse()? })
+        Ok(Named {
+            name,
+            expr: input.parse()?,
+        })
     }
 }
 
@@ -97,7 +123,10 @@ impl Parse for Guard {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let cond = input.parse()?;
         input.parse::<Token![=>]>()?;
-        Ok(Guard { cond, reason: input.parse()? })
+        Ok(Guard {
+            cond,
+            reason: input.parse()?,
+        })
     }
 }
 
@@ -108,10 +137,17 @@ impl Parse for Param {
         input.parse::<Token![:]>()?;
         let ty: Ident = input.parse()?;
         if ty != "f64" {
-            return Err(syn::Error::new(ty.span(), "parameters are plain constants: write `name: f64 = value`"));
+            return Err(syn::Error::new(
+                ty.span(),
+                "parameters are plain constants: write `name: f64 = value`",
+            ));
         }
         input.parse::<Token![=]>()?;
-        Ok(Param { attrs, name, default: input.parse()? })
+        Ok(Param {
+            attrs,
+            name,
+            default: input.parse()?,
+        })
     }
 }
 
@@ -134,14 +170,22 @@ impl Parse for Input {
         } else {
             let body;
             braced!(body in input);
-            params = Punctuated::<Param, Token![,]>::parse_terminated(&body)?.into_iter().collect();
+            params = Punctuated::<Param, Token![,]>::parse_terminated(&body)?
+                .into_iter()
+                .collect();
         }
         let mut fields = Vec::new();
         while !input.is_empty() {
             let key: Ident = input.parse()?;
             let Some((_, kind, _)) = KEYS.iter().find(|(k, _, _)| key == k) else {
                 let known: Vec<&str> = KEYS.iter().map(|(k, _, _)| *k).collect();
-                return Err(syn::Error::new(key.span(), format!("unknown field `{key}`; expected one of: {}", known.join(", "))));
+                return Err(syn::Error::new(
+                    key.span(),
+                    format!(
+                        "unknown field `{key}`; expected one of: {}",
+                        known.join(", ")
+                    ),
+                ));
             };
             input.parse::<Token![:]>()?;
             let field = match kind {
@@ -157,6 +201,12 @@ impl Parse for Input {
                 input.parse::<Token![,]>()?;
             }
         }
-        Ok(Input { attrs, vis, ident, params, fields })
+        Ok(Input {
+            attrs,
+            vis,
+            ident,
+            params,
+            fields,
+        })
     }
 }

@@ -24,7 +24,8 @@ fn single_ident(e: &Expr) -> Option<&syn::Ident> {
 
 fn wrap_clone(e: &mut Expr, span: Span) {
     let inner = e.clone();
-    *e = syn::parse2(quote_spanned!(span=> (#inner).clone())).expect("a parenthesized clone parses");
+    *e =
+        syn::parse2(quote_spanned!(span=> (#inner).clone())).expect("a parenthesized clone parses");
 }
 
 impl VisitMut for Rewriter<'_> {
@@ -78,7 +79,10 @@ impl VisitMut for Rewriter<'_> {
 
 /// Rewrites `expr` in place; errors are collected in `errors`.
 pub fn rewrite(expr: &mut Expr, flat: &[(String, usize)], errors: &mut Vec<syn::Error>) {
-    let mut r = Rewriter { flat, errors: Vec::new() };
+    let mut r = Rewriter {
+        flat,
+        errors: Vec::new(),
+    };
     r.visit_expr_mut(expr);
     errors.extend(r.errors);
 }

@@ -36,9 +36,15 @@ fn map_len(e: &Expr) -> syn::Result<usize> {
         Expr::Array(a) => Ok(a.elems.len()),
         Expr::Block(b) => match b.block.stmts.last() {
             Some(Stmt::Expr(Expr::Array(a), None)) => Ok(a.elems.len()),
-            _ => Err(syn::Error::new(e.span(), "a block map must end in an array `[e1, e2, ...]`")),
+            _ => Err(syn::Error::new(
+                e.span(),
+                "a block map must end in an array `[e1, e2, ...]`",
+            )),
         },
-        _ => Err(syn::Error::new(e.span(), "expected `[e1, e2, ...]` or `{ let ...; [e1, e2, ...] }`")),
+        _ => Err(syn::Error::new(
+            e.span(),
+            "expected `[e1, e2, ...]` or `{ let ...; [e1, e2, ...] }`",
+        )),
     }
 }
 
@@ -47,7 +53,13 @@ fn expect_len(what: &str, e: &Expr, want: usize, of: &str) -> syn::Result<()> {
     if got == want {
         Ok(())
     } else {
-        Err(syn::Error::new(e.span(), format!("{what} has {got} entries but there {} {want} {of}", if want == 1 { "is" } else { "are" })))
+        Err(syn::Error::new(
+            e.span(),
+            format!(
+                "{what} has {got} entries but there {} {want} {of}",
+                if want == 1 { "is" } else { "are" }
+            ),
+        ))
     }
 }
 
@@ -55,7 +67,10 @@ fn no_duplicates<'a>(names: impl IntoIterator<Item = &'a Ident>) -> syn::Result<
     let mut seen: Vec<&Ident> = Vec::new();
     for n in names {
         if seen.contains(&n) {
-            return Err(syn::Error::new(n.span(), format!("the name `{n}` is used twice")));
+            return Err(syn::Error::new(
+                n.span(),
+                format!("the name `{n}` is used twice"),
+            ));
         }
         seen.push(n);
     }
@@ -66,17 +81,28 @@ impl Spec {
     pub fn from_input(input: Input) -> syn::Result<Spec> {
         let mut slots: Vec<Option<Field>> = KEYS.iter().map(|_| None).collect();
         for (key, field) in input.fields {
-            let i = KEYS.iter().position(|(k, _, _)| key == k).expect("parse accepted only known keys");
+            let i = KEYS
+                .iter()
+                .position(|(k, _, _)| key == k)
+                .expect("parse accepted only known keys");
             if slots[i].is_some() {
-                return Err(syn::Error::new(key.span(), format!("field `{key}` is given twice")));
+                return Err(syn::Error::new(
+                    key.span(),
+                    format!("field `{key}` is given twice"),
+                ));
             }
             slots[i] = Some(field);
         }
         let span = input.ident.span();
-        let mut take = |key: &str| -> Option<Field> { slots[KEYS.iter().position(|(k, _, _)| *k == key)?].take() };
+        let mut take = |key: &str| -> Option<Field> {
+            slots[KEYS.iter().position(|(k, _, _)| *k == key)?].take()
+        };
         let missing = |key: &str| {
             let (_, _, what) = KEYS.iter().find(|(k, _, _)| *k == key).expect("known key");
-            syn::Error::new(span, format!("flat_system! is missing the field `{key}` ({what})"))
+            syn::Error::new(
+                span,
+                format!("flat_system! is missing the field `{key}` ({what})"),
+            )
         };
         macro_rules! get {
             ($key:literal, $variant:ident) => {
@@ -86,51 +112,95 @@ impl Spec {
                 }
             };
         }
-        let names = |p: Option<syn::punctuated::Punctuated<Ident, syn::Token![,]>>| -> Vec<Ident> { p.map(|p| p.into_iter().collect()).unwrap_or_default() };
+        let names = |p: Option<syn::punctuated::Punctuated<Ident, syn::Token![,]>>| -> Vec<Ident> {
+            p.map(|p| p.into_iter().collect()).unwrap_or_default()
+        };
 
         let name = get!("name", Str).ok_or_else(|| missing("name"))?;
         let summary = get!("summary", Str).unwrap_or_else(|| LitStr::new("", Span::call_site()));
-        let states = names(Some(get!("states", Names).ok_or_else(|| missing("states"))?));
+        let states = names(Some(
+            get!("states", Names).ok_or_else(|| missing("states"))?,
+        ));
         let extension = names(get!("extension", Names));
-        let inputs = names(Some(get!("inputs", Names).ok_or_else(|| missing("inputs"))?));
+        let inputs = names(Some(
+            get!("inputs", Names).ok_or_else(|| missing("inputs"))?,
+        ));
         let outputs_raw = get!("flat_outputs", Outputs).ok_or_else(|| missing("flat_outputs"))?;
-        let flat_inputs = names(Some(get!("flat_inputs", Names).ok_or_else(|| missing("flat_inputs"))?));
+        let flat_inputs = names(Some(
+            get!("flat_inputs", Names).ok_or_else(|| missing("flat_inputs"))?,
+        ));
         let dynamics = get!("dynamics", Map).ok_or_else(|| missing("dynamics"))?;
         let flat_map = get!("flat_map", Map).ok_or_else(|| missing("flat_map"))?;
         let state_map = get!("state_map", Map).ok_or_else(|| missing("state_map"))?;
         let input_map = get!("input_map", Map).ok_or_else(|| missing("input_map"))?;
-        let features: Vec<Named> = get!("features", NamedList).ok_or_else(|| missing("features"))?.into_iter().collect();
-        let cloud: Vec<Named> = get!("cloud_input", NamedList).ok_or_else(|| missing("cloud_input"))?.into_iter().collect();
+        let features: Vec<Named> = get!("features", NamedList)
+            .ok_or_else(|| missing("features"))?
+            .into_iter()
+            .collect();
+        let cloud: Vec<Named> = get!("cloud_input", NamedList)
+            .ok_or_else(|| missing("cloud_input"))?
+            .into_iter()
+            .collect();
         let plant_input = get!("plant_input", Map);
-        let guards = get!("singular", Guards).map(|g| g.into_iter().collect()).unwrap_or_default();
+        let guards = get!("singular", Guards)
+            .map(|g| g.into_iter().collect())
+            .unwrap_or_default();
 
         let mut outputs = Vec::new();
         for o in outputs_raw {
             let order: usize = o.order.base10_parse()?;
             if order == 0 {
-                return Err(syn::Error::new(o.order.span(), format!("flat output `{}` has order 0; orders are >= 1 (the length of its chain of integrators)", o.name)));
+                return Err(syn::Error::new(
+                    o.order.span(),
+                    format!(
+                        "flat output `{}` has order 0; orders are >= 1 (the length of its chain of integrators)",
+                        o.name
+                    ),
+                ));
             }
             outputs.push((o.name, order));
         }
         if outputs.is_empty() {
-            return Err(syn::Error::new(span, "a flat system needs at least one flat output"));
+            return Err(syn::Error::new(
+                span,
+                "a flat system needs at least one flat output",
+            ));
         }
         no_duplicates(states.iter().chain(&inputs))?;
-        no_duplicates(outputs.iter().map(|(n, _)| n).chain(&flat_inputs).chain(input.params.iter().map(|p| &p.name)))?;
+        no_duplicates(
+            outputs
+                .iter()
+                .map(|(n, _)| n)
+                .chain(&flat_inputs)
+                .chain(input.params.iter().map(|p| &p.name)),
+        )?;
         no_duplicates(features.iter().map(|f| &f.name))?;
         no_duplicates(cloud.iter().map(|f| &f.name))?;
         if let Some(e) = extension.iter().find(|e| !states.contains(e)) {
-            return Err(syn::Error::new(e.span(), format!("extension state `{e}` is not among the states")));
+            return Err(syn::Error::new(
+                e.span(),
+                format!("extension state `{e}` is not among the states"),
+            ));
         }
         if flat_inputs.len() != outputs.len() {
             let at = flat_inputs.first().map(|f| f.span()).unwrap_or(span);
-            return Err(syn::Error::new(at, format!("{} flat inputs for {} flat outputs: give one per flat output", flat_inputs.len(), outputs.len())));
+            return Err(syn::Error::new(
+                at,
+                format!(
+                    "{} flat inputs for {} flat outputs: give one per flat output",
+                    flat_inputs.len(),
+                    outputs.len()
+                ),
+            ));
         }
         let dim: usize = outputs.iter().map(|(_, g)| g).sum();
         if dim != states.len() {
             return Err(syn::Error::new(
                 outputs[0].0.span(),
-                format!("the orders add up to {dim} but there are {} states: the Brunovsky state must have the state's dimension (add a dynamic extension?)", states.len()),
+                format!(
+                    "the orders add up to {dim} but there are {} states: the Brunovsky state must have the state's dimension (add a dynamic extension?)",
+                    states.len()
+                ),
             ));
         }
         expect_len("dynamics", &dynamics, states.len(), "states")?;
@@ -141,7 +211,14 @@ impl Spec {
             Some(p) => expect_len("plant_input", p, inputs.len(), "inputs")?,
             None if cloud.len() != inputs.len() => {
                 let at = cloud.first().map(|c| c.name.span()).unwrap_or(span);
-                return Err(syn::Error::new(at, format!("cloud_input has {} entries but there are {} inputs (or add `plant_input`)", cloud.len(), inputs.len())));
+                return Err(syn::Error::new(
+                    at,
+                    format!(
+                        "cloud_input has {} entries but there are {} inputs (or add `plant_input`)",
+                        cloud.len(),
+                        inputs.len()
+                    ),
+                ));
             }
             None => {}
         }

@@ -31,16 +31,30 @@ impl SelfCheck {
 fn residual(a: &[Jet], b: &[Jet]) -> f64 {
     a.iter()
         .zip(b)
-        .flat_map(|(x, y)| x.coeffs().iter().zip(y.coeffs()).map(|(p, q)| (p - q).abs() / (1.0 + q.abs())))
+        .flat_map(|(x, y)| {
+            x.coeffs()
+                .iter()
+                .zip(y.coeffs())
+                .map(|(p, q)| (p - q).abs() / (1.0 + q.abs()))
+        })
         .fold(0.0, f64::max)
 }
 
 /// Runs the self-check at `points` random non-singular points (seeded, so
 /// reproducible). Fails only on errors of the maps themselves.
-pub fn self_check<Sys: FlatSystem>(sys: &Sys, points: usize, seed: u64) -> Result<SelfCheck, FlatError> {
+pub fn self_check<Sys: FlatSystem>(
+    sys: &Sys,
+    points: usize,
+    seed: u64,
+) -> Result<SelfCheck, FlatError> {
     let info = sys.info();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut report = SelfCheck { points: 0, dynamics: 0.0, flat_outputs: 0.0, split: 0.0 };
+    let mut report = SelfCheck {
+        points: 0,
+        dynamics: 0.0,
+        flat_outputs: 0.0,
+        split: 0.0,
+    };
     for _ in 0..points.saturating_mul(20) {
         if report.points == points {
             break;
@@ -69,8 +83,12 @@ pub fn self_check<Sys: FlatSystem>(sys: &Sys, points: usize, seed: u64) -> Resul
         let x = sys.state(&z)?;
         let u = sys.input(&z, &v)?;
         let x_dot: Vec<Jet> = x.iter().map(Jet::differentiate).collect();
-        report.dynamics = report.dynamics.max(residual(&x_dot, &sys.dynamics(&x, &u)?));
-        report.flat_outputs = report.flat_outputs.max(residual(&sys.flat_outputs(&x)?, &outputs));
+        report.dynamics = report
+            .dynamics
+            .max(residual(&x_dot, &sys.dynamics(&x, &u)?));
+        report.flat_outputs = report
+            .flat_outputs
+            .max(residual(&sys.flat_outputs(&x)?, &outputs));
         let features = sys.features(&z_values)?;
         let applied = sys.plant_input(&sys.cloud_input(&features, &v_values)?)?;
         let split = applied
@@ -82,7 +100,11 @@ pub fn self_check<Sys: FlatSystem>(sys: &Sys, points: usize, seed: u64) -> Resul
         report.points += 1;
     }
     if report.points < points {
-        return Err(FlatError::TooSingular { system: info.name, found: report.points, wanted: points });
+        return Err(FlatError::TooSingular {
+            system: info.name,
+            found: report.points,
+            wanted: points,
+        });
     }
     Ok(report)
 }

@@ -50,10 +50,20 @@ pub enum FlatError {
 }
 
 /// Length check used by generated code: `Err(Dimension)` unless `got == expected`.
-pub fn check_len(system: &'static str, what: &'static str, expected: usize, got: usize) -> Result<(), FlatError> {
+pub fn check_len(
+    system: &'static str,
+    what: &'static str,
+    expected: usize,
+    got: usize,
+) -> Result<(), FlatError> {
     if got == expected {
         Ok(())
     } else {
-        Err(FlatError::Dimension { system, what, expected, got })
+        Err(FlatError::Dimension {
+            system,
+            what,
+            expected,
+            got,
+        })
     }
 }

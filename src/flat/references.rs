@@ -55,7 +55,8 @@ pub struct ReferenceSample {
 
 /// Coefficients a₀..a_{2s+1} of the smoothstep S(τ) = τ^{s+1} Σₖ C(s+k,k) C(2s+1,s−k) (−τ)ᵏ.
 fn smoothstep_coeffs(s: usize) -> Vec<f64> {
-    let binom = |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
+    let binom =
+        |n: usize, k: usize| (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64);
     let mut a = vec![0.0; 2 * s + 2];
     for k in 0..=s {
         let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
@@ -67,7 +68,11 @@ fn smoothstep_coeffs(s: usize) -> Vec<f64> {
 impl Reference {
     /// The paper's reference: the unit circle at 1 rad/s.
     pub fn paper_circle() -> Self {
-        Reference::Circle { center: [0.0, 0.0], radius: 1.0, rate: 1.0 }
+        Reference::Circle {
+            center: [0.0, 0.0],
+            radius: 1.0,
+            rate: 1.0,
+        }
     }
 
     /// Number of flat outputs it describes.
@@ -80,19 +85,43 @@ impl Reference {
 
     /// Refuses parameters that would give NaN.
     pub fn validate(&self) -> Result<(), FlatError> {
-        let bad = |reason: &str| Err(FlatError::BadReference { reason: reason.into() });
+        let bad = |reason: &str| {
+            Err(FlatError::BadReference {
+                reason: reason.into(),
+            })
+        };
         let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
         match self {
-            Reference::Circle { center, radius, rate } | Reference::FigureEight { center, size: radius, rate } => {
+            Reference::Circle {
+                center,
+                radius,
+                rate,
+            }
+            | Reference::FigureEight {
+                center,
+                size: radius,
+                rate,
+            } => {
                 if !finite(&[center[0], center[1], *radius, *rate]) {
                     return bad("non-finite parameter");
                 }
             }
-            Reference::RestToRest { from, to, start, duration, .. } => {
+            Reference::RestToRest {
+                from,
+                to,
+                start,
+                duration,
+                ..
+            } => {
                 if from.len() != to.len() || from.is_empty() {
                     return bad("from and to need the same non-zero length");
                 }
-                if !(finite(from) && finite(to) && start.is_finite() && *duration > 0.0 && duration.is_finite()) {
+                if !(finite(from)
+                    && finite(to)
+                    && start.is_finite()
+                    && *duration > 0.0
+                    && duration.is_finite())
+                {
                     return bad("needs finite points and start, and a positive finite duration");
                 }
             }
@@ -103,15 +132,31 @@ impl Reference {
     /// The flat outputs at time `t` (a jet in t gives their derivatives).
     pub fn at<R: Real>(&self, t: R) -> Vec<R> {
         match self {
-            Reference::Circle { center, radius, rate } => {
+            Reference::Circle {
+                center,
+                radius,
+                rate,
+            } => {
                 let phase = t * *rate;
-                vec![phase.clone().sin() * *radius + center[0], -(phase.cos() * *radius) + center[1]]
+                vec![
+                    phase.clone().sin() * *radius + center[0],
+                    -(phase.cos() * *radius) + center[1],
+                ]
             }
             Reference::FigureEight { center, size, rate } => {
                 let phase = t * *rate;
-                vec![phase.clone().sin() * *size + center[0], (phase * 2.0).sin() * (size / 2.0) + center[1]]
+                vec![
+                    phase.clone().sin() * *size + center[0],
+                    (phase * 2.0).sin() * (size / 2.0) + center[1],
+                ]
             }
-            Reference::RestToRest { from, to, start, duration, smoothness } => {
+            Reference::RestToRest {
+                from,
+                to,
+                start,
+                duration,
+                smoothness,
+            } => {
                 let tau = (t.clone() - *start) / *duration;
                 let zero = t * 0.0;
                 let s = if tau.value() <= 0.0 {
@@ -122,7 +167,10 @@ impl Reference {
                     let a = smoothstep_coeffs(*smoothness);
                     a.iter().rev().fold(zero, |acc, c| acc * tau.clone() + *c)
                 };
-                from.iter().zip(to).map(|(p, q)| s.clone() * (q - p) + *p).collect()
+                from.iter()
+                    .zip(to)
+                    .map(|(p, q)| s.clone() * (q - p) + *p)
+                    .collect()
             }
         }
     }
@@ -132,15 +180,23 @@ impl Reference {
         self.validate()?;
         if chains.count() != self.dim() {
             return Err(FlatError::BadReference {
-                reason: format!("describes {} flat outputs, the system has {}", self.dim(), chains.count()),
+                reason: format!(
+                    "describes {} flat outputs, the system has {}",
+                    self.dim(),
+                    chains.count()
+                ),
             });
         }
         let order = chains.orders().iter().copied().max().unwrap_or(0);
         let jets = self.at(Jet::variable(t, order));
-        let mut out = ReferenceSample { z_ref: Vec::with_capacity(chains.dim()), v_ref: Vec::new() };
+        let mut out = ReferenceSample {
+            z_ref: Vec::with_capacity(chains.dim()),
+            v_ref: Vec::new(),
+        };
         for (jet, &g) in jets.iter().zip(chains.orders()) {
             // The expansion holds every derivative up to `order` ≥ g.
-            out.z_ref.extend((0..g).map(|k| jet.derivative(k).unwrap_or(f64::NAN)));
+            out.z_ref
+                .extend((0..g).map(|k| jet.derivative(k).unwrap_or(f64::NAN)));
             out.v_ref.push(jet.derivative(g).unwrap_or(f64::NAN));
         }
         Ok(out)

@@ -53,7 +53,14 @@ impl SystemInfo {
         }
         s += &format!("\n  inputs:       {}\n", self.inputs.join(", "));
         s += &format!("  flat outputs: {}\n", outputs.join(", "));
-        s += &format!("  features:     {}\n", if self.features.is_empty() { "-".to_string() } else { self.features.join(", ") });
+        s += &format!(
+            "  features:     {}\n",
+            if self.features.is_empty() {
+                "-".to_string()
+            } else {
+                self.features.join(", ")
+            }
+        );
         s += &format!("  cloud computes: {}\n", self.cloud_outputs.join(", "));
         s
     }
@@ -86,7 +93,14 @@ pub trait FlatSystem {
 
     /// Plant side: the clear nonlinear features from an estimate ẑ
     /// (e.g. cos θ̂, sin θ̂/v̂), computed on Φ(ẑ).
-    fn features<R: Real>(&self, z_hat: &[R]) -> Result<Vec<R>, FlatError>;
+    fn features<R: Real>(&self, z_hat: &[R]) -> Result<Vec<R>, FlatError> {
+        self.state_features(&self.state(z_hat)?)
+    }
+
+    /// Plant side: the features from a state estimate x̂. The closed loop
+    /// uses it with the dynamic-extension states (controller integrators the
+    /// plant knows exactly, like the unicycle's v) taken from the plant.
+    fn state_features<R: Real>(&self, x_hat: &[R]) -> Result<Vec<R>, FlatError>;
 
     /// Cloud side: the polynomial part of Ψ in the features and v (eq. (30)
     /// for the unicycle). Additions and multiplications only.

@@ -50,9 +50,16 @@ pub fn visit<V: SystemVisitor>(name: &str, visitor: V) -> Result<V::Output, Flat
     let systems = all();
     let unknown = || FlatError::UnknownSystem {
         name: name.to_string(),
-        known: systems.iter().map(|s| s.name).collect::<Vec<_>>().join(", "),
+        known: systems
+            .iter()
+            .map(|s| s.name)
+            .collect::<Vec<_>>()
+            .join(", "),
     };
-    let index = systems.iter().position(|s| s.name == name).ok_or_else(unknown)?;
+    let index = systems
+        .iter()
+        .position(|s| s.name == name)
+        .ok_or_else(unknown)?;
     dispatch(index, visitor).ok_or_else(unknown)
 }
 
@@ -63,5 +70,9 @@ pub fn by_name(name: &str) -> Result<SystemInfo, FlatError> {
 
 /// Every built-in system, for `flatcrypt systems`.
 pub fn describe_all() -> String {
-    all().iter().map(SystemInfo::describe).collect::<Vec<_>>().join("\n")
+    all()
+        .iter()
+        .map(SystemInfo::describe)
+        .collect::<Vec<_>>()
+        .join("\n")
 }

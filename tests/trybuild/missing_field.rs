@@ -1,0 +1,15 @@
+flatcrypt::flat_system! {
+    /// A mass on a line.
+    pub struct Line;
+    name: "line",
+    states: [p, q],
+    inputs: [a],
+    flat_outputs: [z: 2],
+    flat_inputs: [v],
+    dynamics: [q, a],
+    flat_map: [p],
+    state_map: [z[0], z[1]],
+    features: [],
+    cloud_input: [a = v],
+}
+fn main() {}

@@ -1,0 +1,16 @@
+flatcrypt::flat_system! {
+    /// A mass on a line.
+    pub struct Line;
+    name: "line",
+    states: [p, q],
+    inputs: [a],
+    flat_outputs: [z: 2],
+    flat_inputs: [v],
+    dynamics: [q, a],
+    flat_map: [p],
+    state_map: [z[0], z[1]],
+    input_map: [z[2]],
+    features: [],
+    cloud_input: [a = v],
+}
+fn main() { use flatcrypt::flat::FlatSystem; assert!(Line::default().self_check(4, 1).unwrap().worst() < 1e-12); assert_eq!(Line::default().info().orders, &[2]); }
