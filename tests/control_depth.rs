@@ -2,7 +2,12 @@
 //! circuit on a counting scalar: ct×ct and ct×const cost one level each,
 //! additions take the max. Inputs (ẑ, y, references, gains) are fresh.
 
+// A depth counter's Sub/Mul legitimately add levels.
+#![allow(clippy::suspicious_arithmetic_impl)]
+
 use flatcrypt::control::{ChainPoles, Chains, CloudGains, Gains, Integrator, Secret, real_poles};
+use flatcrypt::flat::FlatSystem;
+use flatcrypt::flat::systems::{KinematicCar, Pvtol, Unicycle};
 use flatcrypt::scalar::{Fault, Scalar};
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -100,4 +105,27 @@ fn depth_per_sample_is_the_order_of_the_scheme() {
         let p = integrator.order();
         assert_eq!(depths(integrator), [(p, 1), (p, 1)], "{integrator:?}");
     }
+}
+
+#[test]
+fn the_cloud_polynomials_add_one_level_to_v() {
+    // Features are fresh, v comes out of the feedback at depth 1: (30) is depth 2.
+    let v = [Depth(1), Depth(1)];
+    let deepest = |out: Vec<Depth>| out.iter().map(|d| d.0).max().unwrap();
+    assert_eq!(
+        deepest(Unicycle::default().cloud_input(&[Depth(0); 4], &v).unwrap()),
+        2
+    );
+    assert_eq!(
+        deepest(
+            KinematicCar::default()
+                .cloud_input(&[Depth(0); 4], &v)
+                .unwrap()
+        ),
+        2
+    );
+    assert_eq!(
+        deepest(Pvtol::default().cloud_input(&[Depth(0); 6], &v).unwrap()),
+        2
+    );
 }

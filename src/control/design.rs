@@ -65,7 +65,7 @@ pub fn acker(
     }
     let sv = ctrb.clone().svd(false, false).singular_values;
     let (max, min) = (sv.max(), sv.min());
-    if !(min > 1e-12 * max) {
+    if min.is_nan() || min <= 1e-12 * max {
         return Err(ControlError::Uncontrollable);
     }
     let inv = ctrb.try_inverse().ok_or(ControlError::Uncontrollable)?;
@@ -162,7 +162,8 @@ pub fn lqr(
     let s = (&s + s.transpose()) * 0.5;
     let residual = a.transpose() * &s + &s * a - &s * &g * &s + q;
     let scale = 1.0 + q.norm() + (a.transpose() * &s).norm() + (&s * &g * &s).norm();
-    if !(residual.norm() <= 1e-9 * scale) {
+    let small = residual.norm() <= 1e-9 * scale;
+    if !small {
         return Err(ControlError::Riccati {
             reason: format!(
                 "residual {:.3e} too large (no stabilizing solution?)",
@@ -172,7 +173,7 @@ pub fn lqr(
     }
     let k = &r_inv * b.transpose() * &s;
     let poles = eig(&(a - b * &k))?;
-    if poles.iter().any(|p| !(p.re < 0.0)) {
+    if poles.iter().any(|p| p.re.is_nan() || p.re >= 0.0) {
         return Err(ControlError::Riccati {
             reason: "closed loop A − BK is not Hurwitz".into(),
         });
