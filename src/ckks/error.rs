@@ -115,6 +115,9 @@ pub enum CkksError {
     /// The OS random source failed.
     #[error("{0}")]
     Entropy(String),
+    /// Bytes from a peer that the wire decoder refused.
+    #[error("wire format: {0}")]
+    Wire(#[from] super::wire::WireError),
 }
 
 /// The evaluator's error type (the same enum; the alias reads better at call sites).

@@ -60,6 +60,7 @@ mod keys;
 mod keyswitch;
 mod params;
 mod security;
+pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext, TensorCiphertext};
 pub use decryptor::Decryptor;
@@ -70,3 +71,4 @@ pub use evaluator::{EXACT_INTEGER_LIMIT, Evaluator, SCALE_TOLERANCE, same_scale}
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
 pub use security::{SecurityLevel, max_log_qp};
+pub use wire::{EvaluationKeys, WireError};

@@ -1,0 +1,118 @@
+//! Wire bodies of plaintexts and ciphertexts: level (u8), scale (f64 bits),
+//! then the packed polynomials over q_0..q_ℓ (a seeded ciphertext sends c0
+//! and the 32-byte seed of c1 instead of c1).
+
+use super::codec::{Reader, Writer, poly_fits, poly_len};
+use super::error::{ObjectKind, WireError};
+use super::object::{WireObject, wire_methods};
+use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext};
+
+/// Whether `level` exists and each polynomial has its limbs q_0..q_ℓ.
+fn fits_level(
+    params: &Params,
+    fingerprint: u64,
+    level: usize,
+    polys: &[&crate::math::poly::RnsPoly<crate::math::poly::Ntt>],
+) -> bool {
+    fingerprint == params.fingerprint()
+        && level <= params.max_level()
+        && polys
+            .iter()
+            .all(|p| poly_fits(p, params.q_moduli(level), params.n()))
+}
+
+/// level + scale.
+const META_LEN: usize = 1 + 8;
+
+impl WireObject for Ciphertext {
+    const KIND: ObjectKind = ObjectKind::Ciphertext;
+    fn fits(&self, params: &Params) -> bool {
+        fits_level(params, self.fingerprint, self.level, &[&self.c0, &self.c1])
+    }
+    fn fingerprint_for(&self, _: &Params) -> u64 {
+        self.fingerprint
+    }
+    fn body_len(&self, params: &Params) -> usize {
+        META_LEN + 2 * poly_len(params.q_moduli(self.level), params.n())
+    }
+    fn write_body(&self, params: &Params, w: &mut Writer) {
+        let m = params.q_moduli(self.level);
+        w.u8(self.level as u8); // level ≤ max_level < MAX_LIMBS = 64 (checked in fits)
+        w.f64(self.scale);
+        w.poly(&self.c0, m);
+        w.poly(&self.c1, m);
+    }
+    fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let level = r.level(params)?;
+        let scale = r.scale(params, level)?;
+        let (m, n) = (params.q_moduli(level), params.n());
+        Ok(Ciphertext {
+            c0: r.poly("c0", m, n)?,
+            c1: r.poly("c1", m, n)?,
+            level,
+            scale,
+            fingerprint: params.fingerprint(),
+        })
+    }
+}
+
+impl WireObject for SeededCiphertext {
+    const KIND: ObjectKind = ObjectKind::SeededCiphertext;
+    fn fits(&self, params: &Params) -> bool {
+        fits_level(params, self.fingerprint, self.level, &[&self.c0])
+    }
+    fn fingerprint_for(&self, _: &Params) -> u64 {
+        self.fingerprint
+    }
+    fn body_len(&self, params: &Params) -> usize {
+        META_LEN + 32 + poly_len(params.q_moduli(self.level), params.n())
+    }
+    fn write_body(&self, params: &Params, w: &mut Writer) {
+        w.u8(self.level as u8); // level ≤ max_level < 64 (checked in fits)
+        w.f64(self.scale);
+        w.bytes(&self.seed);
+        w.poly(&self.c0, params.q_moduli(self.level));
+    }
+    fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let level = r.level(params)?;
+        let scale = r.scale(params, level)?;
+        let seed = r.array::<32>("seed")?;
+        Ok(SeededCiphertext {
+            c0: r.poly("c0", params.q_moduli(level), params.n())?,
+            seed,
+            level,
+            scale,
+            fingerprint: params.fingerprint(),
+        })
+    }
+}
+
+impl WireObject for Plaintext {
+    const KIND: ObjectKind = ObjectKind::Plaintext;
+    fn fits(&self, params: &Params) -> bool {
+        fits_level(params, self.fingerprint, self.level, &[&self.poly])
+    }
+    fn fingerprint_for(&self, _: &Params) -> u64 {
+        self.fingerprint
+    }
+    fn body_len(&self, params: &Params) -> usize {
+        META_LEN + poly_len(params.q_moduli(self.level), params.n())
+    }
+    fn write_body(&self, params: &Params, w: &mut Writer) {
+        w.u8(self.level as u8); // level ≤ max_level < 64 (checked in fits)
+        w.f64(self.scale);
+        w.poly(&self.poly, params.q_moduli(self.level));
+    }
+    fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
+        let level = r.level(params)?;
+        let scale = r.scale(params, level)?;
+        Ok(Plaintext {
+            poly: r.poly("m", params.q_moduli(level), params.n())?,
+            level,
+            scale,
+            fingerprint: params.fingerprint(),
+        })
+    }
+}
+
+wire_methods!(Ciphertext, SeededCiphertext, Plaintext);

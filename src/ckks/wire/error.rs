@@ -1,0 +1,157 @@
+//! What a decoder found wrong, and where: every variant names the byte
+//! offset (from the start of the buffer) of the field it rejects, so a peer
+//! sending bad data can be diagnosed from the error alone.
+
+use std::fmt;
+
+/// The kind tag of a wire object (byte 6 of the header). Tags are fixed
+/// forever: a new object type gets a new tag, never a reused one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum ObjectKind {
+    /// A full ciphertext (c0, c1).
+    Ciphertext = 1,
+    /// A symmetric ciphertext (c0, seed of c1).
+    SeededCiphertext = 2,
+    /// An encoded plaintext.
+    Plaintext = 3,
+    /// The public encryption key.
+    PublicKey = 4,
+    /// The relinearization key.
+    RelinKey = 5,
+    /// A set of Galois (rotation / conjugation) keys.
+    GaloisKeys = 6,
+    /// The evaluation-key bundle (relinearization + Galois keys).
+    EvaluationKeys = 7,
+}
+
+impl ObjectKind {
+    /// The kind with wire tag `tag`, if any.
+    pub fn from_tag(tag: u8) -> Option<ObjectKind> {
+        use ObjectKind::*;
+        [
+            Ciphertext,
+            SeededCiphertext,
+            Plaintext,
+            PublicKey,
+            RelinKey,
+            GaloisKeys,
+            EvaluationKeys,
+        ]
+        .into_iter()
+        .find(|k| *k as u8 == tag)
+    }
+}
+
+impl fmt::Display for ObjectKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self, f)
+    }
+}
+
+/// Why bytes were refused by a `from_bytes` decoder.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WireError {
+    /// The buffer ends inside a field.
+    #[error("truncated at byte {offset}: {what} needs {needed} bytes, {available} left")]
+    Truncated {
+        offset: usize,
+        what: &'static str,
+        needed: usize,
+        available: usize,
+    },
+    /// Bytes remain after a complete object.
+    #[error("{extra} trailing bytes after the {kind} ending at byte {offset}")]
+    TrailingBytes {
+        offset: usize,
+        extra: usize,
+        kind: ObjectKind,
+    },
+    /// Not a flatcrypt CKKS object.
+    #[error("bad magic {found:02x?} (expected \"FCKK\")")]
+    BadMagic { found: [u8; 4] },
+    /// Written by a format version this build does not read.
+    #[error("format version {found} is not supported (this build reads version {supported})")]
+    UnsupportedVersion { found: u16, supported: u16 },
+    /// A different object type (or an unknown tag).
+    #[error("kind tag {found} at byte 6 where a {expected} was expected")]
+    WrongKind { expected: ObjectKind, found: u8 },
+    /// A reserved or boolean byte with a value outside its domain.
+    #[error("byte {offset} ({what}) is {found}, allowed: {allowed}")]
+    InvalidByte {
+        offset: usize,
+        what: &'static str,
+        found: u8,
+        allowed: &'static str,
+    },
+    /// Written for other parameters.
+    #[error("parameter mismatch: expected fingerprint {expected:016x}, found {found:016x}")]
+    FingerprintMismatch { expected: u64, found: u64 },
+    /// A level above the top of the chain.
+    #[error("level {level} at byte {offset} exceeds the top level {max}")]
+    LevelOutOfRange {
+        offset: usize,
+        level: usize,
+        max: usize,
+    },
+    /// A scale that is not finite, below 1, or not below Q_ℓ.
+    #[error("scale {scale:e} at byte {offset} is outside [1, 2^{max_log2:.2}) (level {level})")]
+    ScaleOutOfRange {
+        offset: usize,
+        scale: f64,
+        level: usize,
+        max_log2: f64,
+    },
+    /// A residue that is not reduced modulo its limb's prime.
+    #[error(
+        "{poly}: limb {limb} coefficient {index} (byte {offset}) is {value}, not below its modulus {modulus}"
+    )]
+    CoefficientOutOfRange {
+        offset: usize,
+        poly: &'static str,
+        limb: usize,
+        index: usize,
+        value: u64,
+        modulus: u64,
+    },
+    /// Non-zero bits in the padding that ends a packed limb.
+    #[error("{poly}: padding bits of limb {limb} at byte {offset} are not zero")]
+    NonZeroPadding {
+        offset: usize,
+        poly: &'static str,
+        limb: usize,
+    },
+    /// A key-switching key with another digit count than the parameters'.
+    #[error(
+        "key-switching key at byte {offset} has {found} digits, these parameters use {expected}"
+    )]
+    DigitCountMismatch {
+        offset: usize,
+        expected: usize,
+        found: usize,
+    },
+    /// More Galois keys than distinct supported automorphisms.
+    #[error("{count} Galois keys at byte {offset} exceed the {max} supported automorphisms")]
+    TooManyGaloisKeys {
+        offset: usize,
+        count: usize,
+        max: usize,
+    },
+    /// A Galois element that is even or not below 2N.
+    #[error("Galois element {element} at byte {offset} is not odd and below 2N = {two_n}")]
+    InvalidGaloisElement {
+        offset: usize,
+        element: u32,
+        two_n: usize,
+    },
+    /// A valid Galois element that is neither a slot rotation nor conjugation.
+    #[error(
+        "Galois element {element} at byte {offset} is neither a rotation (5^k mod 2N) nor conjugation (2N-1)"
+    )]
+    UnsupportedGaloisElement { offset: usize, element: u32 },
+    /// Galois keys repeated or not in canonical order.
+    #[error(
+        "Galois element {element} at byte {offset} is repeated or out of order (rotations by increasing step, then conjugation)"
+    )]
+    NonCanonicalGaloisOrder { offset: usize, element: u32 },
+}
