@@ -150,7 +150,7 @@ mod galois {
     fn classify(params: &Params, offset: usize, element: u32) -> Result<Option<usize>, WireError> {
         let two_n = 2 * params.n();
         let g = element as usize;
-        if g % 2 == 0 || g >= two_n {
+        if g.is_multiple_of(2) || g >= two_n {
             return Err(WireError::InvalidGaloisElement {
                 offset,
                 element,
