@@ -61,6 +61,7 @@ mod keyswitch;
 mod levels;
 mod params;
 mod security;
+pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext, TensorCiphertext};
 pub use decryptor::Decryptor;
@@ -71,3 +72,4 @@ pub use evaluator::{EXACT_INTEGER_LIMIT, Evaluator, SCALE_TOLERANCE, same_scale}
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
 pub use security::{SecurityLevel, max_log_qp};
+pub use wire::{EvaluationKeys, WireError};
