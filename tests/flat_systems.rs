@@ -66,8 +66,11 @@ fn a_wrong_map_fails_the_self_check() {
         ) -> Result<Vec<R>, FlatError> {
             self.0.flat_outputs(x)
         }
-        fn state<R: flatcrypt::scalar::jet::Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> {
-            self.0.state(z)
+        fn state_unchecked<R: flatcrypt::scalar::jet::Real>(
+            &self,
+            z: &[R],
+        ) -> Result<Vec<R>, FlatError> {
+            self.0.state_unchecked(z)
         }
         fn input<R: flatcrypt::scalar::jet::Real>(
             &self,

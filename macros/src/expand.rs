@@ -200,11 +200,9 @@ impl Spec {
                     Ok(())
                 }
 
-                fn state<R: #fc::scalar::jet::Real>(&self, __z: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                fn state_unchecked<R: #fc::scalar::jet::Real>(&self, __z: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
                     use #fc::scalar::jet::Real as _;
                     #len_z
-                    let __values: ::std::vec::Vec<f64> = __z.iter().map(|z| z.value()).collect();
-                    self.singularity(&__values)?;
                     #params_bind #flat_state
                     let __out: [R; #n] = #state_map;
                     Ok(::std::vec::Vec::from(__out))

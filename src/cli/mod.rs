@@ -1,20 +1,47 @@
 //! The `flatcrypt` command line: one module per subcommand.
 
+mod bench;
+mod certify;
+mod params;
+mod simulate;
+
 use clap::{Parser, Subcommand};
 
 /// Encrypted control of differentially flat systems.
 #[derive(Debug, Parser)]
 #[command(name = "flatcrypt", version, about)]
 pub struct Cli {
+    /// What to do.
     #[command(subcommand)]
     pub command: Command,
 }
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Run the sampled encrypted loop and write trajectory, figures and report.
+    Simulate(simulate::Args),
+    /// List the built-in flat systems.
+    Systems,
+    /// Check a CKKS parameter set and print its security level.
+    Params(params::Args),
+    /// Time CKKS operations or the closed loop (single thread).
+    #[command(subcommand)]
+    Bench(bench::Which),
+    /// Compute the practical-stability certificate (Theorem 2).
+    Certify(certify::Args),
+}
 
 /// Runs the parsed command line; the error is printed by `main`.
 pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
-    match cli.command {}
+    match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Systems => {
+            print!("{}", crate::flat::systems::describe_all());
+            Ok(())
+        }
+        Command::Params(a) => params::run(a),
+        Command::Bench(w) => bench::run(w),
+        Command::Certify(a) => certify::run(a),
+    }
 }

@@ -1,5 +1,6 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
 
+pub mod certify;
 pub mod cloud;
 pub mod config;
 pub mod error;

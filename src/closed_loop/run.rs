@@ -188,9 +188,10 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
         )?;
 
         let started = Instant::now();
+        let before = domain.traffic();
         // Plant: features from the estimate, with the extension states
         // (controller integrators) known exactly.
-        let mut x_hat = system.state(&z_hat).map_err(|e| flat(t, e))?;
+        let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
         for &i in &extension {
             x_hat[i] = plant.state()[i];
         }
@@ -207,11 +208,6 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
             v_ref: encode_all(&v_ref).map_err(|e| dom(t, e))?,
             features: encode_all(&features).map_err(|e| dom(t, e))?,
         };
-        stats.bytes_up = [&up.z_hat, &up.y, &up.z_ref, &up.v_ref, &up.features]
-            .iter()
-            .flat_map(|v| v.iter())
-            .map(|v| domain.wire_len(v))
-            .sum();
 
         // Cloud.
         let down = cloud::step(system, gains, &up).map_err(|e| match e {
@@ -219,12 +215,6 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
             CloudError::Flat(f) => flat(t, f),
         })?;
         inspect(&down);
-        stats.bytes_down = down
-            .z_hat
-            .iter()
-            .chain(&down.input)
-            .map(|v| domain.wire_len(v))
-            .sum();
 
         // Plant: decode, refresh the estimate, apply the input.
         let mut decode_all = |xs: &[D::Value]| -> Result<Vec<f64>, DomainError> {
@@ -234,6 +224,9 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
         let cloud_out = decode_all(&down.input).map_err(|e| dom(t, e))?;
         let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
         stats.latencies.push(started.elapsed());
+        let after = domain.traffic();
+        stats.bytes_up = after.up - before.up;
+        stats.bytes_down = after.down - before.down;
 
         let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
         rec.push(mode, t, plant.state(), &x_ref, &u)?;

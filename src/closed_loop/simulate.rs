@@ -76,7 +76,7 @@ impl SystemVisitor for Visitor<'_> {
 
 /// The dry run: depth per sample and the largest predicted error of what
 /// the cloud returns, under the noise model of `params`.
-fn predict<Sys: FlatSystem>(
+pub(crate) fn predict<Sys: FlatSystem>(
     system: &Sys,
     cfg: &LoopConfig,
     params: &Params,
@@ -169,16 +169,14 @@ fn run_modes<Sys: FlatSystem>(
 
     let bar = |label: &str| Progress::new(cfg.steps() as u64, label, opts.quiet);
     let p = bar("clear");
-    run(system, cfg, &mut Clear, "clear", rec, &p, |_| ())?;
+    run(system, cfg, &mut Clear::default(), "clear", rec, &p, |_| ())?;
     p.finish();
     let (_, predicted, _) = predict(system, cfg, &params, &mut scratch)?;
 
     let mut stats = RunStats::default();
     if matches!(opts.mode, Mode::Quantized | Mode::All) {
         let p = bar("quantized");
-        let mut q = Quantized {
-            frac_bits: cfg.frac_bits,
-        };
+        let mut q = Quantized::new(cfg.frac_bits);
         run(system, cfg, &mut q, "quantized", rec, &p, |_| ())?;
         p.finish();
     }

@@ -82,8 +82,18 @@ pub trait FlatSystem {
     /// The flat outputs z = h(x) (what the plant measures and encrypts).
     fn flat_outputs<R: Real>(&self, x: &[R]) -> Result<Vec<R>, FlatError>;
 
-    /// Φ: the state from the Brunovsky state.
-    fn state<R: Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError>;
+    /// Φ: the state from the Brunovsky state, `Err(Singular)` where Φ is
+    /// undefined.
+    fn state<R: Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError> {
+        let values: Vec<f64> = z.iter().map(Real::value).collect();
+        self.singularity(&values)?;
+        self.state_unchecked(z)
+    }
+
+    /// Φ without the singularity guard (atan2(0, 0) = 0 and the like): for
+    /// an estimate whose singular components the plant replaces by values it
+    /// knows, such as the dynamic-extension states.
+    fn state_unchecked<R: Real>(&self, z: &[R]) -> Result<Vec<R>, FlatError>;
 
     /// Ψ: the input from the Brunovsky state and the flat inputs.
     fn input<R: Real>(&self, z: &[R], v: &[R]) -> Result<Vec<R>, FlatError>;

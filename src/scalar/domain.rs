@@ -7,7 +7,8 @@
 
 use super::{Bound, Cipher, Fault, Fixed, NoiseModel, Scalar};
 use crate::ckks::{
-    CkksError, Decryptor, Encoder, Evaluator, KeyGenerator, Params, SecretKey, SymmetricEncryptor,
+    Ciphertext, CkksError, Decryptor, Encoder, Evaluator, KeyGenerator, Params, SecretKey,
+    SeededCiphertext, SymmetricEncryptor,
 };
 use std::sync::Arc;
 
@@ -43,10 +44,18 @@ pub trait Domain {
     /// The lanes of a value, or the fault it carries.
     fn decode(&mut self, value: &Self::Value) -> Result<Vec<f64>, DomainError>;
 
-    /// Bytes the value takes on the wire (plain scalars: 8).
-    fn wire_len(&self, _value: &Self::Value) -> usize {
-        8
-    }
+    /// Bytes that crossed the plant/cloud boundary so far (encoded values
+    /// up, decoded values down).
+    fn traffic(&self) -> Traffic;
+}
+
+/// Cumulative bytes on the wire, as the plant's transport would count them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Traffic {
+    /// Plant → cloud.
+    pub up: usize,
+    /// Cloud → plant.
+    pub down: usize,
 }
 
 pub(crate) fn check_finite(lanes: &[f64]) -> Result<(), DomainError> {
@@ -71,22 +80,30 @@ pub(crate) fn single_lane(domain: &'static str, lanes: &[f64]) -> Result<f64, Do
     }
 }
 
-/// The clear reference: a lane is an `f64`.
+/// The clear reference: a lane is an `f64` (8 bytes on the wire).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Clear;
+pub struct Clear {
+    traffic: Traffic,
+}
 
 impl Domain for Clear {
     type Value = f64;
 
     fn encode(&mut self, lanes: &[f64]) -> Result<f64, DomainError> {
+        self.traffic.up += 8;
         single_lane("clear", lanes)
     }
 
     fn decode(&mut self, value: &f64) -> Result<Vec<f64>, DomainError> {
+        self.traffic.down += 8;
         match value.fault() {
             Some(f) => Err(f.into()),
             None => Ok(vec![*value]),
         }
+    }
+
+    fn traffic(&self) -> Traffic {
+        self.traffic
     }
 }
 
@@ -94,14 +111,29 @@ impl Domain for Clear {
 /// integer-based encrypted controller would compute.
 #[derive(Debug, Clone, Copy)]
 pub struct Quantized {
-    /// Fractional bits of every value.
-    pub frac_bits: u32,
+    frac_bits: u32,
+    traffic: Traffic,
+}
+
+impl Quantized {
+    /// Values with `frac_bits` fractional bits (8-byte words on the wire).
+    pub fn new(frac_bits: u32) -> Self {
+        Quantized {
+            frac_bits,
+            traffic: Traffic::default(),
+        }
+    }
 }
 
 impl Domain for Quantized {
     type Value = Fixed;
 
+    fn traffic(&self) -> Traffic {
+        self.traffic
+    }
+
     fn encode(&mut self, lanes: &[f64]) -> Result<Fixed, DomainError> {
+        self.traffic.up += 8;
         let v = Fixed::from_f64(single_lane("quantized", lanes)?, self.frac_bits);
         match v.fault() {
             Some(f) => Err(f.into()),
@@ -110,6 +142,7 @@ impl Domain for Quantized {
     }
 
     fn decode(&mut self, value: &Fixed) -> Result<Vec<f64>, DomainError> {
+        self.traffic.down += 8;
         Ok(vec![value.to_f64()?])
     }
 }
@@ -151,6 +184,11 @@ impl Domain for Predicted {
     fn decode(&mut self, value: &Bound) -> Result<Vec<f64>, DomainError> {
         Ok(vec![value.nominal()?])
     }
+
+    /// A dry run sends nothing.
+    fn traffic(&self) -> Traffic {
+        Traffic::default()
+    }
 }
 
 /// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
@@ -164,6 +202,7 @@ pub struct Encrypted {
     decryptor: Decryptor,
     cloud: Arc<Evaluator>,
     lanes: usize,
+    traffic: Traffic,
 }
 
 impl Encrypted {
@@ -222,6 +261,7 @@ impl Encrypted {
             decryptor,
             cloud,
             lanes,
+            traffic: Traffic::default(),
         })
     }
 
@@ -254,14 +294,26 @@ impl Domain for Encrypted {
             [v] => self.encoder.encode_constant(*v, level, scale)?,
             _ => self.encoder.encode(lanes, level, scale)?,
         };
-        let ct = self.encryptor.encrypt(&pt)?;
+        // The uplink travels seeded (c0 and the seed of c1: half a
+        // ciphertext), through the wire format, and the cloud expands it.
+        let bytes = self.encryptor.encrypt_seeded(&pt)?.to_bytes(&self.params);
+        self.traffic.up += bytes.len();
+        let ct = SeededCiphertext::from_bytes(&self.params, &bytes)
+            .map_err(CkksError::from)?
+            .expand(&self.params)?;
         Ok(Cipher::new(self.cloud.clone(), ct))
     }
 
     fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
-        let ct = value.ciphertext()?;
-        let mut slots = self.decryptor.decrypt_decode(ct)?;
+        let bytes = value.ciphertext()?.to_bytes(&self.params);
+        self.traffic.down += bytes.len();
+        let ct = Ciphertext::from_bytes(&self.params, &bytes).map_err(CkksError::from)?;
+        let mut slots = self.decryptor.decrypt_decode(&ct)?;
         slots.truncate(self.lanes);
         Ok(slots)
+    }
+
+    fn traffic(&self) -> Traffic {
+        self.traffic
     }
 }

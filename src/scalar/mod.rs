@@ -19,7 +19,7 @@ mod cipher;
 mod domain;
 
 pub use cipher::Cipher;
-pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized};
+pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized, Traffic};
 pub mod jet;
 
 use std::fmt::Debug;

@@ -1,0 +1,140 @@
+//! The practical-stability certificate of a built-in system at chosen
+//! parameters: gains from the loop's design, the per-sample disturbance δ
+//! from the `Bound` dry run, and the sampled error matrix probed from the
+//! real cloud step, so the certificate describes the code that runs.
+
+use super::config::LoopConfig;
+use super::error::LoopError;
+use super::params::{ParamsChoice, choose};
+use super::record::Recording;
+use super::run::design_gains;
+use crate::control::certificate::{
+    Certificate, CertificateInput, Disturbance, SampledInput, SampledNoise, certify, zoh_chains,
+};
+use crate::control::{CloudGains, Integrator, certificate};
+use crate::flat::FlatSystem;
+use crate::flat::systems::{SystemVisitor, visit};
+use crate::scalar::{FreshEncryption, NoiseModel};
+
+/// What `flatcrypt certify` needs.
+#[derive(Debug, Clone)]
+pub struct CertifyOptions {
+    /// Built-in system.
+    pub system: String,
+    /// CKKS parameter choice.
+    pub params: ParamsChoice,
+    /// Sample period.
+    pub period: f64,
+    /// Cloud observer integrator.
+    pub integrator: Integrator,
+    /// log2 Δ (40 for the presets).
+    pub log_scale: u32,
+}
+
+/// The certificate of a built-in system.
+pub fn certify_system(opts: &CertifyOptions) -> Result<Certificate, LoopError> {
+    visit(&opts.system, V(opts))?
+}
+
+struct V<'a>(&'a CertifyOptions);
+
+impl SystemVisitor for V<'_> {
+    type Output = Result<Certificate, LoopError>;
+    fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
+        let cfg = LoopConfig {
+            period: self.0.period,
+            integrator: self.0.integrator,
+            horizon: 2.0,
+            ..LoopConfig::default()
+        };
+        certificate_for(system, &cfg, self.0.params)
+    }
+}
+
+/// The certificate for the encrypted-minus-clear error of `system`'s loop
+/// under `cfg`: both loops start equal, so only the CKKS noise drives it.
+pub fn certificate_for<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    choice: ParamsChoice,
+) -> Result<Certificate, LoopError> {
+    let info = system.info();
+    let mut scratch = Recording::new(info.states.iter().copied(), info.states.iter().copied(), info.inputs.iter().copied())?;
+    let generous = crate::ckks::Params::new(super::params::literal(15, 12))?;
+    let probe = LoopConfig { horizon: cfg.period, ..cfg.clone() };
+    let (depth, _, _) = super::simulate::predict(system, &probe, &generous, &mut scratch)?;
+    let params = choose(choice, depth)?;
+    let (_, delta, _) = super::simulate::predict(system, cfg, &params, &mut scratch)?;
+    let fresh = NoiseModel::from_params(&params, FreshEncryption::SecretKey)
+        .map_err(|e| LoopError::Crypto(e.to_string()))?
+        .fresh_error();
+    let design = design_gains(system, cfg)?;
+    let chains = info.chains()?;
+    let (k, l): (Vec<Vec<f64>>, Vec<Vec<f64>>) = {
+        let poles: Vec<_> = chains.orders().iter().map(|&g| super::config::default_poles(g)).collect();
+        let g = crate::control::Gains::per_chain(&chains, &poles)?;
+        g.chains.into_iter().map(|c| (c.k, c.l)).unzip()
+    };
+    let p = chains.count() as f64;
+    let n = chains.dim() as f64;
+    let input = CertificateInput {
+        orders: chains.orders().to_vec(),
+        feedback_gains: k,
+        observer_gains: l,
+        // The continuous reading of a per-sample error δ: a disturbance of
+        // δ/T per unit time on every channel.
+        disturbance: Disturbance::Direct {
+            delta: delta * (n + p).sqrt() / cfg.period,
+        },
+        lambda: 0.5,
+        initial_error: 0.0,
+        sampled: Some(SampledInput {
+            period: cfg.period,
+            integrator: match cfg.integrator {
+                Integrator::Euler => certificate::Integrator::Euler,
+                Integrator::Heun => certificate::Integrator::Heun,
+                Integrator::Rk4 => certificate::Integrator::Rk4,
+            },
+            noise: SampledNoise::Channels {
+                v: delta * p.sqrt(),
+                z: delta * n.sqrt(),
+                y: fresh * p.sqrt(),
+            },
+            reference: None,
+            a_d: Some(probe_error_matrix(&design, chains.orders(), cfg.period)?),
+            margin: 0.1,
+        }),
+    };
+    certify(&input).map_err(|e| LoopError::Crypto(format!("certificate: {e}")))
+}
+
+/// The sampled error matrix of the real cloud step, by probing it with unit
+/// vectors: e = (z − z_ref, z − ẑ) with the reference at zero, the plant's
+/// chains advanced exactly under zero-order hold.
+pub fn probe_error_matrix(
+    gains: &CloudGains<f64>,
+    orders: &[usize],
+    period: f64,
+) -> Result<Vec<Vec<f64>>, LoopError> {
+    let n: usize = orders.iter().sum();
+    let (phi, gamma) = zoh_chains(orders, period);
+    let firsts: Vec<usize> = orders.iter().scan(0, |s, &g| { let i = *s; *s += g; Some(i) }).collect();
+    let mut cols = Vec::with_capacity(2 * n);
+    for j in 0..2 * n {
+        let mut e = vec![0.0; 2 * n];
+        e[j] = 1.0;
+        let z: Vec<f64> = e[..n].to_vec();
+        let z_hat: Vec<f64> = (0..n).map(|i| z[i] - e[n + i]).collect();
+        let y: Vec<f64> = firsts.iter().map(|&i| z[i]).collect();
+        let zeros = vec![0.0; n];
+        let v_ref = vec![0.0; orders.len()];
+        let s = gains.sample(&z_hat, &y, &zeros, &v_ref)?;
+        let zv = nalgebra::DVector::from_vec(z.clone());
+        let vv = nalgebra::DVector::from_vec(s.v.clone());
+        let z_next = &phi * zv + &gamma * vv;
+        let mut col: Vec<f64> = z_next.iter().copied().collect();
+        col.extend((0..n).map(|i| z_next[i] - s.z_hat[i]));
+        cols.push(col);
+    }
+    Ok((0..2 * n).map(|r| cols.iter().map(|c| c[r]).collect()).collect())
+}
