@@ -193,9 +193,7 @@ fn run_modes<Sys: FlatSystem>(
 
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
         if rec.modes().contains(&mode) {
-            Ok(max_abs_state_diff(rec, "encrypted", "clear")
-                .map(|_| ())
-                .and_then(|_| max_abs_state_diff(rec, mode, "clear"))?)
+            Ok(max_abs_state_diff(rec, mode, "clear")?)
         } else {
             Ok(BTreeMap::new())
         }
