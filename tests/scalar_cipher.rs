@@ -41,7 +41,10 @@ fn paper() -> &'static Setup {
 /// (actual error, predicted bound, levels left by the ciphertext and by the
 /// bound) for one circuit, or None when the bound predicts a failure.
 fn run(s: &Setup, c: &Circuit, xs: &[f64]) -> Option<(f64, f64, usize, usize)> {
-    let clear: Vec<f64> = xs.iter().map(|&x| Clear::default().encode(&[x]).unwrap()).collect();
+    let clear: Vec<f64> = xs
+        .iter()
+        .map(|&x| Clear::default().encode(&[x]).unwrap())
+        .collect();
     let expected = c.eval(&clear);
     let mut predicted = s.predicted.clone();
     let bounds: Vec<Bound> = xs

@@ -18,6 +18,9 @@ pub struct Args {
     /// Cloud observer integrator.
     #[arg(long, default_value = "euler")]
     pub integrator: Integrator,
+    /// log2 of the CKKS scale Δ.
+    #[arg(long, default_value_t = 40)]
+    pub scale: u32,
     /// One JSON object.
     #[arg(long)]
     pub json: bool,
@@ -29,7 +32,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         params: params_choice(&a.params)?,
         period: a.period,
         integrator: a.integrator,
-        log_scale: 40,
+        log_scale: a.scale,
     })?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&cert)?);

@@ -33,6 +33,9 @@ pub struct Args {
     /// Reference: circle (the paper's), eight, or rest (rest to rest, 0 → 1 over 10 s).
     #[arg(long, default_value = "circle")]
     pub reference: String,
+    /// log2 of the CKKS scale Δ (primes of as many bits).
+    #[arg(long, default_value_t = 40)]
+    pub scale: u32,
     /// Gains known to the cloud in the clear instead of encrypted.
     #[arg(long)]
     pub clear_gains: bool,
@@ -70,7 +73,9 @@ fn reference(s: &str, flat_outputs: usize) -> Result<Reference, String> {
             duration: 10.0,
             smoothness: 4,
         }),
-        other => Err(format!("unknown --reference {other:?} (circle, eight, rest)")),
+        other => Err(format!(
+            "unknown --reference {other:?} (circle, eight, rest)"
+        )),
     }
 }
 
@@ -82,7 +87,11 @@ pub(super) fn options(a: &Args) -> Result<SimulateOptions, Box<dyn std::error::E
         "quantized" => Mode::Quantized,
         "encrypted" => Mode::Encrypted,
         "all" => Mode::All,
-        other => return Err(format!("unknown --mode {other:?} (clear, quantized, encrypted, all)").into()),
+        other => {
+            return Err(
+                format!("unknown --mode {other:?} (clear, quantized, encrypted, all)").into(),
+            );
+        }
     };
     let observer_init = match a.observer_init.as_str() {
         "measured" => ObserverInit::Measured,
@@ -103,7 +112,11 @@ pub(super) fn options(a: &Args) -> Result<SimulateOptions, Box<dyn std::error::E
             ..LoopConfig::default()
         },
         params: params_choice(&a.params)?,
-        out: a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&a.system)),
+        log_scale: a.scale,
+        out: a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("out").join(&a.system)),
         quiet: a.quiet,
         seed: None,
     })

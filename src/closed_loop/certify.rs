@@ -47,7 +47,7 @@ impl SystemVisitor for V<'_> {
             horizon: 2.0,
             ..LoopConfig::default()
         };
-        certificate_for(system, &cfg, self.0.params)
+        certificate_for(system, &cfg, self.0.params, self.0.log_scale)
     }
 }
 
@@ -57,21 +57,45 @@ pub fn certificate_for<Sys: FlatSystem>(
     system: &Sys,
     cfg: &LoopConfig,
     choice: ParamsChoice,
+    log_scale: u32,
 ) -> Result<Certificate, LoopError> {
     let info = system.info();
-    let mut scratch = Recording::new(info.states.iter().copied(), info.states.iter().copied(), info.inputs.iter().copied())?;
-    let generous = crate::ckks::Params::new(super::params::literal(15, 12))?;
-    let probe = LoopConfig { horizon: cfg.period, ..cfg.clone() };
+    let mut scratch = Recording::new(
+        info.states.iter().copied(),
+        info.states.iter().copied(),
+        info.inputs.iter().copied(),
+    )?;
+    let generous = crate::ckks::Params::new(super::params::literal(15, 12, log_scale))?;
+    let probe = LoopConfig {
+        horizon: cfg.period,
+        ..cfg.clone()
+    };
     let (depth, _, _) = super::simulate::predict(system, &probe, &generous, &mut scratch)?;
-    let params = choose(choice, depth)?;
+    let params = choose(choice, depth, log_scale)?;
     let (_, delta, _) = super::simulate::predict(system, cfg, &params, &mut scratch)?;
-    let fresh = NoiseModel::from_params(&params, FreshEncryption::SecretKey)
+    certificate_at(system, cfg, &params, delta)
+}
+
+/// The certificate at `params` for a per-sample error bound `delta` on
+/// every value the cloud returns (what the `Bound` dry run predicts).
+pub fn certificate_at<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    params: &crate::ckks::Params,
+    delta: f64,
+) -> Result<Certificate, LoopError> {
+    let info = system.info();
+    let fresh = NoiseModel::from_params(params, FreshEncryption::SecretKey)
         .map_err(|e| LoopError::Crypto(e.to_string()))?
         .fresh_error();
     let design = design_gains(system, cfg)?;
     let chains = info.chains()?;
     let (k, l): (Vec<Vec<f64>>, Vec<Vec<f64>>) = {
-        let poles: Vec<_> = chains.orders().iter().map(|&g| super::config::default_poles(g)).collect();
+        let poles: Vec<_> = chains
+            .orders()
+            .iter()
+            .map(|&g| super::config::default_poles(g))
+            .collect();
         let g = crate::control::Gains::per_chain(&chains, &poles)?;
         g.chains.into_iter().map(|c| (c.k, c.l)).unzip()
     };
@@ -118,7 +142,14 @@ pub fn probe_error_matrix(
 ) -> Result<Vec<Vec<f64>>, LoopError> {
     let n: usize = orders.iter().sum();
     let (phi, gamma) = zoh_chains(orders, period);
-    let firsts: Vec<usize> = orders.iter().scan(0, |s, &g| { let i = *s; *s += g; Some(i) }).collect();
+    let firsts: Vec<usize> = orders
+        .iter()
+        .scan(0, |s, &g| {
+            let i = *s;
+            *s += g;
+            Some(i)
+        })
+        .collect();
     let mut cols = Vec::with_capacity(2 * n);
     for j in 0..2 * n {
         let mut e = vec![0.0; 2 * n];
@@ -136,5 +167,7 @@ pub fn probe_error_matrix(
         col.extend((0..n).map(|i| z_next[i] - s.z_hat[i]));
         cols.push(col);
     }
-    Ok((0..2 * n).map(|r| cols.iter().map(|c| c[r]).collect()).collect())
+    Ok((0..2 * n)
+        .map(|r| cols.iter().map(|c| c[r]).collect())
+        .collect())
 }

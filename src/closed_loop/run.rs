@@ -187,8 +187,16 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
             &mut previous_extension,
         )?;
 
-        let started = Instant::now();
         let before = domain.traffic();
+        let encode_all = |d: &mut D, xs: &[f64]| -> Result<Vec<D::Value>, DomainError> {
+            xs.iter().map(|&x| d.encode(&[x])).collect()
+        };
+        // The reference is known in advance: it is encrypted off the
+        // critical path (its bytes still count).
+        let z_ref_up = encode_all(domain, &z_ref).map_err(|e| dom(t, e))?;
+        let v_ref_up = encode_all(domain, &v_ref).map_err(|e| dom(t, e))?;
+
+        let started = Instant::now();
         // Plant: features from the estimate, with the extension states
         // (controller integrators) known exactly.
         let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
@@ -197,16 +205,12 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
         }
         let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
         check_features(system, mode, t, cfg.feature_limit, &features)?;
-
-        let mut encode_all = |xs: &[f64]| -> Result<Vec<D::Value>, DomainError> {
-            xs.iter().map(|&x| domain.encode(&[x])).collect()
-        };
         let up = Uplink {
-            z_hat: encode_all(&z_hat).map_err(|e| dom(t, e))?,
-            y: encode_all(&y).map_err(|e| dom(t, e))?,
-            z_ref: encode_all(&z_ref).map_err(|e| dom(t, e))?,
-            v_ref: encode_all(&v_ref).map_err(|e| dom(t, e))?,
-            features: encode_all(&features).map_err(|e| dom(t, e))?,
+            z_hat: encode_all(domain, &z_hat).map_err(|e| dom(t, e))?,
+            y: encode_all(domain, &y).map_err(|e| dom(t, e))?,
+            z_ref: z_ref_up,
+            v_ref: v_ref_up,
+            features: encode_all(domain, &features).map_err(|e| dom(t, e))?,
         };
 
         // Cloud.

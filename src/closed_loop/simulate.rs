@@ -41,6 +41,8 @@ pub struct SimulateOptions {
     pub config: LoopConfig,
     /// CKKS parameter choice.
     pub params: ParamsChoice,
+    /// log2 of the CKKS scale Δ (40 in the paper).
+    pub log_scale: u32,
     /// Output directory.
     pub out: PathBuf,
     /// No progress bar.
@@ -163,9 +165,9 @@ fn run_modes<Sys: FlatSystem>(
         horizon: cfg.period,
         ..cfg.clone()
     };
-    let generous = Params::new(super::params::literal(15, 12))?;
+    let generous = Params::new(super::params::literal(15, 12, opts.log_scale))?;
     let (depth, _, _) = predict(system, &probe_cfg, &generous, &mut scratch)?;
-    let params = choose(opts.params, depth)?;
+    let params = choose(opts.params, depth, opts.log_scale)?;
 
     let bar = |label: &str| Progress::new(cfg.steps() as u64, label, opts.quiet);
     let p = bar("clear");
@@ -230,7 +232,12 @@ fn run_modes<Sys: FlatSystem>(
         max_abs_quantized_minus_clear: diff("quantized")?,
         predicted_error_bound: Some(ErrorBound::Uniform(predicted)),
         final_tracking_error: tracking,
-        certificate: None,
+        certificate: Some(
+            serde_json::to_value(super::certify::certificate_at(
+                system, cfg, &params, predicted,
+            )?)
+            .map_err(|e| LoopError::Crypto(format!("certificate: {e}")))?,
+        ),
     })
 }
 

@@ -38,7 +38,11 @@ impl Modulus {
         let r = u128::MAX / p as u128;
         // floor((2^128 - 1)/p) equals floor(2^128/p) unless p divides 2^128,
         // i.e. p is a power of two; then add the missing one.
-        let r = if (r + 1).wrapping_mul(p as u128) == 0 { r + 1 } else { r };
+        let r = if (r + 1).wrapping_mul(p as u128) == 0 {
+            r + 1
+        } else {
+            r
+        };
         Some(Modulus {
             p,
             ratio: (r as u64, (r >> 64) as u64),

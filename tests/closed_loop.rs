@@ -1,0 +1,120 @@
+//! The paper's experiment end to end: the sampled encrypted loop tracks the
+//! clear one, every mode tracks the circle, the paper's ẑ(0) = 0 hits the
+//! singularity of eq. (30), and the encrypted-minus-clear error of the
+//! Brunovsky state stays inside the certified sampled radius.
+
+use flatcrypt::closed_loop::params::ParamsChoice;
+use flatcrypt::closed_loop::record::Recording;
+use flatcrypt::closed_loop::simulate::{Mode, SimulateOptions, Simulation, simulate};
+use flatcrypt::closed_loop::{LoopConfig, LoopError, ObserverInit};
+use flatcrypt::flat::systems::{DoubleIntegrator, Unicycle};
+use flatcrypt::flat::{FlatSystem, brunovsky_state};
+use std::path::PathBuf;
+
+fn out(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("flatcrypt-test-{}-{name}", std::process::id()))
+}
+
+fn options(system: &str, mode: Mode, horizon: f64, log_scale: u32) -> SimulateOptions {
+    SimulateOptions {
+        system: system.into(),
+        mode,
+        config: LoopConfig {
+            horizon,
+            ..LoopConfig::default()
+        },
+        params: ParamsChoice::Seed,
+        log_scale,
+        out: out(&format!("{system}-{horizon}-{log_scale}")),
+        quiet: true,
+        seed: Some([3; 32]), // reproducible test keys (insecure by construction)
+    }
+}
+
+/// max over samples of ‖e_enc − e_clear‖₂ for e = (z − z_ref, z − ẑ): the
+/// error coordinates of the certificate, z from the recorded plant state.
+fn brunovsky_deviation<Sys: FlatSystem>(system: &Sys, rec: &Recording) -> f64 {
+    let z = |mode: &str| -> Vec<Vec<f64>> {
+        rec.mode_rows(mode)
+            .map(|r| brunovsky_state(system, &r.state, &r.input).unwrap())
+            .collect()
+    };
+    let (enc, clear) = (z("encrypted"), z("clear"));
+    enc.iter()
+        .zip(&clear)
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn certified_radius(sim: &Simulation) -> f64 {
+    sim.report.certificate.as_ref().unwrap()["radius_sampled"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn encrypted_loop_tracks_the_clear_one_at_the_papers_parameters() {
+    let sim = simulate(&options("unicycle", Mode::All, 15.0, 40)).unwrap();
+    let r = &sim.report;
+    assert_eq!((r.params.log_n, r.params.log_scale), (14, 40));
+    assert!(r.params.security_bits >= 128);
+    for state in ["x", "y", "theta"] {
+        let d = r.max_abs_encrypted_minus_clear[state];
+        assert!(d < 1e-5, "|encrypted − clear| on {state} = {d:e}");
+    }
+    for (mode, e) in &r.final_tracking_error {
+        assert!(*e < 1e-2, "{mode} tracking error {e:e} at 15 s");
+    }
+    // The trajectory deviation stays inside what the noise bounds certify.
+    let deviation = brunovsky_deviation(&Unicycle::default(), &sim.recording);
+    let radius = certified_radius(&sim);
+    assert!(
+        deviation > 0.0 && deviation <= radius,
+        "{deviation:e} vs radius {radius:e}"
+    );
+    assert!(sim.files.iter().all(|f| f.exists()));
+    let _ = std::fs::remove_dir_all(&sim.files[0].parent().unwrap());
+}
+
+#[test]
+fn the_papers_zero_initialization_hits_the_singularity() {
+    let mut opts = options("unicycle", Mode::Clear, 1.0, 40);
+    opts.config.observer_init = ObserverInit::Zero;
+    opts.out = out("zero-init");
+    match simulate(&opts) {
+        Err(LoopError::Singular { t, reason, .. }) => {
+            assert!((0.05..0.12).contains(&t), "hit at t = {t}");
+            assert!(reason.contains("v = 0"), "{reason}");
+        }
+        other => panic!("expected the singularity, got {other:?}"),
+    }
+    // What was recorded before the failure is on disk.
+    let csv = std::fs::read_to_string(opts.out.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("mode,t,x,y,theta,v,"), "{}", &csv[..40]);
+    assert!(csv.lines().count() > 5);
+    let _ = std::fs::remove_dir_all(&opts.out);
+}
+
+#[test]
+fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
+    let fine = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 40)).unwrap();
+    let coarse = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 26)).unwrap();
+    let (r_fine, r_coarse) = (certified_radius(&fine), certified_radius(&coarse));
+    assert!(r_coarse > 100.0 * r_fine, "{r_coarse:e} vs {r_fine:e}");
+    for sim in [&fine, &coarse] {
+        let deviation = brunovsky_deviation(&DoubleIntegrator::default(), &sim.recording);
+        let radius = certified_radius(sim);
+        assert!(deviation <= radius, "{deviation:e} vs radius {radius:e}");
+        let _ = std::fs::remove_dir_all(&sim.files[0].parent().unwrap());
+    }
+    assert!(
+        coarse.report.max_abs_encrypted_minus_clear["px"]
+            > fine.report.max_abs_encrypted_minus_clear["px"]
+    );
+}
