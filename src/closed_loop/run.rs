@@ -93,38 +93,8 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     mut inspect: impl FnMut(&Downlink<D::Value>),
 ) -> Result<RunStats, LoopError> {
     let design = design_gains(system, cfg)?;
-    let t0 = Instant::now();
-    if cfg.encrypted_gains {
-        let mut failed = None;
-        let gains = design.map(|&g| {
-            Secret(domain.encode(&[g]).unwrap_or_else(|e| {
-                failed.get_or_insert(e);
-                D::Value::from_fault(crate::scalar::Fault::new("encode gain", "see error"))
-            }))
-        });
-        if let Some(e) = failed {
-            return Err(LoopError::Domain {
-                mode: mode.into(),
-                t: 0.0,
-                source: e,
-            });
-        }
-        let mut stats = run_with(
-            system,
-            cfg,
-            domain,
-            &gains,
-            mode,
-            rec,
-            progress,
-            &mut inspect,
-        )?;
-        if let Some(first) = stats.latencies.first_mut() {
-            *first += t0.elapsed().saturating_sub(*first);
-        }
-        Ok(stats)
-    } else {
-        run_with(
+    if !cfg.encrypted_gains {
+        return run_with(
             system,
             cfg,
             domain,
@@ -133,7 +103,33 @@ pub fn run<Sys: FlatSystem, D: Domain>(
             rec,
             progress,
             &mut inspect,
-        )
+        );
+    }
+    // The gains are encoded once, at setup (off the per-sample clock).
+    let mut failed = None;
+    let gains = design.map(|&g| {
+        Secret(domain.encode(&[g]).unwrap_or_else(|e| {
+            let fault = crate::scalar::Fault::new("encode gain", e.to_string());
+            failed.get_or_insert(e);
+            D::Value::from_fault(fault)
+        }))
+    });
+    match failed {
+        Some(e) => Err(LoopError::Domain {
+            mode: mode.into(),
+            t: 0.0,
+            source: e,
+        }),
+        None => run_with(
+            system,
+            cfg,
+            domain,
+            &gains,
+            mode,
+            rec,
+            progress,
+            &mut inspect,
+        ),
     }
 }
 

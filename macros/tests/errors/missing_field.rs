@@ -1,4 +1,4 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
@@ -9,8 +9,7 @@ flatcrypt::flat_system! {
     dynamics: [q, a],
     flat_map: [p],
     state_map: [z[0], z[1]],
-    input_map: [z[2]],
-    feature: [],
+    features: [],
     cloud_input: [a = v],
 }
 fn main() {}

@@ -1,11 +1,11 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
     states: [p, q],
     inputs: [a],
-    flat_outputs: [z: 0],
-    flat_inputs: [v],
+    flat_outputs: [z: 2],
+    flat_inputs: [v, w],
     dynamics: [q, a],
     flat_map: [p],
     state_map: [z[0], z[1]],

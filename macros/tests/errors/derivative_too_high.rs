@@ -1,4 +1,4 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
@@ -8,7 +8,8 @@ flatcrypt::flat_system! {
     flat_inputs: [v],
     dynamics: [q, a],
     flat_map: [p],
-    state_map: [z[0], z[1]],
+    state_map: [z[0], z[2]],
+    input_map: [z[2]],
     features: [],
     cloud_input: [a = v],
 }

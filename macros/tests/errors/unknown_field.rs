@@ -1,4 +1,4 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
@@ -8,9 +8,9 @@ flatcrypt::flat_system! {
     flat_inputs: [v],
     dynamics: [q, a],
     flat_map: [p],
-    state_map: [z[0], z[2]],
+    state_map: [z[0], z[1]],
     input_map: [z[2]],
-    features: [],
+    feature: [],
     cloud_input: [a = v],
 }
 fn main() {}

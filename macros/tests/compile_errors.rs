@@ -1,9 +1,9 @@
-//! `flat_system!` compile errors point at the mistake (trybuild).
+//! `flat_system!` compile errors point at the mistake (trybuild). The cases
+//! use the macro crate alone, so trybuild builds only syn and quote.
 
 #[test]
 fn flat_system_errors_are_spanned_compile_errors() {
     let t = trybuild::TestCases::new();
-    t.pass("tests/trybuild/pass_minimal.rs");
     for case in [
         "missing_field",
         "zero_order",
@@ -13,6 +13,6 @@ fn flat_system_errors_are_spanned_compile_errors() {
         "unknown_field",
         "orders_do_not_add_up",
     ] {
-        t.compile_fail(format!("tests/trybuild/{case}.rs"));
+        t.compile_fail(format!("tests/errors/{case}.rs"));
     }
 }

@@ -1,8 +1,8 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
-    states: [p, q],
+    states: [p, q, r],
     inputs: [a],
     flat_outputs: [z: 2],
     flat_inputs: [v],
@@ -13,4 +13,4 @@ flatcrypt::flat_system! {
     features: [],
     cloud_input: [a = v],
 }
-fn main() { use flatcrypt::flat::FlatSystem; assert!(Line::default().self_check(4, 1).unwrap().worst() < 1e-12); assert_eq!(Line::default().info().orders, &[2]); }
+fn main() {}

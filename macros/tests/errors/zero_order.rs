@@ -1,12 +1,12 @@
-flatcrypt::flat_system! {
+flatcrypt_macros::flat_system! {
     /// A mass on a line.
     pub struct Line;
     name: "line",
     states: [p, q],
     inputs: [a],
-    flat_outputs: [z: 2],
+    flat_outputs: [z: 0],
     flat_inputs: [v],
-    dynamics: [q],
+    dynamics: [q, a],
     flat_map: [p],
     state_map: [z[0], z[1]],
     input_map: [z[2]],
