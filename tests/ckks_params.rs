@@ -84,7 +84,8 @@ fn inconsistent_sets_are_refused() {
     let base = lit(12, vec![50, 40], vec![50], SecurityLevel::Insecure);
     let good = Params::new(base.clone()).unwrap();
     let q = good.q().to_vec();
-    let cases: Vec<(ParamsLiteral, fn(&ParamsError) -> bool)> = vec![
+    type Case = (ParamsLiteral, fn(&ParamsError) -> bool);
+    let cases: Vec<Case> = vec![
         (
             ParamsLiteral {
                 log_n: 20,

@@ -79,7 +79,7 @@ fn encrypted_loop_tracks_the_clear_one_at_the_papers_parameters() {
         "{deviation:e} vs radius {radius:e}"
     );
     assert!(sim.files.iter().all(|f| f.exists()));
-    let _ = std::fs::remove_dir_all(&sim.files[0].parent().unwrap());
+    let _ = std::fs::remove_dir_all(sim.files[0].parent().unwrap());
 }
 
 #[test]
@@ -111,7 +111,7 @@ fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
         let deviation = brunovsky_deviation(&DoubleIntegrator::default(), &sim.recording);
         let radius = certified_radius(sim);
         assert!(deviation <= radius, "{deviation:e} vs radius {radius:e}");
-        let _ = std::fs::remove_dir_all(&sim.files[0].parent().unwrap());
+        let _ = std::fs::remove_dir_all(sim.files[0].parent().unwrap());
     }
     assert!(
         coarse.report.max_abs_encrypted_minus_clear["px"]

@@ -5,7 +5,7 @@ use super::simulate::params_choice;
 use crate::ckks::Params;
 use crate::ckks::bench;
 use crate::closed_loop::LoopConfig;
-use crate::closed_loop::params::{ParamsChoice, choose, literal};
+use crate::closed_loop::params::{ParamsChoice, literal};
 use crate::closed_loop::simulate::{Mode, SimulateOptions, simulate};
 
 /// What to time.
@@ -91,7 +91,6 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             let sim = simulate(&opts)?;
             let _ = std::fs::remove_dir_all(&opts.out);
             let r = sim.report;
-            let _ = choose; // the same choice simulate made, reported below
             if json {
                 println!(
                     "{}",

@@ -299,7 +299,8 @@ fn check_features<Sys: FlatSystem>(
     features: &[f64],
 ) -> Result<(), LoopError> {
     let info = system.info();
-    match features.iter().position(|f| !(f.abs() <= limit)) {
+    // NaN counts as out of bounds.
+    match features.iter().position(|f| f.is_nan() || f.abs() > limit) {
         Some(i) => Err(LoopError::Singular {
             mode: mode.into(),
             t,
