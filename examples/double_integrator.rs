@@ -51,7 +51,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     for (state, d) in &r.max_abs_quantized_minus_clear {
         println!("max |quantized − clear| {state}: {d:.2e}");
     }
-    println!("predicted per-sample error bound: {:?}", r.predicted_error_bound);
+    println!(
+        "predicted per-sample error bound: {:?}",
+        r.predicted_error_bound
+    );
     println!(
         "encrypted step p50 {:.1} ms; {} B up, {} B down per sample",
         r.latency_ms.p50, r.bytes_per_step.up, r.bytes_per_step.down

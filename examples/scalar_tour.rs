@@ -81,9 +81,7 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 fn max_bound(bounds: &[Bound]) -> Result<f64, flatcrypt::scalar::Fault> {
-    bounds
-        .iter()
-        .try_fold(0.0f64, |m, b| Ok(m.max(b.error()?)))
+    bounds.iter().try_fold(0.0f64, |m, b| Ok(m.max(b.error()?)))
 }
 
 fn show(label: &str, values: &[f64]) {
@@ -199,10 +197,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!(
         "Cipher, encrypted gains      |Cipher − f64| = {:.2e}, predicted ≤ {secret_bound:.2e}, levels left {:?}",
         max_diff(&secret, &clear),
-        secret_values
-            .iter()
-            .map(|c| c.level())
-            .collect::<Vec<_>>()
+        secret_values.iter().map(|c| c.level()).collect::<Vec<_>>()
     );
 
     // 9. Faults instead of panics. The chain has two levels and the step

@@ -1,9 +1,10 @@
-//! The paper's mobile robot through the library API: the generic loop
-//! `closed_loop::run::run` driven by three domains (clear, noise bound,
+//! The paper's mobile robot through the library API: the one generic loop
+//! `closed_loop::run::run`, driven by three domains (clear, noise bound,
 //! CKKS), then the tracking error and the encrypted − clear deviation.
 //! Run: `cargo run --release --example unicycle` (about half a minute).
 
 use flatcrypt::closed_loop::LoopConfig;
+use flatcrypt::closed_loop::cloud::Downlink;
 use flatcrypt::closed_loop::params::{ParamsChoice, choose};
 use flatcrypt::closed_loop::progress::Progress;
 use flatcrypt::closed_loop::record::Recording;
@@ -14,37 +15,62 @@ use flatcrypt::flat::systems::Unicycle;
 use flatcrypt::scalar::{Bound, Clear, Encrypted, FreshEncryption, NoiseModel, Predicted};
 use std::error::Error;
 
-fn main() -> Result<(), Box<dyn Error>> {
-    // The paper's Section IV, sampled at T = 10 ms (LoopConfig::default):
-    // unit circle, poles (−1, −3) / (−4, −6), encrypted gains, Euler on the
-    // cloud, observer started at the first measurement. The encrypted step
-    // takes ~0.1 s, so this example runs the CKKS loop over 2 s only.
-    let system = Unicycle::default();
+/// An empty recording with the unicycle's columns.
+fn recording(system: &Unicycle) -> Result<Recording, Box<dyn Error>> {
     let info = system.info();
-    let long = LoopConfig::default();
+    let refs = info.states.iter().map(|s| format!("{s}_ref"));
+    Ok(Recording::new(
+        info.states.iter().copied(),
+        refs,
+        info.inputs.iter().copied(),
+    )?)
+}
+
+/// The largest of `f` over every value the cloud returned.
+fn worst(d: &Downlink<Bound>, f: impl Fn(&Bound) -> Option<f64>) -> f64 {
+    d.z_hat
+        .iter()
+        .chain(&d.input)
+        .filter_map(f)
+        .fold(0.0, f64::max)
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    // The paper's Section IV, sampled at T = 10 ms (`LoopConfig::default`):
+    // unit circle, poles (−1, −3) / (−4, −6), encrypted gains, Euler on the
+    // cloud, observer started at the first measurement. An encrypted sample
+    // takes ~0.1 s, so the CKKS loop runs over 2 s here; clear and the bound
+    // run over the paper's 15 s.
+    let system = Unicycle::default();
+    let paper = LoopConfig::default();
     let short = LoopConfig {
         horizon: 2.0,
-        ..LoopConfig::default()
+        ..paper.clone()
     };
-    let refs = info.states.iter().map(|s| format!("{s}_ref"));
-    let mut rec = Recording::new(info.states.iter().copied(), refs, info.inputs.iter().copied())?;
     let quiet = Progress::new(0, "", true);
+    let pairs = [("x", "x_ref"), ("y", "y_ref")];
 
-    // 1. Dry run with `Bound` on one sample: the depth the loop consumes per
-    //    sample decides the modulus chain (the plant refreshes ẑ each sample,
-    //    so the depth does not grow with the horizon).
-    let probe = LoopConfig {
-        horizon: long.period,
-        ..long.clone()
+    // 1. Depth first: a `Bound` dry run of one sample on a generous chain.
+    //    The plant refreshes ẑ every sample, so this depth does not grow with
+    //    the horizon; the chain gets exactly that many 40-bit primes.
+    let one = LoopConfig {
+        horizon: paper.period,
+        ..paper.clone()
     };
-    let generous = choose(ParamsChoice::Seed, 8)?;
-    let model = NoiseModel::from_params(&generous, FreshEncryption::SecretKey)?;
-    let top = model.top_level();
-    let mut depth = 0;
-    let mut scratch = rec.clone();
-    run(&system, &probe, &mut Predicted::new(model), "probe", &mut scratch, &quiet,
-        |d| depth = d.z_hat.iter().chain(&d.input).filter_map(|b| b.level().ok()).map(|l| top - l).max().unwrap_or(0))?;
-    let params = choose(ParamsChoice::Seed, depth)?;
+    let generous =
+        NoiseModel::from_params(&choose(ParamsChoice::Seed, 6)?, FreshEncryption::SecretKey)?;
+    let top = generous.top_level() as f64;
+    let mut depth = 0.0f64;
+    run(
+        &system,
+        &one,
+        &mut Predicted::new(generous),
+        "bound",
+        &mut recording(&system)?,
+        &quiet,
+        |d| depth = depth.max(worst(d, |b| b.level().ok().map(|l| top - l as f64))),
+    )?;
+    let params = choose(ParamsChoice::Seed, depth as usize)?;
     println!(
         "depth {depth} per sample -> N = 2^{}, {} primes, {} bits secure",
         params.literal().log_n,
@@ -52,41 +78,81 @@ fn main() -> Result<(), Box<dyn Error>> {
         params.security_bits()
     );
 
-    // 2. Clear over the paper's 15 s: the reference run.
-    run(&system, &long, &mut Clear::default(), "clear", &mut rec, &quiet, |_| ())?;
-    let pairs = [("x", "x_ref"), ("y", "y_ref")];
-    println!("clear, 15 s: final tracking error {:.2e}", final_tracking_error(&rec, "clear", &pairs)?);
+    // 2. Clear over 15 s: the reference loop.
+    let mut rec = recording(&system)?;
+    run(
+        &system,
+        &paper,
+        &mut Clear::default(),
+        "clear",
+        &mut rec,
+        &quiet,
+        |_| (),
+    )?;
+    println!(
+        "clear, 15 s: final tracking error {:.2e}",
+        final_tracking_error(&rec, "clear", &pairs)?
+    );
 
-    // 3. Bound over 15 s, under the chosen parameters: the worst-case error
-    //    of every value the cloud returns, before anything is encrypted.
-    let mut worst = 0.0f64;
+    // 3. Bound over 15 s under the chosen parameters: a worst-case bound on
+    //    the CKKS error of every value the cloud returns, before anything is
+    //    encrypted.
     let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey)?;
-    run(&system, &long, &mut Predicted::new(model), "bound", &mut scratch, &quiet,
-        |d| worst = d.z_hat.iter().chain(&d.input).filter_map(|b: &Bound| b.error().ok()).fold(worst, f64::max))?;
-    println!("bound, 15 s: every decrypted cloud output within {worst:.2e} of its exact value");
+    let mut bound = 0.0f64;
+    run(
+        &system,
+        &paper,
+        &mut Predicted::new(model),
+        "bound",
+        &mut rec,
+        &quiet,
+        |d| bound = bound.max(worst(d, |b| b.error().ok())),
+    )?;
+    println!("bound, 15 s: each decrypted cloud output within {bound:.2e} of its exact value");
 
-    // 4. CKKS over 2 s. Seeded keys make the run reproducible and are for
-    //    that reason INSECURE; `Encrypted::generate` draws keys from the OS.
+    // 4. CKKS over 2 s, next to a clear run of the same length. Seeded keys
+    //    make the run reproducible and are for that reason INSECURE;
+    //    `Encrypted::generate` draws keys from the OS.
+    let mut rec = recording(&system)?;
+    run(
+        &system,
+        &short,
+        &mut Clear::default(),
+        "clear",
+        &mut rec,
+        &quiet,
+        |_| (),
+    )?;
     let mut plant = Encrypted::from_seed_insecure(&params, [1; 32], 1, &[])?;
-    let mut short_rec = Recording::new(info.states.iter().copied(), info.states.iter().map(|s| format!("{s}_ref")), info.inputs.iter().copied())?;
-    run(&system, &short, &mut Clear::default(), "clear", &mut short_rec, &quiet, |_| ())?;
-    let stats = run(&system, &short, &mut plant, "encrypted", &mut short_rec, &quiet, |_| ())?;
-    let mut ms: Vec<f64> = stats.latencies.iter().map(|d| d.as_secs_f64() * 1e3).collect();
+    let stats = run(
+        &system,
+        &short,
+        &mut plant,
+        "encrypted",
+        &mut rec,
+        &quiet,
+        |_| (),
+    )?;
+    let mut ms: Vec<f64> = stats
+        .latencies
+        .iter()
+        .map(|d| d.as_secs_f64() * 1e3)
+        .collect();
     ms.sort_by(f64::total_cmp);
     println!(
-        "encrypted, 2 s: {} samples, median step {:.1} ms, {} B up / {} B down per sample",
+        "encrypted, 2 s: {} samples, median {:.0} ms per sample, {} B up / {} B down per sample",
         stats.steps,
         ms[ms.len() / 2],
         stats.bytes_up,
         stats.bytes_down
     );
-    for (mode, horizon) in [("clear", 2.0), ("encrypted", 2.0)] {
+    for mode in ["clear", "encrypted"] {
         println!(
-            "{mode}, {horizon} s: tracking error {:.3e}",
-            final_tracking_error(&short_rec, mode, &pairs)?
+            "{mode}, 2 s: tracking error {:.3e}",
+            final_tracking_error(&rec, mode, &pairs)?
         );
     }
-    for (state, d) in max_abs_state_diff(&short_rec, "encrypted", "clear")? {
+    for (state, d) in max_abs_state_diff(&rec, "encrypted", "clear")? {
         println!("max |encrypted − clear| {state:>5}: {d:.2e}");
     }
     Ok(())
