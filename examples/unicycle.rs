@@ -57,8 +57,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         horizon: paper.period,
         ..paper.clone()
     };
-    let generous =
-        NoiseModel::from_params(&choose(ParamsChoice::Seed, 6)?, FreshEncryption::SecretKey)?;
+    let generous = NoiseModel::from_params(
+        &choose(ParamsChoice::Seed, 6, 40)?,
+        FreshEncryption::SecretKey,
+    )?;
     let top = generous.top_level() as f64;
     let mut depth = 0.0f64;
     run(
@@ -70,7 +72,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         &quiet,
         |d| depth = depth.max(worst(d, |b| b.level().ok().map(|l| top - l as f64))),
     )?;
-    let params = choose(ParamsChoice::Seed, depth as usize)?;
+    let params = choose(ParamsChoice::Seed, depth as usize, 40)?;
     println!(
         "depth {depth} per sample -> N = 2^{}, {} primes, {} bits secure",
         params.literal().log_n,

@@ -281,10 +281,17 @@ fn figures<Sys: FlatSystem>(
     let modes = rec.modes();
     let mut panels = Vec::new();
     for s in &shown {
+        let mut reference = rec.series("clear", &format!("{s}_ref"))?;
+        if *s == "theta" {
+            // The reference heading comes from atan2 in (−π, π]; draw it on
+            // the branch of the plant's (continuous) heading.
+            let plant = rec.series("clear", s)?;
+            reference = same_branch(reference, &plant);
+        }
         let mut series = vec![Series {
             label: "reference".into(),
             role: Role::Reference,
-            points: rec.series("clear", &format!("{s}_ref"))?,
+            points: reference,
         }];
         for m in &modes {
             series.push(Series {
@@ -333,4 +340,14 @@ fn figures<Sys: FlatSystem>(
         &path,
     )?);
     Ok(files)
+}
+
+/// Each angle of `points` moved by a multiple of 2π to lie within π of
+/// the matching angle of `like`.
+fn same_branch(mut points: Vec<(f64, f64)>, like: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let tau = std::f64::consts::TAU;
+    for (p, l) in points.iter_mut().zip(like) {
+        p.1 += tau * ((l.1 - p.1) / tau).round();
+    }
+    points
 }

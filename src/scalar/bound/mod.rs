@@ -164,8 +164,8 @@ impl Scalar for Bound {
         Bound(ops::dot("dot", a, b))
     }
 
-    /// Constants encoded at the top prime, one rescale for the whole sum
-    /// (none when every constant is a small integer).
+    /// Constants encoded at the operands' scale, one rescale for the whole
+    /// sum (none when every constant is a small integer), as the ciphertext does.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
         Bound(ops::dot_const("dot_const", c, b))
     }
