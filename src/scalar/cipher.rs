@@ -16,9 +16,14 @@ use std::sync::Arc;
 #[derive(Clone, Debug)]
 pub struct Cipher(Inner);
 
+/// The ciphertext is shared: generic code clones values freely (as it would
+/// f64s), and every operation makes a new ciphertext anyway.
 #[derive(Clone, Debug)]
 enum Inner {
-    Ok { ctx: Arc<Evaluator>, ct: Ciphertext },
+    Ok {
+        ctx: Arc<Evaluator>,
+        ct: Arc<Ciphertext>,
+    },
     Failed(Fault),
 }
 
@@ -29,7 +34,10 @@ fn fault(op: &'static str, e: CkksError) -> Fault {
 impl Cipher {
     /// Binds a ciphertext to the evaluation context that will compute on it.
     pub fn new(ctx: Arc<Evaluator>, ct: Ciphertext) -> Self {
-        Cipher(Inner::Ok { ctx, ct })
+        Cipher(Inner::Ok {
+            ctx,
+            ct: Arc::new(ct),
+        })
     }
 
     /// The ciphertext, or the fault of the first operation that failed.
@@ -43,7 +51,7 @@ impl Cipher {
     /// Consumes the value into its ciphertext (to serialize and send it).
     pub fn into_ciphertext(self) -> Result<Ciphertext, Fault> {
         match self.0 {
-            Inner::Ok { ct, .. } => Ok(ct),
+            Inner::Ok { ct, .. } => Ok(Arc::unwrap_or_clone(ct)),
             Inner::Failed(f) => Err(f),
         }
     }
@@ -61,7 +69,10 @@ impl Cipher {
     ) -> Self {
         match self.0 {
             Inner::Ok { ctx, ct } => match f(&ctx, &ct) {
-                Ok(ct) => Cipher(Inner::Ok { ctx, ct }),
+                Ok(ct) => Cipher(Inner::Ok {
+                    ctx,
+                    ct: Arc::new(ct),
+                }),
                 Err(e) => Cipher(Inner::Failed(fault(op, e))),
             },
             failed => Cipher(failed),
@@ -90,7 +101,7 @@ impl Cipher {
             match &x.0 {
                 Inner::Ok { ctx: c, ct } => {
                     ctx.get_or_insert_with(|| c.clone());
-                    cts.push(ct);
+                    cts.push(ct.as_ref());
                 }
                 Inner::Failed(f) => return Err(f.clone()),
             }
@@ -105,7 +116,7 @@ impl Cipher {
         r: Result<Ciphertext, CkksError>,
     ) -> Self {
         match r {
-            Ok(ct) => Cipher(Inner::Ok { ctx, ct }),
+            Ok(ct) => Cipher::new(ctx, ct),
             Err(e) => Cipher(Inner::Failed(fault(op, e))),
         }
     }

@@ -78,18 +78,24 @@ impl Writer {
         for (limb, m) in poly.data.chunks_exact(poly.n.max(1)).zip(moduli) {
             let bits = limb_bits(m);
             let mask = (1u128 << bits) - 1;
-            let (mut acc, mut have) = (0u128, 0u32);
+            let start = self.buf.len();
+            self.buf.resize(start + limb_len(m, limb.len()), 0);
+            let out = &mut self.buf[start..];
+            // Whole 64-bit words while they last, then the tail bytes.
+            let (mut acc, mut have, mut pos) = (0u128, 0u32, 0usize);
             for &v in limb {
                 acc |= (v as u128 & mask) << have;
                 have += bits;
-                while have >= 8 {
-                    self.buf.push(acc as u8);
-                    acc >>= 8;
-                    have -= 8;
+                if have >= 64 {
+                    out[pos..pos + 8].copy_from_slice(&(acc as u64).to_le_bytes());
+                    pos += 8;
+                    acc >>= 64;
+                    have -= 64;
                 }
             }
-            if have > 0 {
-                self.buf.push(acc as u8);
+            for b in &mut out[pos..] {
+                *b = acc as u8;
+                acc >>= 8;
             }
         }
     }
@@ -290,17 +296,24 @@ enum Unpack {
 fn unpack_limb(src: &[u8], m: &Modulus, dst: &mut [u64]) -> Result<(), Unpack> {
     let bits = limb_bits(m);
     let mask = (1u128 << bits) - 1;
-    let (mut acc, mut have) = (0u128, 0u32);
-    let mut bytes = src.iter();
+    let (mut acc, mut have, mut pos) = (0u128, 0u32, 0usize);
     for (index, d) in dst.iter_mut().enumerate() {
         while have < bits {
-            // src holds ⌈n·bits/8⌉ bytes, so it never runs dry here; a short
-            // slice is reported as bad padding rather than trusted.
-            let Some(&b) = bytes.next() else {
+            // A whole word when 8 bytes remain, else one byte; src holds
+            // ⌈n·bits/8⌉ bytes, so a short slice is reported as bad padding
+            // rather than trusted.
+            if let Some(word) = src.get(pos..pos + 8) {
+                let word: [u8; 8] = word.try_into().unwrap_or([0; 8]); // length is 8 by construction
+                acc |= (u64::from_le_bytes(word) as u128) << have;
+                pos += 8;
+                have += 64;
+            } else if let Some(&b) = src.get(pos) {
+                acc |= (b as u128) << have;
+                pos += 1;
+                have += 8;
+            } else {
                 return Err(Unpack::Padding);
-            };
-            acc |= (b as u128) << have;
-            have += 8;
+            }
         }
         let value = (acc & mask) as u64;
         acc >>= bits;
@@ -310,7 +323,7 @@ fn unpack_limb(src: &[u8], m: &Modulus, dst: &mut [u64]) -> Result<(), Unpack> {
         }
         *d = value;
     }
-    if acc != 0 || bytes.next().is_some() {
+    if acc != 0 || pos != src.len() {
         return Err(Unpack::Padding);
     }
     Ok(())
