@@ -132,7 +132,7 @@ impl Evaluator {
             }
             // a is non-empty, so the loop ran at least once.
             let acc = acc.ok_or(CkksError::DotLengths { a: 0, b: 0 })?;
-            return self.rescale(&self.relinearize(&acc)?);
+            return self.relin_rescale(&acc);
         }
         let mut sum = self.mul_relin_rescale(&a[0], &b[0])?;
         for (x, y) in a.iter().zip(&b).skip(1) {

@@ -5,9 +5,9 @@ use super::ciphertext::{Ciphertext, Plaintext, TensorCiphertext, check_fingerpri
 use super::encoder::Encoder;
 use super::error::CkksError;
 use super::keys::{GaloisKey, GaloisKeys, RelinKey, permute};
-use super::keyswitch::key_switch;
+use super::keyswitch::{self, key_switch, key_switch_ext, mod_down_rescale};
 use super::params::Params;
-use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::poly::RnsPoly;
 
 /// Largest |c| for which [`Evaluator::mul_const`] multiplies by the exact
 /// integer c without consuming a level.
@@ -282,55 +282,69 @@ impl Evaluator {
                 level,
             });
         }
-        self.rescale(&self.mul(a, b)?)
+        self.relin_rescale(&self.tensor(a, b)?)
     }
 
-    /// Divides by the last prime q_ℓ with rounding: level − 1, scale / q_ℓ.
-    pub fn rescale(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        self.check(a)?;
-        let l = a.level;
+    /// Relinearizes and rescales a tensor in one step: the key-switching
+    /// sum over Q_ℓ ∪ P plus P·(d0, d1) is divided by q_ℓ·P with a single
+    /// rounding (fused ModDown and rescale), saving the NTTs of a separate
+    /// ModDown. Level − 1, scale / q_ℓ.
+    pub(crate) fn relin_rescale(&self, t: &TensorCiphertext) -> Result<Ciphertext, CkksError> {
+        check_fingerprint(&self.params, t.fingerprint)?;
+        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
+        let l = t.level;
+        let scale = self.rescaled_scale(t.scale, l)?;
+        let lc = self.params.level(l);
+        let m = self.params.q_moduli(l);
+        let [mut a0, mut a1] = key_switch_ext(&self.params, l, &t.d[2], &key.0);
+        a0.add_scaled_assign(&t.d[0], &lc.p_mod_q, m);
+        a1.add_scaled_assign(&t.d[1], &lc.p_mod_q, m);
+        let exhausted = CkksError::LevelExhausted {
+            op: "rescale",
+            level: l,
+        };
+        let c0 = mod_down_rescale(&self.params, l, a0).ok_or(exhausted.clone())?;
+        let c1 = mod_down_rescale(&self.params, l, a1).ok_or(exhausted)?;
+        Ok(Ciphertext {
+            c0,
+            c1,
+            level: l - 1,
+            scale,
+            fingerprint: t.fingerprint,
+        })
+    }
+
+    /// The scale after dividing by q_l, checked; `LevelExhausted` at level 0.
+    fn rescaled_scale(&self, scale: f64, l: usize) -> Result<f64, CkksError> {
         if l == 0 {
             return Err(CkksError::LevelExhausted {
                 op: "rescale",
                 level: 0,
             });
         }
-        let scale = a.scale / self.params.q()[l] as f64;
+        let scale = scale / self.params.q()[l] as f64;
         check_scale(&self.params, "rescale", scale, l - 1)?;
-        let mut x = a.clone();
-        self.rescale_poly(&mut x.c0, l);
-        self.rescale_poly(&mut x.c1, l);
-        x.level = l - 1;
-        x.scale = scale;
-        Ok(x)
+        Ok(scale)
     }
 
-    /// p ← round(p / q_l) over q_0..q_{l−1}: subtract the centered last
-    /// limb (brought into every other limb by one NTT each), multiply by q_l^{-1}.
-    fn rescale_poly(&self, p: &mut RnsPoly<Ntt>, l: usize) {
-        let n = self.params.n();
-        let plans = self.params.q_plans(l);
-        let ql = *plans[l].modulus();
-        let mut last = p.limb(l).to_vec();
-        plans[l].inv(&mut last);
-        let mut tmp = vec![0u64; n];
-        let inv = &self.params.level(l).rescale_inv;
-        for i in 0..l {
-            let m = *plans[i].modulus();
-            let ql_mod = m.reduce(ql.value());
-            for (t, &v) in tmp.iter_mut().zip(&last) {
-                *t = if v > ql.value() / 2 {
-                    m.sub(m.reduce(v), ql_mod)
-                } else {
-                    m.reduce(v)
-                };
-            }
-            plans[i].fwd(&mut tmp);
-            for (x, &t) in p.limb_mut(i).iter_mut().zip(&tmp) {
-                *x = m.mul_shoup(m.sub(*x, t), inv[i]);
-            }
-        }
-        p.truncate(l);
+    /// Divides by the last prime q_ℓ with rounding: level − 1, scale / q_ℓ.
+    pub fn rescale(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(a)?;
+        let l = a.level;
+        let scale = self.rescaled_scale(a.scale, l)?;
+        let exhausted = CkksError::LevelExhausted {
+            op: "rescale",
+            level: l,
+        };
+        let c0 = keyswitch::rescale(&self.params, l, a.c0.clone()).ok_or(exhausted.clone())?;
+        let c1 = keyswitch::rescale(&self.params, l, a.c1.clone()).ok_or(exhausted)?;
+        Ok(Ciphertext {
+            c0,
+            c1,
+            level: l - 1,
+            scale,
+            fingerprint: a.fingerprint,
+        })
     }
 
     /// Drops limbs down to `level` (no rounding, scale unchanged).

@@ -4,10 +4,28 @@
 
 use super::keys::KeySwitchKey;
 use super::params::Params;
+use crate::math::modular::ShoupConst;
+use crate::math::ntt::NttPlan;
 use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::rns::BasisConverter;
 
 /// (k0, k1) over Q_ℓ with k0 + k1·s = d·s' + e_ks, for a key from s' to s.
 pub(crate) fn key_switch(
+    params: &Params,
+    level: usize,
+    d: &RnsPoly<Ntt>,
+    key: &KeySwitchKey,
+) -> [RnsPoly<Ntt>; 2] {
+    let [a0, a1] = key_switch_ext(params, level, d, key);
+    [
+        mod_down(params, level, a0, None),
+        mod_down(params, level, a1, None),
+    ]
+}
+
+/// ModUp and the inner product with the key, before ModDown: (a0, a1) over
+/// Q_ℓ ∪ P with a0 + a1·s = P·d·s' + P·e_ks (up to the ModUp overflow term).
+pub(crate) fn key_switch_ext(
     params: &Params,
     level: usize,
     d: &RnsPoly<Ntt>,
@@ -45,53 +63,96 @@ pub(crate) fn key_switch(
             plan.mul_acc(acc[1].limb_mut(k), src, ka.limb(g));
         }
     }
-    let [a0, a1] = acc;
-    [
-        mod_down(params, level, a0, None),
-        mod_down(params, level, a1, None),
-    ]
+    acc
 }
 
 /// round((x + e)/P) over Q_ℓ for x over Q_ℓ ∪ P (NTT form) and an optional
-/// small error e (signed coefficients) added over every limb first.
+/// small error e (signed coefficients, |e| < every prime) added over every limb first.
 pub(crate) fn mod_down(
     params: &Params,
     level: usize,
-    mut x: RnsPoly<Ntt>,
+    x: RnsPoly<Ntt>,
     e: Option<&[i64]>,
 ) -> RnsPoly<Ntt> {
     let lc = params.level(level);
-    let n = params.n();
-    let nq = level + 1;
-    let mut p_part = x.data[nq * n..].to_vec();
-    for (t, limb) in p_part.chunks_exact_mut(n).enumerate() {
-        let plan = &lc.qp_plans[nq + t];
+    divide_round(&lc.qp_plans, x, level + 1, &lc.moddown, &lc.p_inv, e)
+}
+
+/// round(x/(q_ℓ·P)) over Q_{ℓ−1} for x over Q_ℓ ∪ P (NTT form): ModDown
+/// and rescale with a single rounding. `None` at level 0.
+pub(crate) fn mod_down_rescale(
+    params: &Params,
+    level: usize,
+    x: RnsPoly<Ntt>,
+) -> Option<RnsPoly<Ntt>> {
+    let lc = params.level(level);
+    let conv = lc.moddown_rescale.as_ref()?;
+    Some(divide_round(&lc.qp_plans, x, level, conv, &lc.qp_inv, None))
+}
+
+/// round(x/q_ℓ) over Q_{ℓ−1} for x over Q_ℓ (NTT form). `None` at level 0.
+pub(crate) fn rescale(params: &Params, level: usize, x: RnsPoly<Ntt>) -> Option<RnsPoly<Ntt>> {
+    let lc = params.level(level);
+    let conv = lc.rescale_conv.as_ref()?;
+    Some(divide_round(
+        params.q_plans(level),
+        x,
+        level,
+        conv,
+        &lc.rescale_inv,
+        None,
+    ))
+}
+
+/// Divides x (NTT form; limbs `kept..` are the divisor D's primes, `plans`
+/// covers every limb) by D with rounding: x_i ← (x_i + e_i − [x + e]_D)·D^{-1}
+/// over the first `kept` limbs, with [·]_D the centered residue modulo D,
+/// brought to the kept limbs by `conv`; `d_inv[i]` = D^{-1} mod q_i.
+fn divide_round(
+    plans: &[NttPlan],
+    mut x: RnsPoly<Ntt>,
+    kept: usize,
+    conv: &BasisConverter,
+    d_inv: &[ShoupConst],
+    e: Option<&[i64]>,
+) -> RnsPoly<Ntt> {
+    let n = x.n();
+    let (lo, hi) = x.data.split_at_mut(kept * n);
+    for (limb, plan) in hi.chunks_exact_mut(n).zip(&plans[kept..]) {
         plan.inv(limb);
         if let Some(e) = e {
             let m = plan.modulus();
             limb.iter_mut()
                 .zip(e)
-                .for_each(|(v, &ei)| *v = m.add(*v, m.reduce_i64(ei)));
+                .for_each(|(v, &ei)| *v = m.add(*v, m.reduce_small(ei)));
         }
     }
-    let mut conv = vec![0u64; nq * n];
-    lc.moddown.convert(&p_part, &mut conv);
-    for (i, delta) in conv.chunks_exact_mut(n).enumerate() {
-        let plan = &lc.qp_plans[i];
+    let mut delta = vec![0u64; kept * n];
+    conv.convert(hi, &mut delta);
+    for ((xl, dl), (plan, &w)) in lo
+        .chunks_exact_mut(n)
+        .zip(delta.chunks_exact_mut(n))
+        .zip(plans.iter().zip(d_inv))
+    {
         let m = plan.modulus();
         match e {
-            Some(e) => delta
-                .iter_mut()
-                .zip(e)
-                .for_each(|(v, &ei)| *v = m.sub(m.reduce_i64(ei), *v)),
-            None => delta.iter_mut().for_each(|v| *v = m.neg(*v)),
-        }
-        plan.fwd(delta);
-        let p_inv = lc.p_inv[i];
-        for (xv, &dv) in x.limb_mut(i).iter_mut().zip(delta.iter()) {
-            *xv = m.mul_shoup(m.add(*xv, dv), p_inv);
+            Some(e) => {
+                dl.iter_mut()
+                    .zip(e)
+                    .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
+                plan.fwd(dl);
+                xl.iter_mut()
+                    .zip(dl.iter())
+                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.add(*xv, dv), w));
+            }
+            None => {
+                plan.fwd(dl);
+                xl.iter_mut()
+                    .zip(dl.iter())
+                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.sub(*xv, dv), w));
+            }
         }
     }
-    x.truncate(nq);
+    x.truncate(kept);
     x
 }

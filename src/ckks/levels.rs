@@ -23,6 +23,14 @@ pub(crate) struct LevelCtx {
     pub p_inv: Vec<ShoupConst>,
     /// q_ℓ^{-1} mod q_i, i < ℓ (empty at level 0).
     pub rescale_inv: Vec<ShoupConst>,
+    /// Rescaling converter {q_ℓ} → q_0..q_{ℓ−1} (None at level 0).
+    pub rescale_conv: Option<BasisConverter>,
+    /// Fused ModDown + rescale converter {q_ℓ} ∪ P → q_0..q_{ℓ−1} (None at level 0).
+    pub moddown_rescale: Option<BasisConverter>,
+    /// (q_ℓ·P)^{-1} mod q_i, i < ℓ (empty at level 0).
+    pub qp_inv: Vec<ShoupConst>,
+    /// P mod q_i, i ≤ ℓ (lifts a Q_ℓ polynomial to P·x over Q_ℓ ∪ P).
+    pub p_mod_q: Vec<ShoupConst>,
     /// log2(Q_ℓ).
     pub log_q: f64,
 }
@@ -68,6 +76,26 @@ pub(crate) fn level_ctx(
         .iter()
         .map(|m| m.inv(moduli[l].value()).map(|v| m.shoup(v)))
         .collect::<Option<Vec<_>>>()?;
+    let p_prod = |m: &Modulus| special.iter().fold(1, |a, s| m.mul(a, s.value()));
+    let p_mod_q = moduli[..=l].iter().map(|m| m.shoup(p_prod(m))).collect();
+    let qp_inv = moduli[..l]
+        .iter()
+        .map(|m| {
+            m.inv(m.mul(p_prod(m), moduli[l].value()))
+                .map(|v| m.shoup(v))
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let (rescale_conv, moddown_rescale) = if l == 0 {
+        (None, None)
+    } else {
+        let top: Vec<Modulus> = std::iter::once(moduli[l])
+            .chain(special.iter().copied())
+            .collect();
+        (
+            Some(BasisConverter::new(&moduli[l..=l], &moduli[..l])?),
+            Some(BasisConverter::new(&top, &moduli[..l])?),
+        )
+    };
     let log_q = moduli[..=l].iter().map(|m| (m.value() as f64).log2()).sum();
     Some(LevelCtx {
         qp_moduli,
@@ -77,6 +105,10 @@ pub(crate) fn level_ctx(
         moddown,
         p_inv,
         rescale_inv,
+        rescale_conv,
+        moddown_rescale,
+        qp_inv,
+        p_mod_q,
         log_q,
     })
 }

@@ -38,7 +38,11 @@ impl Modulus {
         let r = u128::MAX / p as u128;
         // floor((2^128 - 1)/p) equals floor(2^128/p) unless p divides 2^128,
         // i.e. p is a power of two; then add the missing one.
-        let r = if (r + 1).wrapping_mul(p as u128) == 0 { r + 1 } else { r };
+        let r = if (r + 1).wrapping_mul(p as u128) == 0 {
+            r + 1
+        } else {
+            r
+        };
         Some(Modulus {
             p,
             ratio: (r as u64, (r >> 64) as u64),
@@ -156,11 +160,19 @@ impl Modulus {
         Some(t0.rem_euclid(self.p as i128) as u64)
     }
 
-    /// v mod p for a signed integer.
+    /// v mod p for a signed integer (branch-free in the sign).
     #[inline]
     pub fn reduce_i64(&self, v: i64) -> u64 {
         let r = self.reduce(v.unsigned_abs());
-        if v < 0 { self.neg(r) } else { r }
+        let negative = ((v >> 63) as u64) & ((r != 0) as u64).wrapping_neg();
+        r ^ ((r ^ (self.p - r)) & negative)
+    }
+
+    /// v mod p for a small signed integer, |v| < p (errors, ternary values):
+    /// no reduction, branch-free.
+    #[inline]
+    pub fn reduce_small(&self, v: i64) -> u64 {
+        (v as u64).wrapping_add(self.p & ((v >> 63) as u64))
     }
 
     /// v mod p for an integral f64 of any magnitude, exactly: v = m·2^e with
@@ -224,6 +236,15 @@ mod tests {
             let expect = md.mul(md.reduce(m), md.pow(2, e as u64));
             let expect = if neg { md.neg(expect) } else { expect };
             prop_assert_eq!(md.reduce_f64(v), expect);
+        }
+
+        #[test]
+        fn signed_reductions_match_rem(p in 2u64..(1u64 << 62), v in any::<i64>()) {
+            let m = Modulus::new(p).unwrap();
+            let expect = (v as i128).rem_euclid(p as i128) as u64;
+            prop_assert_eq!(m.reduce_i64(v), expect);
+            let small = v % p as i64;
+            prop_assert_eq!(m.reduce_small(small), (small as i128).rem_euclid(p as i128) as u64);
         }
 
         #[test]

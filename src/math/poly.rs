@@ -104,6 +104,23 @@ impl<R> RnsPoly<R> {
         }
     }
 
+    /// self += c[i]·other on limb i, over the common limbs (e.g. lifting a
+    /// Q polynomial to P·x before a fused ModDown).
+    pub fn add_scaled_assign(&mut self, other: &Self, c: &[ShoupConst], moduli: &[Modulus]) {
+        let n = self.n;
+        for (((a, b), m), &w) in self
+            .data
+            .chunks_exact_mut(n)
+            .zip(other.data.chunks_exact(n))
+            .zip(moduli)
+            .zip(c)
+        {
+            a.iter_mut()
+                .zip(b)
+                .for_each(|(x, &y)| *x = m.add(*x, m.mul_shoup(y, w)));
+        }
+    }
+
     fn zip_apply(
         &mut self,
         other: &Self,

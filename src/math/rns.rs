@@ -174,50 +174,69 @@ impl BasisConverter {
             return;
         }
         if k == 1 {
-            // One source prime q: the centered value is x − q·[x > q/2].
-            let q = self.from[0].value();
-            for ((out, b), vq) in output
-                .chunks_exact_mut(n)
-                .zip(&self.to)
-                .zip(&self.v_q_mod_b)
-            {
-                let one = b.shoup(1);
-                for (o, &x) in out.iter_mut().zip(&input[..n]) {
-                    let r = b.mul_shoup(x, one);
-                    *o = if x > q / 2 { b.sub(r, vq[1]) } else { r };
-                }
-            }
+            self.convert_one(&input[..n], output);
             return;
         }
-        // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} (in place of a copy) and
-        // the overflow count v = round(Σ y_i / q_i) ∈ 0..=k.
+        // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} and the overflow count
+        // v = round(Σ y_i / q_i) ∈ 0..=k.
         let mut y = input[..k * n].to_vec();
         let mut frac = vec![0.0f64; n];
         for (i, (limb, m)) in y.chunks_exact_mut(n).zip(&self.from).enumerate() {
             let (w, inv) = (self.qhat_inv[i], self.q_inv_f64[i]);
-            let trivial = w.w == 1;
-            for (yc, f) in limb.iter_mut().zip(frac.iter_mut()) {
-                if !trivial {
-                    *yc = m.mul_shoup(*yc, w);
-                }
-                *f += *yc as f64 * inv;
+            if w.w != 1 {
+                limb.iter_mut().for_each(|yc| *yc = m.mul_shoup(*yc, w));
+            }
+            for (&yc, f) in limb.iter().zip(frac.iter_mut()) {
+                *f += yc as f64 * inv;
             }
         }
         let v: Vec<u8> = frac.iter().map(|f| f.round() as u8).collect();
-        // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q modulo b_j.
+        // Pass 2, per target limb: Σ y_i·(Q/q_i) accumulated exactly in
+        // u128 (k ≤ 15 products < 2^124 each), one Barrett reduction, − v·Q.
+        let mut acc = vec![0u128; n];
         for ((out, b), (row, vq)) in output
             .chunks_exact_mut(n)
             .zip(&self.to)
             .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
         {
-            out.iter_mut().for_each(|o| *o = 0);
-            for (yl, &w) in y.chunks_exact(n).zip(row) {
-                for (o, &yc) in out.iter_mut().zip(yl) {
-                    *o = b.add(*o, b.mul_shoup(yc, w));
-                }
+            let w0 = row[0].w as u128;
+            acc.iter_mut()
+                .zip(&y[..n])
+                .for_each(|(a, &yc)| *a = yc as u128 * w0);
+            for (yl, w) in y.chunks_exact(n).zip(row).skip(1) {
+                let w = w.w as u128;
+                acc.iter_mut()
+                    .zip(yl)
+                    .for_each(|(a, &yc)| *a += yc as u128 * w);
             }
-            for (o, &vc) in out.iter_mut().zip(&v) {
-                *o = b.sub(*o, vq[vc as usize]);
+            for ((o, &a), &vc) in out.iter_mut().zip(&acc).zip(&v) {
+                *o = b.sub(b.reduce_u128(a), vq[vc as usize]);
+            }
+        }
+    }
+
+    /// One source prime q: the centered value is x − q·[x > q/2]; branch-free.
+    fn convert_one(&self, input: &[u64], output: &mut [u64]) {
+        let n = input.len();
+        let q = self.from[0].value();
+        let half = q / 2;
+        for ((out, b), vq) in output
+            .chunks_exact_mut(n)
+            .zip(&self.to)
+            .zip(&self.v_q_mod_b)
+        {
+            let bv = b.value();
+            if bv > q {
+                // x < q < b: x − q ≡ x + (b − q), already < b.
+                let d = bv - q;
+                for (o, &x) in out.iter_mut().zip(input) {
+                    *o = x + (d & ((x > half) as u64).wrapping_neg());
+                }
+            } else {
+                let qb = vq[1];
+                for (o, &x) in out.iter_mut().zip(input) {
+                    *o = b.sub(b.reduce(x), qb & ((x > half) as u64).wrapping_neg());
+                }
             }
         }
     }
