@@ -57,8 +57,7 @@ impl Encryptor {
         let (params, l) = (&self.params, pt.level);
         let lc = params.level(l);
         let n = params.n();
-        let u =
-            RnsPoly::from_signed(&self.sampler.ternary(n), &lc.qp_moduli).into_ntt(&lc.qp_plans);
+        let u = RnsPoly::from_small(&self.sampler.ternary(n), &lc.qp_moduli).into_ntt(&lc.qp_plans);
         let mut out = [
             RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
             RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
@@ -121,7 +120,7 @@ impl SymmetricEncryptor {
         let (params, l) = (&self.params, pt.level);
         let seed = self.sampler.seed();
         let a = uniform_from_seed(&seed, params.q_moduli(l), params.n());
-        let mut c0 = RnsPoly::from_signed(&self.sampler.gaussian(params.n()), params.q_moduli(l))
+        let mut c0 = RnsPoly::from_small(&self.sampler.gaussian(params.n()), params.q_moduli(l))
             .into_ntt(params.q_plans(l));
         c0.sub_assign(
             &RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(l)),

@@ -94,9 +94,11 @@ impl SpecialFft {
         let mut len = 2;
         while len <= size {
             let (lenh, lenq) = (len / 2, len * 4);
+            let shift = (self.m / lenq).trailing_zeros();
             for i in (0..size).step_by(len) {
                 for j in 0..lenh {
-                    let idx = (self.rot_group[j] % lenq) * (self.m / lenq);
+                    // lenq and m are powers of two: mask and shift, no division.
+                    let idx = (self.rot_group[j] & (lenq - 1)) << shift;
                     let u = vals[i + j];
                     let v = vals[i + j + lenh].mul(self.ksi[idx]);
                     vals[i + j] = u.add(v);
@@ -114,9 +116,10 @@ impl SpecialFft {
         let mut len = size;
         while len >= 2 {
             let (lenh, lenq) = (len / 2, len * 4);
+            let shift = (self.m / lenq).trailing_zeros();
             for i in (0..size).step_by(len) {
                 for j in 0..lenh {
-                    let idx = (lenq - self.rot_group[j] % lenq) * (self.m / lenq);
+                    let idx = (lenq - (self.rot_group[j] & (lenq - 1))) << shift;
                     let u = vals[i + j].add(vals[i + j + lenh]);
                     let v = vals[i + j].sub(vals[i + j + lenh]).mul(self.ksi[idx]);
                     vals[i + j] = u;

@@ -206,7 +206,7 @@ impl KeyGenerator {
         for (i, m) in p.moduli.iter().enumerate() {
             self.sampler.uniform_into(m, a.limb_mut(i));
         }
-        let mut b = RnsPoly::from_signed(&self.sampler.gaussian(p.n), &p.moduli).into_ntt(&p.plans);
+        let mut b = RnsPoly::from_small(&self.sampler.gaussian(p.n), &p.moduli).into_ntt(&p.plans);
         let a_s = RnsPoly::mul(&a, &sk.ntt, &p.plans);
         b.sub_assign(&a_s, &p.moduli);
         (b, a)

@@ -162,6 +162,21 @@ impl RnsPoly<Coeff> {
         }
     }
 
+    /// Reduces small signed coefficients (|c| < every modulus: errors,
+    /// ternary values) into every limb without a division.
+    pub fn from_small(coeffs: &[i64], moduli: &[Modulus]) -> Self {
+        let n = coeffs.len();
+        let mut data = Vec::with_capacity(n * moduli.len());
+        for m in moduli {
+            data.extend(coeffs.iter().map(|&c| m.reduce_small(c)));
+        }
+        RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        }
+    }
+
     /// Forward NTT of every limb.
     pub fn into_ntt(mut self, plans: &[NttPlan]) -> RnsPoly<Ntt> {
         let n = self.n;

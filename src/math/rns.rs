@@ -12,7 +12,7 @@ pub const MAX_LIMBS: usize = 64;
 pub struct RnsBasis {
     moduli: Vec<Modulus>,
     /// garner[i][j] = q_j^{-1} mod q_i for j < i.
-    garner: Vec<Vec<u64>>,
+    garner: Vec<Vec<ShoupConst>>,
 }
 
 impl RnsBasis {
@@ -30,7 +30,7 @@ impl RnsBasis {
         for (i, mi) in moduli.iter().enumerate() {
             let row = moduli[..i]
                 .iter()
-                .map(|mj| mi.inv(mj.value()))
+                .map(|mj| mi.inv(mj.value()).map(|v| mi.shoup(v)))
                 .collect::<Option<Vec<_>>>()?;
             garner.push(row);
         }
@@ -62,30 +62,29 @@ impl RnsBasis {
 
     /// The integer x in (−Q/2, Q/2] with residues `x[i]` modulo q_0..q_{k−1}
     /// (k = x.len() ≤ len()), as the nearest f64. Exact up to f64 rounding:
-    /// the mixed-radix digits of x and of −x are computed exactly and the
-    /// smaller of the two is evaluated by Horner's rule.
+    /// the mixed-radix digits d_i of x are computed exactly; those of Q − x
+    /// are their complements (q_i − 1 − d_i, plus 1 at the bottom), and the
+    /// smaller of the two values is evaluated by Horner's rule.
     pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
         let k = x.len().min(self.len());
-        let pos = self.mixed_radix(|i| x[i], k);
-        let neg = self.mixed_radix(|i| self.moduli[i].neg(x[i]), k);
-        if neg < pos { -neg } else { pos }
-    }
-
-    fn mixed_radix(&self, x: impl Fn(usize) -> u64, k: usize) -> f64 {
         let mut d = [0u64; MAX_LIMBS];
         for i in 0..k {
             let m = &self.moduli[i];
-            let mut t = x(i);
+            let mut t = x[i];
             for (&dj, &g) in d[..i].iter().zip(&self.garner[i]) {
-                t = m.mul(m.sub(t, m.reduce(dj)), g);
+                t = m.mul_shoup(m.sub(t, m.reduce(dj)), g);
             }
             d[i] = t;
         }
-        let mut v = 0.0f64;
+        let (mut pos, mut neg) = (0.0f64, 0.0f64);
         for i in (0..k).rev() {
-            v = v * self.moduli[i].value() as f64 + d[i] as f64;
+            let q = self.moduli[i].value();
+            pos = pos * q as f64 + d[i] as f64;
+            neg = neg * q as f64 + (q - 1 - d[i]) as f64;
         }
-        v
+        // x = 0 has complement Q; pos = 0 wins then.
+        let neg = neg + 1.0;
+        if neg < pos { -neg } else { pos }
     }
 }
 
