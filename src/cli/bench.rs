@@ -2,11 +2,11 @@
 //! ../shared/bench/ (compare ratios in one session, never absolute times).
 
 use super::simulate::params_choice;
-use crate::ckks::Params;
 use crate::ckks::bench;
-use crate::closed_loop::LoopConfig;
 use crate::closed_loop::params::{ParamsChoice, choose, literal};
 use crate::closed_loop::simulate::{Mode, SimulateOptions, simulate};
+use crate::closed_loop::LoopConfig;
+use crate::ckks::Params;
 
 /// What to time.
 #[derive(Debug, clap::Subcommand)]
@@ -45,19 +45,12 @@ pub enum Which {
 
 pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
     match w {
-        Which::Ckks {
-            log_n,
-            depth,
-            reps,
-            json,
-        } => {
+        Which::Ckks { log_n, depth, reps, json } => {
             let params = Params::new(literal(log_n, depth))?;
             let rows = bench::run(&params, reps)?;
             if json {
-                let obj: serde_json::Map<String, serde_json::Value> = rows
-                    .iter()
-                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
-                    .collect();
+                let obj: serde_json::Map<String, serde_json::Value> =
+                    rows.iter().map(|(k, v)| (k.to_string(), serde_json::json!(v))).collect();
                 println!("{}", serde_json::Value::Object(obj));
             } else {
                 println!("flatcrypt N=2^{log_n} depth={depth} (median ms, single thread)");
@@ -66,12 +59,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         }
-        Which::Loop {
-            params,
-            system,
-            steps,
-            json,
-        } => {
+        Which::Loop { params, system, steps, json } => {
             let choice: ParamsChoice = params_choice(&params)?;
             let period = 0.01;
             let opts = SimulateOptions {

@@ -31,9 +31,7 @@ pub(super) fn security(s: &str) -> Result<SecurityLevel, String> {
         "192" => Ok(SecurityLevel::Bits192),
         "256" => Ok(SecurityLevel::Bits256),
         "insecure" => Ok(SecurityLevel::Insecure),
-        other => Err(format!(
-            "unknown security level {other:?} (128, 192, 256, insecure)"
-        )),
+        other => Err(format!("unknown security level {other:?} (128, 192, 256, insecure)")),
     }
 }
 

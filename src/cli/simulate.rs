@@ -70,9 +70,7 @@ fn reference(s: &str, flat_outputs: usize) -> Result<Reference, String> {
             duration: 10.0,
             smoothness: 4,
         }),
-        other => Err(format!(
-            "unknown --reference {other:?} (circle, eight, rest)"
-        )),
+        other => Err(format!("unknown --reference {other:?} (circle, eight, rest)")),
     }
 }
 
@@ -84,11 +82,7 @@ pub(super) fn options(a: &Args) -> Result<SimulateOptions, Box<dyn std::error::E
         "quantized" => Mode::Quantized,
         "encrypted" => Mode::Encrypted,
         "all" => Mode::All,
-        other => {
-            return Err(
-                format!("unknown --mode {other:?} (clear, quantized, encrypted, all)").into(),
-            );
-        }
+        other => return Err(format!("unknown --mode {other:?} (clear, quantized, encrypted, all)").into()),
     };
     let observer_init = match a.observer_init.as_str() {
         "measured" => ObserverInit::Measured,
@@ -109,10 +103,7 @@ pub(super) fn options(a: &Args) -> Result<SimulateOptions, Box<dyn std::error::E
             ..LoopConfig::default()
         },
         params: params_choice(&a.params)?,
-        out: a
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("out").join(&a.system)),
+        out: a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&a.system)),
         quiet: a.quiet,
         seed: None,
     })

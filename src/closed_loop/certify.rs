@@ -59,16 +59,9 @@ pub fn certificate_for<Sys: FlatSystem>(
     choice: ParamsChoice,
 ) -> Result<Certificate, LoopError> {
     let info = system.info();
-    let mut scratch = Recording::new(
-        info.states.iter().copied(),
-        info.states.iter().copied(),
-        info.inputs.iter().copied(),
-    )?;
+    let mut scratch = Recording::new(info.states.iter().copied(), info.states.iter().copied(), info.inputs.iter().copied())?;
     let generous = crate::ckks::Params::new(super::params::literal(15, 12))?;
-    let probe = LoopConfig {
-        horizon: cfg.period,
-        ..cfg.clone()
-    };
+    let probe = LoopConfig { horizon: cfg.period, ..cfg.clone() };
     let (depth, _, _) = super::simulate::predict(system, &probe, &generous, &mut scratch)?;
     let params = choose(choice, depth)?;
     let (_, delta, _) = super::simulate::predict(system, cfg, &params, &mut scratch)?;
@@ -78,11 +71,7 @@ pub fn certificate_for<Sys: FlatSystem>(
     let design = design_gains(system, cfg)?;
     let chains = info.chains()?;
     let (k, l): (Vec<Vec<f64>>, Vec<Vec<f64>>) = {
-        let poles: Vec<_> = chains
-            .orders()
-            .iter()
-            .map(|&g| super::config::default_poles(g))
-            .collect();
+        let poles: Vec<_> = chains.orders().iter().map(|&g| super::config::default_poles(g)).collect();
         let g = crate::control::Gains::per_chain(&chains, &poles)?;
         g.chains.into_iter().map(|c| (c.k, c.l)).unzip()
     };
@@ -129,14 +118,7 @@ pub fn probe_error_matrix(
 ) -> Result<Vec<Vec<f64>>, LoopError> {
     let n: usize = orders.iter().sum();
     let (phi, gamma) = zoh_chains(orders, period);
-    let firsts: Vec<usize> = orders
-        .iter()
-        .scan(0, |s, &g| {
-            let i = *s;
-            *s += g;
-            Some(i)
-        })
-        .collect();
+    let firsts: Vec<usize> = orders.iter().scan(0, |s, &g| { let i = *s; *s += g; Some(i) }).collect();
     let mut cols = Vec::with_capacity(2 * n);
     for j in 0..2 * n {
         let mut e = vec![0.0; 2 * n];
@@ -154,7 +136,5 @@ pub fn probe_error_matrix(
         col.extend((0..n).map(|i| z_next[i] - s.z_hat[i]));
         cols.push(col);
     }
-    Ok((0..2 * n)
-        .map(|r| cols.iter().map(|c| c[r]).collect())
-        .collect())
+    Ok((0..2 * n).map(|r| cols.iter().map(|c| c[r]).collect()).collect())
 }
