@@ -104,6 +104,23 @@ impl<R> RnsPoly<R> {
         }
     }
 
+    /// self += c[i]·other on limb i, over the common limbs (e.g. lifting a
+    /// Q polynomial to P·x before a fused ModDown).
+    pub fn add_scaled_assign(&mut self, other: &Self, c: &[ShoupConst], moduli: &[Modulus]) {
+        let n = self.n;
+        for (((a, b), m), &w) in self
+            .data
+            .chunks_exact_mut(n)
+            .zip(other.data.chunks_exact(n))
+            .zip(moduli)
+            .zip(c)
+        {
+            a.iter_mut()
+                .zip(b)
+                .for_each(|(x, &y)| *x = m.add(*x, m.mul_shoup(y, w)));
+        }
+    }
+
     fn zip_apply(
         &mut self,
         other: &Self,
@@ -137,6 +154,21 @@ impl RnsPoly<Coeff> {
         let mut data = Vec::with_capacity(n * moduli.len());
         for m in moduli {
             data.extend(coeffs.iter().map(|&c| m.reduce_i64(c)));
+        }
+        RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        }
+    }
+
+    /// Reduces small signed coefficients (|c| < every modulus: errors,
+    /// ternary values) into every limb without a division.
+    pub fn from_small(coeffs: &[i64], moduli: &[Modulus]) -> Self {
+        let n = coeffs.len();
+        let mut data = Vec::with_capacity(n * moduli.len());
+        for m in moduli {
+            data.extend(coeffs.iter().map(|&c| m.reduce_small(c)));
         }
         RnsPoly {
             n,

@@ -12,7 +12,7 @@ pub const MAX_LIMBS: usize = 64;
 pub struct RnsBasis {
     moduli: Vec<Modulus>,
     /// garner[i][j] = q_j^{-1} mod q_i for j < i.
-    garner: Vec<Vec<u64>>,
+    garner: Vec<Vec<ShoupConst>>,
 }
 
 impl RnsBasis {
@@ -30,7 +30,7 @@ impl RnsBasis {
         for (i, mi) in moduli.iter().enumerate() {
             let row = moduli[..i]
                 .iter()
-                .map(|mj| mi.inv(mj.value()))
+                .map(|mj| mi.inv(mj.value()).map(|v| mi.shoup(v)))
                 .collect::<Option<Vec<_>>>()?;
             garner.push(row);
         }
@@ -62,30 +62,29 @@ impl RnsBasis {
 
     /// The integer x in (−Q/2, Q/2] with residues `x[i]` modulo q_0..q_{k−1}
     /// (k = x.len() ≤ len()), as the nearest f64. Exact up to f64 rounding:
-    /// the mixed-radix digits of x and of −x are computed exactly and the
-    /// smaller of the two is evaluated by Horner's rule.
+    /// the mixed-radix digits d_i of x are computed exactly; those of Q − x
+    /// are their complements (q_i − 1 − d_i, plus 1 at the bottom), and the
+    /// smaller of the two values is evaluated by Horner's rule.
     pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
         let k = x.len().min(self.len());
-        let pos = self.mixed_radix(|i| x[i], k);
-        let neg = self.mixed_radix(|i| self.moduli[i].neg(x[i]), k);
-        if neg < pos { -neg } else { pos }
-    }
-
-    fn mixed_radix(&self, x: impl Fn(usize) -> u64, k: usize) -> f64 {
         let mut d = [0u64; MAX_LIMBS];
         for i in 0..k {
             let m = &self.moduli[i];
-            let mut t = x(i);
+            let mut t = x[i];
             for (&dj, &g) in d[..i].iter().zip(&self.garner[i]) {
-                t = m.mul(m.sub(t, m.reduce(dj)), g);
+                t = m.mul_shoup(m.sub(t, m.reduce(dj)), g);
             }
             d[i] = t;
         }
-        let mut v = 0.0f64;
+        let (mut pos, mut neg) = (0.0f64, 0.0f64);
         for i in (0..k).rev() {
-            v = v * self.moduli[i].value() as f64 + d[i] as f64;
+            let q = self.moduli[i].value();
+            pos = pos * q as f64 + d[i] as f64;
+            neg = neg * q as f64 + (q - 1 - d[i]) as f64;
         }
-        v
+        // x = 0 has complement Q; pos = 0 wins then.
+        let neg = neg + 1.0;
+        if neg < pos { -neg } else { pos }
     }
 }
 
@@ -174,50 +173,69 @@ impl BasisConverter {
             return;
         }
         if k == 1 {
-            // One source prime q: the centered value is x − q·[x > q/2].
-            let q = self.from[0].value();
-            for ((out, b), vq) in output
-                .chunks_exact_mut(n)
-                .zip(&self.to)
-                .zip(&self.v_q_mod_b)
-            {
-                let one = b.shoup(1);
-                for (o, &x) in out.iter_mut().zip(&input[..n]) {
-                    let r = b.mul_shoup(x, one);
-                    *o = if x > q / 2 { b.sub(r, vq[1]) } else { r };
-                }
-            }
+            self.convert_one(&input[..n], output);
             return;
         }
-        // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} (in place of a copy) and
-        // the overflow count v = round(Σ y_i / q_i) ∈ 0..=k.
+        // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} and the overflow count
+        // v = round(Σ y_i / q_i) ∈ 0..=k.
         let mut y = input[..k * n].to_vec();
         let mut frac = vec![0.0f64; n];
         for (i, (limb, m)) in y.chunks_exact_mut(n).zip(&self.from).enumerate() {
             let (w, inv) = (self.qhat_inv[i], self.q_inv_f64[i]);
-            let trivial = w.w == 1;
-            for (yc, f) in limb.iter_mut().zip(frac.iter_mut()) {
-                if !trivial {
-                    *yc = m.mul_shoup(*yc, w);
-                }
-                *f += *yc as f64 * inv;
+            if w.w != 1 {
+                limb.iter_mut().for_each(|yc| *yc = m.mul_shoup(*yc, w));
+            }
+            for (&yc, f) in limb.iter().zip(frac.iter_mut()) {
+                *f += yc as f64 * inv;
             }
         }
         let v: Vec<u8> = frac.iter().map(|f| f.round() as u8).collect();
-        // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q modulo b_j.
+        // Pass 2, per target limb: Σ y_i·(Q/q_i) accumulated exactly in
+        // u128 (k ≤ 15 products < 2^124 each), one Barrett reduction, − v·Q.
+        let mut acc = vec![0u128; n];
         for ((out, b), (row, vq)) in output
             .chunks_exact_mut(n)
             .zip(&self.to)
             .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
         {
-            out.iter_mut().for_each(|o| *o = 0);
-            for (yl, &w) in y.chunks_exact(n).zip(row) {
-                for (o, &yc) in out.iter_mut().zip(yl) {
-                    *o = b.add(*o, b.mul_shoup(yc, w));
-                }
+            let w0 = row[0].w as u128;
+            acc.iter_mut()
+                .zip(&y[..n])
+                .for_each(|(a, &yc)| *a = yc as u128 * w0);
+            for (yl, w) in y.chunks_exact(n).zip(row).skip(1) {
+                let w = w.w as u128;
+                acc.iter_mut()
+                    .zip(yl)
+                    .for_each(|(a, &yc)| *a += yc as u128 * w);
             }
-            for (o, &vc) in out.iter_mut().zip(&v) {
-                *o = b.sub(*o, vq[vc as usize]);
+            for ((o, &a), &vc) in out.iter_mut().zip(&acc).zip(&v) {
+                *o = b.sub(b.reduce_u128(a), vq[vc as usize]);
+            }
+        }
+    }
+
+    /// One source prime q: the centered value is x − q·[x > q/2]; branch-free.
+    fn convert_one(&self, input: &[u64], output: &mut [u64]) {
+        let n = input.len();
+        let q = self.from[0].value();
+        let half = q / 2;
+        for ((out, b), vq) in output
+            .chunks_exact_mut(n)
+            .zip(&self.to)
+            .zip(&self.v_q_mod_b)
+        {
+            let bv = b.value();
+            if bv > q {
+                // x < q < b: x − q ≡ x + (b − q), already < b.
+                let d = bv - q;
+                for (o, &x) in out.iter_mut().zip(input) {
+                    *o = x + (d & ((x > half) as u64).wrapping_neg());
+                }
+            } else {
+                let qb = vq[1];
+                for (o, &x) in out.iter_mut().zip(input) {
+                    *o = b.sub(b.reduce(x), qb & ((x > half) as u64).wrapping_neg());
+                }
             }
         }
     }
