@@ -1,0 +1,93 @@
+//! One generic function — one observer/feedback sample on a chain — run with
+//! the four scalars: the fixed-point result stays within its analytic bound,
+//! the ciphertext within the noise bound, `Bound` reproduces the clear value,
+//! and `Bound` reports the depth each integrator consumes.
+
+use flatcrypt::ckks::Params;
+use flatcrypt::closed_loop::config::default_poles;
+use flatcrypt::control::{ChainGains, Integrator, Secret, StepGains, chain_sample};
+use flatcrypt::scalar::{
+    Bound, Clear, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized, Scalar,
+};
+
+const Z_HAT: [f64; 2] = [0.4, -0.2];
+const Y: f64 = 0.5;
+const Z_REF: [f64; 2] = [0.3, 0.95];
+const V_REF: f64 = -0.3;
+
+fn gains(integrator: Integrator) -> StepGains<f64> {
+    let chain = ChainGains::from_poles(2, &default_poles(2)).unwrap();
+    StepGains::design(&chain, 0.01, integrator).unwrap()
+}
+
+/// (ẑ⁺₀, ẑ⁺₁, v) for one sample, with encrypted gains when `secret`.
+fn sample<D: Domain>(d: &mut D, integrator: Integrator, secret: bool) -> Vec<D::Value> {
+    let mut e = |x: f64| d.encode(&[x]).unwrap();
+    let z_hat = [e(Z_HAT[0]), e(Z_HAT[1])];
+    let (y, z_ref, v_ref) = (e(Y), [e(Z_REF[0]), e(Z_REF[1])], e(V_REF));
+    let plain = gains(integrator);
+    let (next, v) = if secret {
+        let g = plain.map(|&k| Secret(e(k)));
+        chain_sample(&g, &z_hat, &y, &z_ref, &v_ref).unwrap()
+    } else {
+        chain_sample(&plain, &z_hat, &y, &z_ref, &v_ref).unwrap()
+    };
+    vec![next[0].clone(), next[1].clone(), v]
+}
+
+fn decode<D: Domain>(d: &mut D, values: &[D::Value]) -> Vec<f64> {
+    values.iter().map(|v| d.decode(v).unwrap()[0]).collect()
+}
+
+#[test]
+fn one_step_four_ways() {
+    let params = Params::insecure_test(); // INSECURE: speed only
+    for secret in [false, true] {
+        let mut plain = Clear::default();
+        let clear_values = sample(&mut plain, Integrator::Euler, secret);
+        let clear = decode(&mut plain, &clear_values);
+
+        let mut predicted =
+            Predicted::new(NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap());
+        let bounds: Vec<Bound> = sample(&mut predicted, Integrator::Euler, secret);
+        let mut encrypted = Encrypted::from_seed_insecure(&params, [9; 32], 1, &[]).unwrap();
+        let cts = sample(&mut encrypted, Integrator::Euler, secret);
+        let decrypted = decode(&mut encrypted, &cts);
+
+        let frac_bits = 20;
+        let mut fixed_model = Predicted::new(NoiseModel::fixed_point(frac_bits).unwrap());
+        let fixed_bounds = sample(&mut fixed_model, Integrator::Euler, secret);
+        let mut quantized = Quantized::new(frac_bits);
+        let fixed_values = sample(&mut quantized, Integrator::Euler, secret);
+        let fixed = decode(&mut quantized, &fixed_values);
+
+        for i in 0..3 {
+            let b = &bounds[i];
+            assert_eq!(b.nominal().unwrap(), clear[i], "Bound's nominal is the clear value");
+            let err = (decrypted[i] - clear[i]).abs();
+            assert!(err <= b.error().unwrap(), "ciphertext error {err:e} > bound {:e}", b.error().unwrap());
+            assert_eq!(cts[i].level(), Some(b.level().unwrap()), "levels agree");
+            let q_err = (fixed[i] - clear[i]).abs();
+            let q_bound = fixed_bounds[i].error().unwrap();
+            assert!(q_err <= q_bound, "fixed-point error {q_err:e} > bound {q_bound:e}");
+            assert!(err > 0.0, "encryption noise is visible");
+        }
+        assert!(fixed != clear, "quantization is visible");
+    }
+}
+
+#[test]
+fn bound_reports_the_depth_of_each_integrator() {
+    let params = Params::new(flatcrypt::closed_loop::params::literal(15, 8, 40)).unwrap();
+    let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap();
+    let top = model.top_level();
+    for (integrator, expected) in [(Integrator::Euler, 1), (Integrator::Heun, 2), (Integrator::Rk4, 4)] {
+        for secret in [false, true] {
+            let mut d = Predicted::new(model.clone());
+            let out = sample(&mut d, integrator, secret);
+            let depth = out.iter().map(|b| top - b.level().unwrap()).max().unwrap();
+            assert_eq!(depth, expected, "{integrator:?}, encrypted gains: {secret}");
+            assert!(out.iter().all(|b| b.fault().is_none()));
+        }
+    }
+}
