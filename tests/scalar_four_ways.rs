@@ -63,13 +63,24 @@ fn one_step_four_ways() {
 
         for i in 0..3 {
             let b = &bounds[i];
-            assert_eq!(b.nominal().unwrap(), clear[i], "Bound's nominal is the clear value");
+            assert_eq!(
+                b.nominal().unwrap(),
+                clear[i],
+                "Bound's nominal is the clear value"
+            );
             let err = (decrypted[i] - clear[i]).abs();
-            assert!(err <= b.error().unwrap(), "ciphertext error {err:e} > bound {:e}", b.error().unwrap());
+            assert!(
+                err <= b.error().unwrap(),
+                "ciphertext error {err:e} > bound {:e}",
+                b.error().unwrap()
+            );
             assert_eq!(cts[i].level(), Some(b.level().unwrap()), "levels agree");
             let q_err = (fixed[i] - clear[i]).abs();
             let q_bound = fixed_bounds[i].error().unwrap();
-            assert!(q_err <= q_bound, "fixed-point error {q_err:e} > bound {q_bound:e}");
+            assert!(
+                q_err <= q_bound,
+                "fixed-point error {q_err:e} > bound {q_bound:e}"
+            );
             assert!(err > 0.0, "encryption noise is visible");
         }
         assert!(fixed != clear, "quantization is visible");
@@ -81,7 +92,11 @@ fn bound_reports_the_depth_of_each_integrator() {
     let params = Params::new(flatcrypt::closed_loop::params::literal(15, 8, 40)).unwrap();
     let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap();
     let top = model.top_level();
-    for (integrator, expected) in [(Integrator::Euler, 1), (Integrator::Heun, 2), (Integrator::Rk4, 4)] {
+    for (integrator, expected) in [
+        (Integrator::Euler, 1),
+        (Integrator::Heun, 2),
+        (Integrator::Rk4, 4),
+    ] {
         for secret in [false, true] {
             let mut d = Predicted::new(model.clone());
             let out = sample(&mut d, integrator, secret);

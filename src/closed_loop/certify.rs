@@ -129,7 +129,39 @@ pub fn certificate_at<Sys: FlatSystem>(
             margin: 0.1,
         }),
     };
-    certify(&input).map_err(|e| LoopError::Crypto(format!("certificate: {e}")))
+    let mut cert = certify(&input).map_err(|e| LoopError::Crypto(format!("certificate: {e}")))?;
+    let lipschitz = flatness_lipschitz(system, cfg)?;
+    cert.flatness_lipschitz = Some(lipschitz);
+    cert.radius_state = cert.radius_sampled.map(|r| lipschitz * r);
+    cert.assumptions.push(
+        "state radius: max ||dPhi||_2 over 200 reference samples (central differences) times the sampled radius; first order, valid while the ball avoids the singularities".into(),
+    );
+    Ok(cert)
+}
+
+/// max ‖dΦ‖₂ along the reference over the horizon, by central differences:
+/// how far a Brunovsky-state error can move the system's own state.
+fn flatness_lipschitz<Sys: FlatSystem>(system: &Sys, cfg: &LoopConfig) -> Result<f64, LoopError> {
+    let chains = system.info().chains()?;
+    let mut worst = 0.0f64;
+    for k in 0..200 {
+        let t = cfg.horizon * k as f64 / 200.0;
+        let z = cfg.reference.sample(t, &chains)?.z_ref;
+        let n = z.len();
+        let h = 1e-6;
+        let mut jac = nalgebra::DMatrix::zeros(system.state(&z)?.len(), n);
+        for j in 0..n {
+            let (mut up, mut down) = (z.clone(), z.clone());
+            up[j] += h;
+            down[j] -= h;
+            let (a, b) = (system.state(&up)?, system.state(&down)?);
+            for i in 0..a.len() {
+                jac[(i, j)] = (a[i] - b[i]) / (2.0 * h);
+            }
+        }
+        worst = worst.max(jac.singular_values().max());
+    }
+    Ok(worst)
 }
 
 /// The sampled error matrix of the real cloud step, by probing it with unit

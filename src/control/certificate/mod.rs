@@ -101,6 +101,12 @@ pub struct Certificate {
     /// `sampled.radius`: what a simulation of the sampled loop should meet.
     pub radius_sampled: Option<f64>,
     pub spectral_radius_discrete: Option<f64>,
+    /// max ‖dΦ‖₂ along the reference: the local Lipschitz constant of the
+    /// flatness map z ↦ x (the paper's 1/|dΘ|), when a system is known.
+    pub flatness_lipschitz: Option<f64>,
+    /// The radius r in the system's own state: `flatness_lipschitz ×
+    /// radius_sampled` (first order in the radius).
+    pub radius_state: Option<f64>,
     /// What the numbers rely on, in words.
     pub assumptions: Vec<String>,
 }
@@ -150,6 +156,8 @@ pub fn certify(input: &CertificateInput) -> Result<Certificate, CertError> {
         continuous,
         radius_continuous_convolution,
         radius_sampled: sampled.as_ref().map(|s| s.radius),
+        flatness_lipschitz: None,
+        radius_state: None,
         spectral_radius_discrete: sampled.as_ref().map(|s| s.spectral_radius),
         assumptions: text::assumptions(input),
         sampled,

@@ -137,6 +137,12 @@ pub(super) fn render(c: &Certificate) -> String {
             }
         }
     }
+    if let (Some(l), Some(r), Some(rs)) = (c.flatness_lipschitz, c.radius_state, c.radius_sampled) {
+        let _ = writeln!(
+            s,
+            "  state radius r = max|dPhi| x sampled radius = {l:.4} x {rs:.6e} = {r:.6e}"
+        );
+    }
     let _ = writeln!(s, "  assumptions:");
     for a in &c.assumptions {
         let _ = writeln!(s, "    - {a}");
