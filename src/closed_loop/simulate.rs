@@ -205,9 +205,11 @@ fn run_modes<Sys: FlatSystem>(
         tracking.insert(mode.to_string(), final_tracking_error(system, rec, mode)?);
     }
     let lit = params.literal();
+    // Nominal sizes: the primes sit within 2^-20 of 2^bits (a "40-bit"
+    // prime may be just above 2^40).
     let bits = |p: &[u64]| {
         p.iter()
-            .map(|q| 64 - q.leading_zeros())
+            .map(|&q| (q as f64).log2().round() as u32)
             .collect::<Vec<u32>>()
     };
     Ok(Report {
