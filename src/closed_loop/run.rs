@@ -179,7 +179,7 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
             t,
             cfg.period,
             plant.state(),
-            &extension,
+            &extension[..extension.len().min(1)],
             &mut previous_extension,
         )?;
 
@@ -255,9 +255,11 @@ fn singularity_reason<Sys: FlatSystem>(system: &Sys, what: &str) -> String {
     }
 }
 
-/// A dynamic-extension state (the unicycle's and the car's v, the PVTOL's
-/// thrust) is the denominator of Ψ: reaching or crossing zero between two
-/// samples is the singularity of eq. (30), reported at the interpolated time.
+/// The first dynamic-extension state (the unicycle's and the car's v, the
+/// PVTOL's thrust ξ) is the denominator of Ψ: reaching or crossing zero
+/// between two samples is the singularity of eq. (30), reported at the
+/// interpolated time. (The guard on Φ alone would only see exact zeros at
+/// the sampling instants.)
 fn check_extension<Sys: FlatSystem>(
     system: &Sys,
     mode: &str,

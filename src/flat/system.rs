@@ -16,7 +16,9 @@ pub struct SystemInfo {
     pub summary: &'static str,
     /// State names, in order (including dynamic-extension states).
     pub states: &'static [&'static str],
-    /// The states that are controller integrators (dynamic extension), not physics.
+    /// The states that are controller integrators (dynamic extension), not
+    /// physics. The first is the one Ψ divides by (speed, thrust): the
+    /// closed loop reports its crossing of zero as the singularity.
     pub extension: &'static [&'static str],
     /// Input names of the (extended) system.
     pub inputs: &'static [&'static str],

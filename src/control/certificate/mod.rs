@@ -135,7 +135,11 @@ pub fn certify(input: &CertificateInput) -> Result<Certificate, CertError> {
     let sol = lyap(&a_e, &DMatrix::identity(n_e, n_e)).map_err(at("A_e"))?;
     let (lambda_min, lambda_max) = symmetric_extremes(&sol.p).map_err(at("P"))?;
     let continuous = lyapunov_bound(lambda_min, lambda_max, delta, input.lambda, e0)?;
-    let radius_continuous_convolution = convolution_radius(&a_e, delta)?;
+    // The convolution radius sums e^{A_e h} over steps h ∝ 1/‖A_e‖: for a
+    // wide spectrum (high-order chains with large gains) that takes too many
+    // terms, and the Lyapunov radius stands in for it (said in the assumptions).
+    let convolution = convolution_radius(&a_e, delta);
+    let radius_continuous_convolution = *convolution.as_ref().unwrap_or(&continuous.radius);
     let eig = eigenvalues(&a_e).map_err(at("A_e"))?;
     let sampled = match &input.sampled {
         Some(s) => Some(certify_sampled(&sys, s, e0)?),
@@ -159,7 +163,13 @@ pub fn certify(input: &CertificateInput) -> Result<Certificate, CertError> {
         flatness_lipschitz: None,
         radius_state: None,
         spectral_radius_discrete: sampled.as_ref().map(|s| s.spectral_radius),
-        assumptions: text::assumptions(input),
+        assumptions: {
+            let mut a = text::assumptions(input);
+            if let Err(e) = &convolution {
+                a.push(format!("convolution radius not computed ({e}); the Lyapunov radius is reported in its place"));
+            }
+            a
+        },
         sampled,
     })
 }
