@@ -5,8 +5,7 @@
 
 use super::config::LoopConfig;
 use super::error::LoopError;
-use super::params::{ParamsChoice, choose};
-use super::record::Recording;
+use super::params::ParamsChoice;
 use super::run::design_gains;
 use crate::control::certificate::{
     Certificate, CertificateInput, Disturbance, SampledInput, SampledNoise, certify, zoh_chains,
@@ -59,20 +58,8 @@ pub fn certificate_for<Sys: FlatSystem>(
     choice: ParamsChoice,
     log_scale: u32,
 ) -> Result<Certificate, LoopError> {
-    let info = system.info();
-    let mut scratch = Recording::new(
-        info.states.iter().copied(),
-        info.states.iter().copied(),
-        info.inputs.iter().copied(),
-    )?;
-    let generous = crate::ckks::Params::new(super::params::literal(15, 12, log_scale))?;
-    let probe = LoopConfig {
-        horizon: cfg.period,
-        ..cfg.clone()
-    };
-    let (depth, _, _) = super::simulate::predict(system, &probe, &generous, &mut scratch)?;
-    let params = choose(choice, depth, log_scale)?;
-    let (_, delta, _) = super::simulate::predict(system, cfg, &params, &mut scratch)?;
+    let (params, _) = super::predict::plan(system, cfg, choice, log_scale)?;
+    let delta = super::predict::predict(system, cfg, &params)?.error;
     certificate_at(system, cfg, &params, delta)
 }
 

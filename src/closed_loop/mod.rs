@@ -9,6 +9,7 @@ pub mod ode;
 pub mod params;
 pub mod plant;
 pub mod plot;
+pub mod predict;
 pub mod progress;
 pub mod record;
 pub mod report;

@@ -4,16 +4,16 @@
 use super::config::LoopConfig;
 use super::error::LoopError;
 use super::latency::LatencyMs;
-use super::params::{ParamsChoice, choose};
+use super::params::ParamsChoice;
 use super::plot::{Panel, Role, Series, path_figure, states_figure};
+use super::predict::{plan, predict};
 use super::progress::Progress;
 use super::record::Recording;
 use super::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
 use super::run::{RunStats, run};
-use crate::ckks::Params;
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{Bound, Clear, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized};
+use crate::scalar::{Clear, Encrypted, Quantized};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -76,40 +76,6 @@ impl SystemVisitor for Visitor<'_> {
     }
 }
 
-/// The dry run: depth per sample and the largest predicted error of what
-/// the cloud returns, under the noise model of `params`.
-pub(crate) fn predict<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    params: &Params,
-    rec: &mut Recording,
-) -> Result<(usize, f64, RunStats), LoopError> {
-    let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
-        .map_err(|e| LoopError::Crypto(e.to_string()))?;
-    let top = model.top_level();
-    let mut domain = Predicted::new(model);
-    let (mut depth, mut error) = (0usize, 0.0f64);
-    let mut inspect = |d: &super::cloud::Downlink<Bound>| {
-        for b in d.z_hat.iter().chain(&d.input) {
-            if let (Ok(l), Ok(e)) = (b.level(), b.error()) {
-                depth = depth.max(top - l);
-                error = error.max(e);
-            }
-        }
-    };
-    let hidden = Progress::new(0, "", true);
-    let stats = run(
-        system,
-        cfg,
-        &mut domain,
-        "bound",
-        rec,
-        &hidden,
-        &mut inspect,
-    )?;
-    Ok((depth, error, stats))
-}
-
 fn simulate_system<Sys: FlatSystem>(
     system: &Sys,
     opts: &SimulateOptions,
@@ -155,25 +121,13 @@ fn run_modes<Sys: FlatSystem>(
 ) -> Result<Report, LoopError> {
     let cfg = &opts.config;
     let info = system.info();
-    // Depth first, on a generous chain, then the parameters for that depth.
-    let mut scratch = Recording::new(
-        info.states.iter().copied(),
-        info.states.iter().copied(),
-        info.inputs.iter().copied(),
-    )?;
-    let probe_cfg = LoopConfig {
-        horizon: cfg.period,
-        ..cfg.clone()
-    };
-    let generous = Params::new(super::params::literal(15, 12, opts.log_scale))?;
-    let (depth, _, _) = predict(system, &probe_cfg, &generous, &mut scratch)?;
-    let params = choose(opts.params, depth, opts.log_scale)?;
+    let (params, depth) = plan(system, cfg, opts.params, opts.log_scale)?;
 
     let bar = |label: &str| Progress::new(cfg.steps() as u64, label, opts.quiet);
     let p = bar("clear");
     run(system, cfg, &mut Clear::default(), "clear", rec, &p, |_| ())?;
     p.finish();
-    let (_, predicted, _) = predict(system, cfg, &params, &mut scratch)?;
+    let predicted = predict(system, cfg, &params)?.error;
 
     let mut stats = RunStats::default();
     if matches!(opts.mode, Mode::Quantized | Mode::All) {

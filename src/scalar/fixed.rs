@@ -260,15 +260,8 @@ impl Scalar for Fixed {
 
     /// Exact i128 sum of exact products, rounded once.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
-        if a.len() != b.len() || a.is_empty() {
-            return Self::from_fault(Fault::new(
-                "dot",
-                format!(
-                    "needs two non-empty slices of equal length, got {} and {}",
-                    a.len(),
-                    b.len()
-                ),
-            ));
+        if let Err(f) = super::check_lengths("dot", a.len(), b.len()) {
+            return Self::from_fault(f);
         }
         let result = (|| {
             let mut frac_bits = None;
@@ -303,15 +296,8 @@ impl Scalar for Fixed {
 impl Fixed {
     /// Σ cᵢ·bᵢ for `dot_const` and `mul_const` (faults named `op`).
     fn scaled_sum(op: &'static str, c: &[f64], b: &[&Fixed]) -> Fixed {
-        if c.len() != b.len() || c.is_empty() {
-            return Fixed::from_fault(Fault::new(
-                op,
-                format!(
-                    "needs two non-empty slices of equal length, got {} and {}",
-                    c.len(),
-                    b.len()
-                ),
-            ));
+        if let Err(f) = super::check_lengths(op, c.len(), b.len()) {
+            return Fixed::from_fault(f);
         }
         let integers = c
             .iter()

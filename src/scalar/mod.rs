@@ -47,6 +47,18 @@ impl Fault {
     }
 }
 
+/// The length rule of every sum of products: two non-empty slices of equal
+/// length (`a`, `b` are the lengths), else a fault of `op`.
+pub(crate) fn check_lengths(op: &'static str, a: usize, b: usize) -> Result<(), Fault> {
+    if a != b || a == 0 {
+        return Err(Fault::new(
+            op,
+            format!("needs two non-empty slices of equal length, got {a} and {b}"),
+        ));
+    }
+    Ok(())
+}
+
 /// A commutative ring element the cloud can compute with: the clear value,
 /// a fixed-point value, a ciphertext or a noise bound.
 ///
@@ -78,15 +90,8 @@ pub trait Scalar:
     /// and rescale once for the whole sum instead of once per product.
     /// Slices of different or zero length give a faulted value.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
-        if a.len() != b.len() || a.is_empty() {
-            return Self::from_fault(Fault::new(
-                "dot",
-                format!(
-                    "needs two non-empty slices of equal length, got {} and {}",
-                    a.len(),
-                    b.len()
-                ),
-            ));
+        if let Err(f) = check_lengths("dot", a.len(), b.len()) {
+            return Self::from_fault(f);
         }
         let first = a[0].clone() * b[0];
         a[1..]
@@ -98,15 +103,8 @@ pub trait Scalar:
     /// The linear combination Σ cᵢ·bᵢ with plain constants (gains known in
     /// the clear). Same length rules as [`Scalar::dot`].
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
-        if c.len() != b.len() || c.is_empty() {
-            return Self::from_fault(Fault::new(
-                "dot_const",
-                format!(
-                    "needs two non-empty slices of equal length, got {} and {}",
-                    c.len(),
-                    b.len()
-                ),
-            ));
+        if let Err(f) = check_lengths("dot_const", c.len(), b.len()) {
+            return Self::from_fault(f);
         }
         let first = b[0].clone() * c[0];
         c[1..]

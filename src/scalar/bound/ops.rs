@@ -29,16 +29,6 @@ fn live<'a>(op: &'static str, values: &[&'a Bound]) -> Result<Vec<&'a Live>, Fau
     Ok(lives)
 }
 
-fn lengths(op: &'static str, a: usize, b: usize) -> Result<(), Fault> {
-    if a != b || a == 0 {
-        return Err(Fault::new(
-            op,
-            format!("needs two non-empty slices of equal length, got {a} and {b}"),
-        ));
-    }
-    Ok(())
-}
-
 /// Terms (ν, ε, scale) to be summed at one scale: the common (largest)
 /// scale and the error charged for adding the others as if they had it
 /// (their decoded value shrinks by s/s_max). Beyond the model's tolerance
@@ -154,7 +144,7 @@ fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault>
 /// `mul`): ε = Σ(ν_a ε_b + ν_b ε_a + ε_a ε_b) + relin(ℓ)/(s_a s_b) + B_scale/s_out,
 /// at ℓ = the lowest operand level, which must have a prime to rescale by.
 pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, Fault> {
-    lengths(op, a.len(), b.len())?;
+    crate::scalar::check_lengths(op, a.len(), b.len())?;
     let all = live(op, &[a, b].concat())?;
     let level = all.iter().map(|l| l.level).min().unwrap_or(0);
     // Operands above the lowest level are converted to it, at the scale of
@@ -218,7 +208,7 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
 /// e_c ≤ 1/(2s)), multiplied, summed and rescaled once: the scale becomes
 /// s²/q_ℓ and ε = Σ(|cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ) + B_scale/(s²/q_ℓ).
 pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Live, Fault> {
-    lengths(op, c.len(), b.len())?;
+    crate::scalar::check_lengths(op, c.len(), b.len())?;
     if let Some(bad) = c.iter().find(|k| !k.is_finite()) {
         return Err(Fault::new(op, format!("constant {bad} is not finite")));
     }

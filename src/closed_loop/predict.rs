@@ -1,0 +1,81 @@
+//! The dry run with `Bound`: the depth a loop consumes per sample and the
+//! error it can accumulate, before anything is encrypted — and from the
+//! depth, the CKKS parameters.
+
+use super::cloud::Downlink;
+use super::config::LoopConfig;
+use super::error::LoopError;
+use super::params::{ParamsChoice, choose, literal};
+use super::progress::Progress;
+use super::record::Recording;
+use super::run::run;
+use crate::ckks::Params;
+use crate::flat::FlatSystem;
+use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted};
+
+/// What the dry run predicts.
+#[derive(Debug, Clone, Copy)]
+pub struct Prediction {
+    /// Levels consumed by one sample (the deepest value the cloud returns).
+    pub depth: usize,
+    /// Largest error bound of any value the cloud returns, decoded units.
+    pub error: f64,
+}
+
+/// The loop run with `Bound` values under the noise model of `params`.
+pub fn predict<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    params: &Params,
+) -> Result<Prediction, LoopError> {
+    let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
+        .map_err(|e| LoopError::Crypto(e.to_string()))?;
+    let top = model.top_level();
+    let mut domain = Predicted::new(model);
+    let mut out = Prediction {
+        depth: 0,
+        error: 0.0,
+    };
+    let mut inspect = |d: &Downlink<Bound>| {
+        for b in d.z_hat.iter().chain(&d.input) {
+            if let (Ok(l), Ok(e)) = (b.level(), b.error()) {
+                out.depth = out.depth.max(top - l);
+                out.error = out.error.max(e);
+            }
+        }
+    };
+    let info = system.info();
+    let mut scratch = Recording::new(
+        info.states.iter().copied(),
+        info.states.iter().copied(),
+        info.inputs.iter().copied(),
+    )?;
+    let hidden = Progress::new(0, "", true);
+    run(
+        system,
+        cfg,
+        &mut domain,
+        "bound",
+        &mut scratch,
+        &hidden,
+        &mut inspect,
+    )?;
+    Ok(out)
+}
+
+/// The parameters for `cfg`: one sample dry-run on a generous chain gives
+/// the depth, then `choice` picks the ring for it. Returns them with the depth.
+pub fn plan<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    choice: ParamsChoice,
+    log_scale: u32,
+) -> Result<(Params, usize), LoopError> {
+    let generous = Params::new(literal(15, 12, log_scale))?;
+    let one_sample = LoopConfig {
+        horizon: cfg.period,
+        ..cfg.clone()
+    };
+    let depth = predict(system, &one_sample, &generous)?.depth;
+    Ok((choose(choice, depth, log_scale)?, depth))
+}
