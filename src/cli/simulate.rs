@@ -39,6 +39,9 @@ pub struct Args {
     /// Gains known to the cloud in the clear instead of encrypted.
     #[arg(long)]
     pub clear_gains: bool,
+    /// One value per ciphertext instead of the chains packed into slots.
+    #[arg(long)]
+    pub no_packing: bool,
     /// Fractional bits of the quantized run.
     #[arg(long, default_value_t = 24)]
     pub frac_bits: u32,
@@ -109,6 +112,7 @@ pub(super) fn options(a: &Args) -> Result<SimulateOptions, Box<dyn std::error::E
             reference: reference(&a.reference, info.flat_outputs.len())?,
             encrypted_gains: !a.clear_gains,
             frac_bits: a.frac_bits,
+            pack_chains: !a.no_packing,
             ..LoopConfig::default()
         },
         params: params_choice(&a.params)?,

@@ -34,6 +34,9 @@ pub struct LoopConfig {
     pub frac_bits: u32,
     /// Features beyond this magnitude count as a singularity.
     pub feature_limit: f64,
+    /// Encrypted runs carry the chains in the slots of one ciphertext (when
+    /// every chain has the same order) instead of one value per ciphertext.
+    pub pack_chains: bool,
 }
 
 impl Default for LoopConfig {
@@ -49,6 +52,7 @@ impl Default for LoopConfig {
             encrypted_gains: true,
             frac_bits: 24,
             feature_limit: 1e6,
+            pack_chains: true,
         }
     }
 }

@@ -5,6 +5,7 @@ pub mod cloud;
 pub mod config;
 pub mod error;
 pub mod latency;
+pub mod layout;
 pub mod ode;
 pub mod params;
 pub mod plant;

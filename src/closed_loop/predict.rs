@@ -31,7 +31,14 @@ pub fn predict<Sys: FlatSystem>(
     let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
     let top = model.top_level();
-    let mut domain = Predicted::new(model);
+    // The dry run takes the layout the encrypted run will take.
+    let orders = system.info().orders;
+    let lanes = if cfg.pack_chains && super::layout::packable(orders) {
+        orders.len()
+    } else {
+        1
+    };
+    let mut domain = Predicted::with_lanes(model, lanes);
     let mut out = Prediction {
         depth: 0,
         error: 0.0,

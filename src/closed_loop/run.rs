@@ -3,13 +3,14 @@
 //! observer and feedback; the plant decodes, refreshes its estimate and
 //! applies the input over the next sample.
 
-use super::cloud::{self, CloudError, Downlink, Uplink};
+use super::cloud::Downlink;
 use super::config::{LoopConfig, ObserverInit, default_poles};
 use super::error::LoopError;
+use super::layout::{ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable};
 use super::plant::{Plant, PlantError};
 use super::progress::Progress;
 use super::record::Recording;
-use crate::control::{ChainPoles, CloudGains, Gain, Gains, Secret};
+use crate::control::{ChainPoles, CloudGains, Gains, Secret};
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
@@ -81,7 +82,9 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
 
 /// Runs the loop in one domain (`mode` names it in records and errors).
 /// Every completed sample is recorded even if a later one fails.
-/// `inspect` sees every cloud answer (the `Bound` run reads its error bounds there).
+/// `inspect` sees every cloud answer (the `Bound` run reads its error bounds
+/// there). A domain with one lane per chain (`Domain::lanes`) runs the
+/// packed layout (chains in slots); any other runs one value per scalar.
 #[allow(clippy::too_many_arguments)]
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
@@ -93,52 +96,125 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     mut inspect: impl FnMut(&Downlink<D::Value>),
 ) -> Result<RunStats, LoopError> {
     let design = design_gains(system, cfg)?;
-    if !cfg.encrypted_gains {
+    let orders = design.chains.orders().to_vec();
+    let setup = |source| LoopError::Domain {
+        mode: mode.into(),
+        t: 0.0,
+        source,
+    };
+    let lanes = domain.lanes();
+    if lanes == 1 {
+        if !cfg.encrypted_gains {
+            let layout = PerValue { gains: design };
+            return run_with(
+                system,
+                cfg,
+                domain,
+                &layout,
+                mode,
+                rec,
+                progress,
+                &mut inspect,
+            );
+        }
+        // Gains are encoded once, at setup (off the per-sample clock).
+        let gains = encode_gains(&design, |g| domain.encode(&[g])).map_err(setup)?;
+        let layout = PerValue { gains };
         return run_with(
             system,
             cfg,
             domain,
-            &design,
+            &layout,
             mode,
             rec,
             progress,
             &mut inspect,
         );
     }
-    // The gains are encoded once, at setup (off the per-sample clock).
+    if !(packable(&orders) && lanes == orders.len()) {
+        return Err(LoopError::Option(format!(
+            "a domain of {lanes} lanes packs chains of one order, one per lane; the chains have orders {orders:?}"
+        )));
+    }
+    let (chains, order) = (orders.len(), orders[0]);
+    if !cfg.encrypted_gains {
+        // Plain gains multiply every lane alike: the chains must share them.
+        let first = design.per_chain[0].clone();
+        if design.per_chain.iter().any(|g| *g != first) {
+            return Err(LoopError::Option(
+                "clear gains with packed chains need the same gains on every chain".into(),
+            ));
+        }
+        let layout = Packed {
+            gains: first,
+            chains,
+            order,
+        };
+        return run_with(
+            system,
+            cfg,
+            domain,
+            &layout,
+            mode,
+            rec,
+            progress,
+            &mut inspect,
+        );
+    }
     let mut failed = None;
-    let gains = design.map(|&g| {
-        Secret(domain.encode(&[g]).unwrap_or_else(|e| {
+    let packed = pack_gains(&design, |lanes: &[f64]| {
+        Secret(domain.encode(lanes).unwrap_or_else(|e| {
             let fault = crate::scalar::Fault::new("encode gain", e.to_string());
             failed.get_or_insert(e);
             D::Value::from_fault(fault)
         }))
     });
+    if let Some(e) = failed {
+        return Err(setup(e));
+    }
+    let gains = packed.ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
+    let layout = Packed {
+        gains,
+        chains,
+        order,
+    };
+    run_with(
+        system,
+        cfg,
+        domain,
+        &layout,
+        mode,
+        rec,
+        progress,
+        &mut inspect,
+    )
+}
+
+/// Every gain of `design` encoded as a secret value of the cloud's scalar.
+fn encode_gains<S: Scalar>(
+    design: &CloudGains<f64>,
+    mut encode: impl FnMut(f64) -> Result<S, DomainError>,
+) -> Result<CloudGains<Secret<S>>, DomainError> {
+    let mut failed = None;
+    let gains = design.map(|&g| {
+        Secret(encode(g).unwrap_or_else(|e| {
+            let fault = crate::scalar::Fault::new("encode gain", e.to_string());
+            failed.get_or_insert(e);
+            S::from_fault(fault)
+        }))
+    });
     match failed {
-        Some(e) => Err(LoopError::Domain {
-            mode: mode.into(),
-            t: 0.0,
-            source: e,
-        }),
-        None => run_with(
-            system,
-            cfg,
-            domain,
-            &gains,
-            mode,
-            rec,
-            progress,
-            &mut inspect,
-        ),
+        Some(e) => Err(e),
+        None => Ok(gains),
     }
 }
 
 #[allow(clippy::too_many_arguments)]
-fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
+fn run_with<Sys: FlatSystem, D: Domain, L: Layout<D>>(
     system: &Sys,
     cfg: &LoopConfig,
     domain: &mut D,
-    gains: &CloudGains<G>,
+    layout: &L,
     mode: &str,
     rec: &mut Recording,
     progress: &Progress,
@@ -184,13 +260,11 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
         )?;
 
         let before = domain.traffic();
-        let encode_all = |d: &mut D, xs: &[f64]| -> Result<Vec<D::Value>, DomainError> {
-            xs.iter().map(|&x| d.encode(&[x])).collect()
-        };
         // The reference is known in advance: it is encrypted off the
         // critical path (its bytes still count).
-        let z_ref_up = encode_all(domain, &z_ref).map_err(|e| dom(t, e))?;
-        let v_ref_up = encode_all(domain, &v_ref).map_err(|e| dom(t, e))?;
+        let reference = layout
+            .reference(domain, &z_ref, &v_ref)
+            .map_err(|e| dom(t, e))?;
 
         let started = Instant::now();
         // Plant: features from the estimate, with the extension states
@@ -201,27 +275,18 @@ fn run_with<Sys: FlatSystem, D: Domain, G: Gain<D::Value>>(
         }
         let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
         check_features(system, mode, t, cfg.feature_limit, &features)?;
-        let up = Uplink {
-            z_hat: encode_all(domain, &z_hat).map_err(|e| dom(t, e))?,
-            y: encode_all(domain, &y).map_err(|e| dom(t, e))?,
-            z_ref: z_ref_up,
-            v_ref: v_ref_up,
-            features: encode_all(domain, &features).map_err(|e| dom(t, e))?,
+        let sample = SampleIn {
+            z_hat: &z_hat,
+            y: &y,
+            features: &features,
         };
-
-        // Cloud.
-        let down = cloud::step(system, gains, &up).map_err(|e| match e {
-            CloudError::Control(c) => LoopError::Control(c),
-            CloudError::Flat(f) => flat(t, f),
-        })?;
-        inspect(&down);
-
-        // Plant: decode, refresh the estimate, apply the input.
-        let mut decode_all = |xs: &[D::Value]| -> Result<Vec<f64>, DomainError> {
-            xs.iter().map(|x| domain.decode(x).map(|l| l[0])).collect()
-        };
-        let next = decode_all(&down.z_hat).map_err(|e| dom(t, e))?;
-        let cloud_out = decode_all(&down.input).map_err(|e| dom(t, e))?;
+        let (next, cloud_out) = layout
+            .exchange(system, domain, reference, sample, inspect)
+            .map_err(|e| match e {
+                ExchangeError::Domain(d) => dom(t, d),
+                ExchangeError::Control(c) => LoopError::Control(c),
+                ExchangeError::Flat(f) => flat(t, f),
+            })?;
         let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
         stats.latencies.push(started.elapsed());
         let after = domain.traffic();

@@ -137,9 +137,15 @@ fn run_modes<Sys: FlatSystem>(
         p.finish();
     }
     if matches!(opts.mode, Mode::Encrypted | Mode::All) {
+        let orders = info.orders;
+        let lanes = if cfg.pack_chains && super::layout::packable(orders) {
+            orders.len()
+        } else {
+            1
+        };
         let mut domain = match opts.seed {
-            Some(seed) => Encrypted::from_seed_insecure(&params, seed, 1, &[]),
-            None => Encrypted::generate(&params, 1, &[]),
+            Some(seed) => Encrypted::from_seed_insecure(&params, seed, lanes, &[]),
+            None => Encrypted::generate(&params, lanes, &[]),
         }
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
         let p = bar("encrypted");

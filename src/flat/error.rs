@@ -37,6 +37,15 @@ pub enum FlatError {
         /// What is wrong.
         reason: String,
     },
+    /// A cloud output is not affine in the flat inputs, so the chains
+    /// cannot share ciphertexts (the plant could not finish the sums).
+    #[error(
+        "cloud output {output} is not affine in the flat inputs: chains cannot be packed into slots"
+    )]
+    NotAffine {
+        /// Index of the cloud output.
+        output: usize,
+    },
     /// The self-check could not find enough non-singular sample points.
     #[error("{system}: self-check found only {found} of {wanted} non-singular points")]
     TooSingular {

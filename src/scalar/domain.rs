@@ -47,6 +47,11 @@ pub trait Domain {
     /// Bytes that crossed the plant/cloud boundary so far (encoded values
     /// up, decoded values down).
     fn traffic(&self) -> Traffic;
+
+    /// Lanes one value carries (CKKS slots in use; 1 for plain scalars).
+    fn lanes(&self) -> usize {
+        1
+    }
 }
 
 /// Cumulative bytes on the wire, as the plant's transport would count them.
@@ -153,13 +158,21 @@ impl Domain for Quantized {
 #[derive(Debug, Clone)]
 pub struct Predicted {
     model: Arc<NoiseModel>,
+    lanes: usize,
 }
 
 impl Predicted {
-    /// Fresh bounds under `model`.
+    /// Fresh bounds under `model`, one lane per value.
     pub fn new(model: NoiseModel) -> Self {
+        Predicted::with_lanes(model, 1)
+    }
+
+    /// Fresh bounds under `model` for values of `lanes` lanes (the dry run
+    /// of an encrypted domain that packs that many).
+    pub fn with_lanes(model: NoiseModel, lanes: usize) -> Self {
         Predicted {
             model: Arc::new(model),
+            lanes: lanes.max(1),
         }
     }
 
@@ -182,7 +195,11 @@ impl Domain for Predicted {
     }
 
     fn decode(&mut self, value: &Bound) -> Result<Vec<f64>, DomainError> {
-        Ok(vec![value.nominal()?])
+        Ok(value.nominals()?)
+    }
+
+    fn lanes(&self) -> usize {
+        self.lanes
     }
 
     /// A dry run sends nothing.
@@ -311,6 +328,10 @@ impl Domain for Encrypted {
         let mut slots = self.decryptor.decrypt_decode(&ct)?;
         slots.truncate(self.lanes);
         Ok(slots)
+    }
+
+    fn lanes(&self) -> usize {
+        self.lanes
     }
 
     fn traffic(&self) -> Traffic {

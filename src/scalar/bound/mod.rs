@@ -26,7 +26,8 @@ pub struct Bound(Result<Live, Fault>);
 /// The tracked quantities of a value that is still computable.
 #[derive(Clone, PartialEq)]
 struct Live {
-    nominal: f64,
+    /// The clear values, one per lane (one entry: the same in every lane).
+    nominal: Lanes,
     magnitude: f64,
     error: f64,
     level: usize,
@@ -74,12 +75,12 @@ impl Live {
 
 impl Bound {
     /// A freshly encoded and encrypted value whose lanes hold `lanes`: the
-    /// nominal is lane 0, ν = max |lane|, ε the model's fresh noise, at the
+    /// nominal values are the lanes (computed alongside, lane by lane), ν = max |lane|, ε the model's fresh noise, at the
     /// top level and the fresh scale. Empty or non-finite lanes give a fault.
     pub fn fresh(model: &Arc<NoiseModel>, lanes: &[f64]) -> Bound {
-        let Some(&nominal) = lanes.first() else {
+        if lanes.is_empty() {
             return Bound(Err(Fault::new("fresh", "no lanes to encode")));
-        };
+        }
         if let Some(bad) = lanes.iter().find(|x| !x.is_finite()) {
             return Bound(Err(Fault::new(
                 "fresh",
@@ -87,7 +88,7 @@ impl Bound {
             )));
         }
         let live = Live {
-            nominal,
+            nominal: Lanes(lanes.to_vec()),
             magnitude: lanes.iter().fold(0.0, |m, x| m.max(x.abs())),
             error: model.fresh_error(),
             level: model.top_level(),
@@ -107,9 +108,14 @@ impl Bound {
         self.0.as_ref().map(f).map_err(Clone::clone)
     }
 
-    /// The clear value of the representative lane, computed alongside.
+    /// The clear value of lane 0, computed alongside.
     pub fn nominal(&self) -> Result<f64, Fault> {
-        self.get(|l| l.nominal)
+        self.get(|l| l.nominal.0[0])
+    }
+
+    /// The clear values of every lane, computed alongside.
+    pub fn nominals(&self) -> Result<Vec<f64>, Fault> {
+        self.get(|l| l.nominal.0.clone())
     }
 
     /// ν: a bound on |exact value| over all lanes.
@@ -168,5 +174,25 @@ impl Scalar for Bound {
     /// sum (none when every constant is a small integer), as the ciphertext does.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
         Bound(ops::dot_const("dot_const", c, b))
+    }
+}
+
+/// Clear values lane by lane; a single entry stands for every lane (a
+/// broadcast value), so values of one lane and of many combine.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Lanes(pub(super) Vec<f64>);
+
+impl Lanes {
+    /// Lane-wise `f`, broadcasting a single entry.
+    pub(super) fn zip(&self, other: &Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
+        let (a, b) = (&self.0, &other.0);
+        let n = a.len().max(b.len());
+        let at = |v: &Vec<f64>, i: usize| if v.len() == 1 { v[0] } else { v[i] };
+        Lanes((0..n).map(|i| f(at(a, i), at(b, i))).collect())
+    }
+
+    /// Lane-wise `f` of one value.
+    pub(super) fn map(&self, f: impl Fn(f64) -> f64) -> Lanes {
+        Lanes(self.0.iter().map(|&x| f(x)).collect())
     }
 }

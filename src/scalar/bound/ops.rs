@@ -125,11 +125,7 @@ fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault>
         ],
     )?;
     Live {
-        nominal: if sign > 0.0 {
-            x.nominal + y.nominal
-        } else {
-            x.nominal - y.nominal
-        },
+        nominal: x.nominal.zip(&y.nominal, |a, b| a + sign * b),
         magnitude: x.magnitude + y.magnitude,
         error: x.error + y.error + charge,
         level: x.level.min(y.level),
@@ -182,11 +178,12 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
         .collect();
     let (product_scale, charge) = common_scale(op, model.scale_tolerance(), &terms)?;
     let scale = product_scale / q;
+    let product = |x: &Live, y: &Live| x.nominal.zip(&y.nominal, |a, b| a * b);
     let nominal = xs[1..]
         .iter()
         .zip(&ys[1..])
-        .fold(xs[0].nominal * ys[0].nominal, |acc, (x, y)| {
-            acc + x.nominal * y.nominal
+        .fold(product(&xs[0], &ys[0]), |acc, (x, y)| {
+            acc.zip(&product(x, y), |a, b| a + b)
         });
     Live {
         nominal,
@@ -259,7 +256,9 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
     let nominal = ys[1..]
         .iter()
         .zip(&c[1..])
-        .fold(ys[0].nominal * c[0], |acc, (y, &k)| acc + y.nominal * k);
+        .fold(ys[0].nominal.map(|a| a * c[0]), |acc, (y, &k)| {
+            acc.zip(&y.nominal, |a, b| a + b * k)
+        });
     // Each constant is encoded at the operands' scale s, so the rescaled
     // result is at s²/q_ℓ, like a product of two values at s.
     let scale = step.map_or(scale, |(q, _)| scale * scale / q);
@@ -295,7 +294,7 @@ impl Bound {
 
     fn neg_ref(&self) -> Bound {
         Bound(self.0.clone().map(|l| Live {
-            nominal: -l.nominal,
+            nominal: l.nominal.map(|a| -a),
             ..l
         }))
     }
@@ -308,11 +307,7 @@ impl Bound {
         Bound(self.0.clone().and_then(|l| {
             let e_c = l.model.encode_error(sign * c, l.scale);
             Live {
-                nominal: if sign > 0.0 {
-                    l.nominal + c
-                } else {
-                    l.nominal - c
-                },
+                nominal: l.nominal.map(|a| if sign > 0.0 { a + c } else { a - c }),
                 magnitude: l.magnitude + c.abs(),
                 error: l.error + e_c,
                 ..l
