@@ -97,16 +97,24 @@ pub fn run<Sys: FlatSystem, D: Domain>(
 ) -> Result<RunStats, LoopError> {
     let design = design_gains(system, cfg)?;
     let orders = design.chains.orders().to_vec();
+    let lanes = domain.lanes();
+    let packed = lanes > 1;
+    if packed && !(packable(&orders) && lanes == orders.len()) {
+        return Err(LoopError::Option(format!(
+            "a domain of {lanes} lanes packs chains of one order, one per lane; the chains have orders {orders:?}"
+        )));
+    }
+    let (chains, order) = (orders.len(), orders.first().copied().unwrap_or(0));
+    // Encrypted gains are encoded once, at setup (off the per-sample clock).
     let setup = |source| LoopError::Domain {
         mode: mode.into(),
         t: 0.0,
         source,
     };
-    let lanes = domain.lanes();
-    if lanes == 1 {
-        if !cfg.encrypted_gains {
+    match (packed, cfg.encrypted_gains) {
+        (false, false) => {
             let layout = PerValue { gains: design };
-            return run_with(
+            run_with(
                 system,
                 cfg,
                 domain,
@@ -115,97 +123,87 @@ pub fn run<Sys: FlatSystem, D: Domain>(
                 rec,
                 progress,
                 &mut inspect,
-            );
+            )
         }
-        // Gains are encoded once, at setup (off the per-sample clock).
-        let gains = encode_gains(&design, |g| domain.encode(&[g])).map_err(setup)?;
-        let layout = PerValue { gains };
-        return run_with(
-            system,
-            cfg,
-            domain,
-            &layout,
-            mode,
-            rec,
-            progress,
-            &mut inspect,
-        );
-    }
-    if !(packable(&orders) && lanes == orders.len()) {
-        return Err(LoopError::Option(format!(
-            "a domain of {lanes} lanes packs chains of one order, one per lane; the chains have orders {orders:?}"
-        )));
-    }
-    let (chains, order) = (orders.len(), orders[0]);
-    if !cfg.encrypted_gains {
-        // Plain gains multiply every lane alike: the chains must share them.
-        let first = design.per_chain[0].clone();
-        if design.per_chain.iter().any(|g| *g != first) {
-            return Err(LoopError::Option(
-                "clear gains with packed chains need the same gains on every chain".into(),
-            ));
+        (false, true) => {
+            let gains =
+                secret_gains(domain, |encode| design.map(|&g| encode(&[g]))).map_err(setup)?;
+            let layout = PerValue { gains };
+            run_with(
+                system,
+                cfg,
+                domain,
+                &layout,
+                mode,
+                rec,
+                progress,
+                &mut inspect,
+            )
         }
-        let layout = Packed {
-            gains: first,
-            chains,
-            order,
-        };
-        return run_with(
-            system,
-            cfg,
-            domain,
-            &layout,
-            mode,
-            rec,
-            progress,
-            &mut inspect,
-        );
+        (true, false) => {
+            // Plain gains multiply every lane alike: the chains must share them.
+            let first = design.per_chain[0].clone();
+            if design.per_chain.iter().any(|g| *g != first) {
+                return Err(LoopError::Option(
+                    "clear gains with packed chains need the same gains on every chain".into(),
+                ));
+            }
+            let layout = Packed {
+                gains: first,
+                chains,
+                order,
+            };
+            run_with(
+                system,
+                cfg,
+                domain,
+                &layout,
+                mode,
+                rec,
+                progress,
+                &mut inspect,
+            )
+        }
+        (true, true) => {
+            let gains = secret_gains(domain, |encode| pack_gains(&design, encode))
+                .map_err(setup)?
+                .ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
+            let layout = Packed {
+                gains,
+                chains,
+                order,
+            };
+            run_with(
+                system,
+                cfg,
+                domain,
+                &layout,
+                mode,
+                rec,
+                progress,
+                &mut inspect,
+            )
+        }
     }
+}
+
+/// Gains built by `build`, whose `encode` turns lanes into a secret value of
+/// the domain; the first encoding failure is the error.
+fn secret_gains<D: Domain, T>(
+    domain: &mut D,
+    build: impl FnOnce(&mut dyn FnMut(&[f64]) -> Secret<D::Value>) -> T,
+) -> Result<T, DomainError> {
     let mut failed = None;
-    let packed = pack_gains(&design, |lanes: &[f64]| {
+    let built = build(&mut |lanes| {
         Secret(domain.encode(lanes).unwrap_or_else(|e| {
             let fault = crate::scalar::Fault::new("encode gain", e.to_string());
             failed.get_or_insert(e);
             D::Value::from_fault(fault)
         }))
     });
-    if let Some(e) = failed {
-        return Err(setup(e));
-    }
-    let gains = packed.ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
-    let layout = Packed {
-        gains,
-        chains,
-        order,
-    };
-    run_with(
-        system,
-        cfg,
-        domain,
-        &layout,
-        mode,
-        rec,
-        progress,
-        &mut inspect,
-    )
-}
-
-/// Every gain of `design` encoded as a secret value of the cloud's scalar.
-fn encode_gains<S: Scalar>(
-    design: &CloudGains<f64>,
-    mut encode: impl FnMut(f64) -> Result<S, DomainError>,
-) -> Result<CloudGains<Secret<S>>, DomainError> {
-    let mut failed = None;
-    let gains = design.map(|&g| {
-        Secret(encode(g).unwrap_or_else(|e| {
-            let fault = crate::scalar::Fault::new("encode gain", e.to_string());
-            failed.get_or_insert(e);
-            S::from_fault(fault)
-        }))
-    });
     match failed {
         Some(e) => Err(e),
-        None => Ok(gains),
+        None => Ok(built),
     }
 }
 
