@@ -140,6 +140,16 @@ pub fn packable(orders: &[usize]) -> bool {
     !orders.is_empty() && orders.windows(2).all(|w| w[0] == w[1])
 }
 
+/// Lanes an encrypted run (and its dry run) uses for chains of `orders`:
+/// one per chain when packing is asked for and possible, else one.
+pub fn lanes_for(pack_chains: bool, orders: &[usize]) -> usize {
+    if pack_chains && packable(orders) {
+        orders.len()
+    } else {
+        1
+    }
+}
+
 /// Stacked chain values regrouped by derivative: entry k holds the k-th
 /// derivative of every chain (its lanes).
 fn by_derivative(stacked: &[f64], chains: usize, order: usize) -> Vec<Vec<f64>> {

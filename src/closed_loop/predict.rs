@@ -32,12 +32,7 @@ pub fn predict<Sys: FlatSystem>(
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
     let top = model.top_level();
     // The dry run takes the layout the encrypted run will take.
-    let orders = system.info().orders;
-    let lanes = if cfg.pack_chains && super::layout::packable(orders) {
-        orders.len()
-    } else {
-        1
-    };
+    let lanes = super::layout::lanes_for(cfg.pack_chains, system.info().orders);
     let mut domain = Predicted::with_lanes(model, lanes);
     let mut out = Prediction {
         depth: 0,

@@ -137,12 +137,7 @@ fn run_modes<Sys: FlatSystem>(
         p.finish();
     }
     if matches!(opts.mode, Mode::Encrypted | Mode::All) {
-        let orders = info.orders;
-        let lanes = if cfg.pack_chains && super::layout::packable(orders) {
-            orders.len()
-        } else {
-            1
-        };
+        let lanes = super::layout::lanes_for(cfg.pack_chains, info.orders);
         let mut domain = match opts.seed {
             Some(seed) => Encrypted::from_seed_insecure(&params, seed, lanes, &[]),
             None => Encrypted::generate(&params, lanes, &[]),
