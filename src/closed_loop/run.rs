@@ -22,9 +22,10 @@ pub struct RunStats {
     pub steps: usize,
     /// Plant encode + cloud + plant decode, per sample.
     pub latencies: Vec<Duration>,
-    /// Payload bytes plant → cloud, per sample (first sample: also the gains).
+    /// Payload bytes plant → cloud in a sample (the last one; the reference
+    /// included, the gains — sent once at setup — not).
     pub bytes_up: usize,
-    /// Payload bytes cloud → plant, per sample.
+    /// Payload bytes cloud → plant in a sample (the last one).
     pub bytes_down: usize,
 }
 
@@ -111,34 +112,31 @@ pub fn run<Sys: FlatSystem, D: Domain>(
         t: 0.0,
         source,
     };
-    match (packed, cfg.encrypted_gains) {
-        (false, false) => {
-            let layout = PerValue { gains: design };
+    // One call per layout type (each monomorphizes `run_with`).
+    macro_rules! run_in {
+        ($layout:expr) => {
             run_with(
                 system,
                 cfg,
                 domain,
-                &layout,
+                &$layout,
                 mode,
                 rec,
                 progress,
                 &mut inspect,
             )
+        };
+    }
+    match (packed, cfg.encrypted_gains) {
+        (false, false) => {
+            let layout = PerValue { gains: design };
+            run_in!(layout)
         }
         (false, true) => {
             let gains =
                 secret_gains(domain, |encode| design.map(|&g| encode(&[g]))).map_err(setup)?;
             let layout = PerValue { gains };
-            run_with(
-                system,
-                cfg,
-                domain,
-                &layout,
-                mode,
-                rec,
-                progress,
-                &mut inspect,
-            )
+            run_in!(layout)
         }
         (true, false) => {
             // Plain gains multiply every lane alike: the chains must share them.
@@ -153,16 +151,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
                 chains,
                 order,
             };
-            run_with(
-                system,
-                cfg,
-                domain,
-                &layout,
-                mode,
-                rec,
-                progress,
-                &mut inspect,
-            )
+            run_in!(layout)
         }
         (true, true) => {
             let gains = secret_gains(domain, |encode| pack_gains(&design, encode))
@@ -173,16 +162,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
                 chains,
                 order,
             };
-            run_with(
-                system,
-                cfg,
-                domain,
-                &layout,
-                mode,
-                rec,
-                progress,
-                &mut inspect,
-            )
+            run_in!(layout)
         }
     }
 }
