@@ -6,6 +6,19 @@ use super::{Decryptor, Encoder, Encryptor, Evaluator, KeyGenerator, Params, Symm
 use std::sync::Arc;
 use std::time::Instant;
 
+/// The operations [`run`] times, in its order.
+pub const OPERATIONS: [&str; 9] = [
+    "encode",
+    "encrypt_pk",
+    "encrypt_seeded",
+    "decrypt",
+    "add",
+    "mul_plain",
+    "mul_relin_rescale",
+    "rotate",
+    "rescale",
+];
+
 fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
     f(); // warm-up
     let mut t: Vec<f64> = (0..reps.max(1))
@@ -21,8 +34,13 @@ fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
 
 /// Median milliseconds of `reps` runs of: encode, encrypt_pk, encrypt_seeded,
 /// decrypt, add, mul_plain, mul_relin_rescale, rotate, rescale — at the top
-/// level of `params`. Keys come from a fixed seed (timing only, insecure).
-pub fn run(params: &Params, reps: usize) -> Result<Vec<(&'static str, f64)>, super::CkksError> {
+/// level of `params`, or only the operation named `only` (for profiling one
+/// operation). Keys come from a fixed seed (timing only, insecure).
+pub fn run(
+    params: &Params,
+    reps: usize,
+    only: Option<&str>,
+) -> Result<Vec<(&'static str, f64)>, super::CkksError> {
     let mut kg = KeyGenerator::from_seed_insecure(params, [42; 32]);
     let sk = Arc::new(kg.secret_key());
     let pk = kg.public_key(&sk)?;
@@ -42,27 +60,24 @@ pub fn run(params: &Params, reps: usize) -> Result<Vec<(&'static str, f64)>, sup
     let ct_mul = ev.mul(&ct, &ct)?;
     // The closures re-run operations that already succeeded once above on
     // the same inputs, so their results can be ignored.
-    Ok(vec![
-        (
-            "encode",
-            median_ms(reps, || drop(enc.encode(&values, l, s))),
-        ),
-        ("encrypt_pk", median_ms(reps, || drop(pke.encrypt(&pt)))),
-        (
-            "encrypt_seeded",
-            median_ms(reps, || drop(ske.encrypt_seeded(&pt))),
-        ),
-        ("decrypt", median_ms(reps, || drop(dec.decrypt_decode(&ct)))),
-        ("add", median_ms(reps, || drop(ev.add(&ct, &ct)))),
-        (
-            "mul_plain",
-            median_ms(reps, || drop(ev.mul_plain(&ct, &pt))),
-        ),
+    let mut ops: Vec<(&'static str, Box<dyn FnMut() + '_>)> = vec![
+        ("encode", Box::new(|| drop(enc.encode(&values, l, s)))),
+        ("encrypt_pk", Box::new(|| drop(pke.encrypt(&pt)))),
+        ("encrypt_seeded", Box::new(|| drop(ske.encrypt_seeded(&pt)))),
+        ("decrypt", Box::new(|| drop(dec.decrypt_decode(&ct)))),
+        ("add", Box::new(|| drop(ev.add(&ct, &ct)))),
+        ("mul_plain", Box::new(|| drop(ev.mul_plain(&ct, &pt)))),
         (
             "mul_relin_rescale",
-            median_ms(reps, || drop(ev.mul_relin_rescale(&ct, &ct))),
+            Box::new(|| drop(ev.mul_relin_rescale(&ct, &ct))),
         ),
-        ("rotate", median_ms(reps, || drop(ev.rotate(&ct, 1)))),
-        ("rescale", median_ms(reps, || drop(ev.rescale(&ct_mul)))),
-    ])
+        ("rotate", Box::new(|| drop(ev.rotate(&ct, 1)))),
+        ("rescale", Box::new(|| drop(ev.rescale(&ct_mul)))),
+    ];
+    debug_assert!(ops.iter().map(|(k, _)| *k).eq(OPERATIONS));
+    Ok(ops
+        .iter_mut()
+        .filter(|(k, _)| only.is_none_or(|name| name == *k))
+        .map(|(k, f)| (*k, median_ms(reps, f)))
+        .collect())
 }

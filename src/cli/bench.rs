@@ -25,6 +25,9 @@ pub enum Which {
         /// One JSON object instead of a table.
         #[arg(long)]
         json: bool,
+        /// Time only this operation (for profiling).
+        #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(bench::OPERATIONS))]
+        only: Option<String>,
     },
     /// Median and p99 ms of one encrypted closed-loop sample (plant + cloud).
     Loop {
@@ -50,9 +53,10 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             depth,
             reps,
             json,
+            only,
         } => {
             let params = Params::new(literal(log_n, depth, 40))?;
-            let rows = bench::run(&params, reps)?;
+            let rows = bench::run(&params, reps, only.as_deref())?;
             if json {
                 let obj: serde_json::Map<String, serde_json::Value> = rows
                     .iter()
