@@ -214,6 +214,47 @@ fn wrong_parameters_are_rejected() {
 }
 
 #[test]
+fn a_tensor_travels_unrelinearized_and_decrypts() {
+    let f = fx();
+    let p = &f.params;
+    let ev = Evaluator::new(p, None, GaloisKeys::default()).unwrap();
+    let t = ev.tensor(&f.ct, &f.ct).unwrap();
+    assert_eq!(t.degree(), 2);
+    let bytes = t.to_bytes(p);
+    assert_eq!(bytes[16 + 9], 2, "degree byte after level and scale");
+    let back = Ciphertext::from_bytes(p, &bytes).unwrap();
+    assert_eq!(back, t);
+    let want: Vec<f64> = f.values.iter().map(|x| x * x).collect();
+    let err = f
+        .decrypt(&back)
+        .iter()
+        .zip(&want)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(err < 1e-6, "{err}");
+    for bad in [0u8, 3, 255] {
+        let mut b = bytes.clone();
+        b[16 + 9] = bad;
+        assert_eq!(
+            Ciphertext::from_bytes(p, &b),
+            Err(WireError::InvalidByte {
+                offset: 25,
+                what: "degree",
+                found: bad,
+                allowed: "1 or 2"
+            })
+        );
+    }
+    // A degree-2 ciphertext cannot be rotated before relinearization.
+    assert!(matches!(
+        ev.rotate(&t, 1),
+        Err(CkksError::Degree {
+            op: "rotate",
+            degree: 2
+        })
+    ));
+}
+
+#[test]
 fn header_and_length_errors_are_specific() {
     let f = fx();
     let p = &f.params;
@@ -225,10 +266,10 @@ fn header_and_length_errors_are_specific() {
     };
     assert!(matches!(with(0, b'X'), Err(WireError::BadMagic { .. })));
     assert!(matches!(
-        with(4, 2),
+        with(4, 1),
         Err(WireError::UnsupportedVersion {
-            found: 2,
-            supported: 1
+            found: 1,
+            supported: 2
         })
     ));
     assert!(matches!(
@@ -300,15 +341,16 @@ fn coefficient_at_or_above_its_modulus_is_rejected() {
     let q0 = p.q()[0];
     let bits = 64 - q0.leading_zeros();
     let bytes = f.ct.to_bytes(p);
-    // c0, limb 0, coefficient 0 starts at byte 25 (header 16, level 1, scale 8).
+    // c0, limb 0, coefficient 0 starts at byte 26 (header 16, level 1,
+    // scale 8, degree 1).
     let with = |v: u64| {
         let mut b = bytes.clone();
-        put_residue(&mut b, 25, bits, v);
+        put_residue(&mut b, 26, bits, v);
         Ciphertext::from_bytes(p, &b)
     };
     let too_large = |v: u64| {
         Err(WireError::CoefficientOutOfRange {
-            offset: 25,
+            offset: 26,
             poly: "c0",
             limb: 0,
             index: 0,
@@ -523,8 +565,8 @@ fn paper_parameter_sizes() {
         .encrypt_seeded(&pt)
         .unwrap();
     let ct = seeded.expand(&p).unwrap();
-    assert_eq!(ct.serialized_len(&p), 16 + 9 + 2 * q_poly);
-    assert_eq!(ct.to_bytes(&p).len(), 16 + 9 + 2 * q_poly);
+    assert_eq!(ct.serialized_len(&p), 16 + 10 + 2 * q_poly);
+    assert_eq!(ct.to_bytes(&p).len(), 16 + 10 + 2 * q_poly);
     assert_eq!(seeded.serialized_len(&p), 16 + 9 + 32 + q_poly);
     assert_eq!(rlk.serialized_len(&p), 16 + ksk);
     assert_eq!(gk.serialized_len(&p), 16 + 2 + 4 + ksk);

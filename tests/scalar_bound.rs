@@ -53,17 +53,23 @@ proptest! {
         let clear: f64 = c.eval(&xs);
         let b = c.eval(&fresh(&m, &xs));
         prop_assert!(b.fault().is_none(), "unexpected fault {:?}", b.fault());
-        let depth = c.depth(&exact_integer(&m), true);
+        let depth = c.depth(&exact_integer(&m), false);
         prop_assert_eq!(b.nominal().unwrap().to_bits(), clear.to_bits());
         prop_assert_eq!(b.depth().unwrap(), depth);
-        prop_assert_eq!(b.level().unwrap(), 5 - depth);
+        // Lazy rescaling: the last product of a path keeps its level, and an
+        // alignment of nearby scales may spend one (the exact level is
+        // checked against ciphertexts in scalar_cipher.rs).
+        let level = b.level().unwrap();
+        prop_assert!(level + depth <= 6 && level + depth >= 5, "level {level}, depth {depth}");
         let eps = b.error().unwrap();
         prop_assert!(eps.is_finite() && eps >= 0.0);
         // |values| ≲ 10^4 here, ε ≲ ν·2^-20: far from useless.
         prop_assert!(eps <= 1e-4 * (1.0 + b.magnitude().unwrap()), "ε = {eps:e}");
         prop_assert!(b.magnitude().unwrap() >= clear.abs() * (1.0 - 1e-12));
-        // Scales drift by Δ/q_ℓ per rescale, which is within 2^-20 here.
-        prop_assert!((b.scale().unwrap() / DELTA - 1.0).abs() < 1e-5);
+        // Scales drift by Δ/q_ℓ per rescale, which is within 2^-20 here; a
+        // pending product is at ≈ Δ².
+        let ratio = b.scale().unwrap() / DELTA;
+        prop_assert!((ratio - 1.0).abs() < 1e-5 || (ratio / DELTA - 1.0).abs() < 1e-5);
     }
 
     #[test]
@@ -104,24 +110,40 @@ fn fresh_and_product_errors_follow_the_documented_formulas() {
 
     let y = Bound::fresh_value(&m, -0.5);
     let xy = x.clone() * &y;
+    let e = fresh_error;
+    // Lemma 1 and nothing else: the product is pending (not relinearized,
+    // not rescaled), at Δ² and the top level.
+    let product = 0.75 * e + 0.5 * e + e * e;
+    assert!((xy.error().unwrap() / product - 1.0).abs() < 1e-12);
+    assert_eq!(xy.scale().unwrap(), DELTA * DELTA);
+    assert_eq!((xy.level().unwrap(), xy.depth().unwrap()), (3, 1));
+    // Multiplied again, it is first relinearized and rescaled (fused).
     let q3 = p.moduli[3];
     let scale_out = DELTA * DELTA / q3;
     let b_scale = (n / 3.0).sqrt() * (3.0 + 8.0 * h.sqrt());
     // Four digits of α = 1 prime each: Σⱼ 16σN·qⱼ/P, P = special prime.
     let q_sum: f64 = p.moduli.iter().sum();
     let relin = 16.0 * s * n * q_sum / p.special_moduli[0] + b_scale;
-    let e = fresh_error;
-    let expected = 0.75 * e + 0.5 * e + e * e + relin / (DELTA * DELTA) + b_scale / scale_out;
-    assert!((xy.error().unwrap() / expected - 1.0).abs() < 1e-12);
-    assert_eq!(xy.scale().unwrap(), scale_out);
-    assert_eq!((xy.level().unwrap(), xy.depth().unwrap()), (2, 1));
+    let settled = product + relin / (DELTA * DELTA) + b_scale / scale_out;
+    // z comes down to the settled product's level and scale: one rescale.
+    let z = Bound::fresh_value(&m, 2.0);
+    let xyz = xy.clone() * &z;
+    let ez = e + b_scale / scale_out;
+    let expected = 0.375 * ez + 2.0 * settled + settled * ez;
+    assert!((xyz.error().unwrap() / expected - 1.0).abs() < 1e-12);
+    // z's converted scale Δ·K/q₃ is within 1/(2K) of scale_out.
+    assert!((xyz.scale().unwrap() / (scale_out * scale_out) - 1.0).abs() < 1e-9);
+    assert_eq!((xyz.level().unwrap(), xyz.depth().unwrap()), (2, 2));
 
-    // x·0.3: encoded at the value's scale Δ, rescaled by q₃: scale Δ²/q₃,
-    // the scale of a product of two fresh values.
+    // x·0.3: encoded at the value's scale Δ (rounding ½/Δ plus the f64
+    // rounding of 0.3·Δ), pending at Δ², the scale of a product.
     let xc = x.clone() * 0.3;
-    let expected = 0.3 * e + (0.75 + e) * 0.5 / DELTA + b_scale / scale_out;
+    let expected = 0.3 * e + (0.75 + e) * (0.5 / DELTA + 0.3 * f64::EPSILON);
     assert!((xc.error().unwrap() / expected - 1.0).abs() < 1e-12);
-    assert_eq!((xc.scale().unwrap(), xc.level().unwrap()), (scale_out, 2));
+    assert_eq!(
+        (xc.scale().unwrap(), xc.level().unwrap()),
+        (DELTA * DELTA, 3)
+    );
     // x·3: exact integer, no level.
     let x3 = x.clone() * 3.0;
     assert_eq!(x3.error().unwrap(), 3.0 * e);
@@ -135,13 +157,15 @@ fn fresh_and_product_errors_follow_the_documented_formulas() {
 fn running_out_of_levels_is_a_fault() {
     let m = model(&params(1 << 12, 2, 3));
     let x = Bound::fresh_value(&m, 0.9);
+    // x² is pending at level 2, x⁴ at level 1; x⁸ would be a product at
+    // level 0, where Δ² does not fit q₀ ≈ 2^60.
     let x2 = x.clone() * &x;
     let x4 = x2.clone() * &x2;
-    assert_eq!(x4.level().unwrap(), 0);
+    assert_eq!((x2.level().unwrap(), x4.level().unwrap()), (2, 1));
     let x8 = x4.clone() * &x4;
-    let fault = x8.fault().expect("no level left");
+    let fault = x8.fault().expect("no room at level 0");
     assert_eq!(fault.op, "mul");
-    assert!(fault.reason.contains("no level left"));
+    assert!(fault.reason.contains("capacity"), "{}", fault.reason);
     assert_eq!((x4.clone() * 0.5).fault().map(|f| f.op), Some("mul_const"));
     assert!(
         (x4.clone() * -2.0).fault().is_none(),
@@ -152,18 +176,25 @@ fn running_out_of_levels_is_a_fault() {
 }
 
 #[test]
-fn dot_rescales_once() {
+fn sums_of_products_settle_once() {
     let m = model(&params(1 << 12, 3, 3));
     let v = fresh(&m, &[0.3, -0.7, 0.9, 0.2]);
+    // With lazy products a dot and a sum of products are the same circuit:
+    // one pending tensor, settled (one key switch) only when multiplied.
     let dot = Bound::dot(&[&v[0], &v[1]], &[&v[2], &v[3]]);
     let separate = v[0].clone() * &v[2] + v[1].clone() * &v[3];
-    assert_eq!(dot.nominal().unwrap(), separate.nominal().unwrap());
-    assert_eq!((dot.depth().unwrap(), dot.level().unwrap()), (1, 2));
-    assert!(dot.error().unwrap() < separate.error().unwrap());
+    assert_eq!(dot, separate);
+    assert_eq!((dot.depth().unwrap(), dot.level().unwrap()), (1, 3));
+    let again = dot.clone() * &v[0];
+    assert_eq!(again.level().unwrap(), 2);
+    let expected = 0.3 * dot.error().unwrap() + dot.magnitude().unwrap() * v[0].error().unwrap();
+    assert!(
+        again.error().unwrap() > expected,
+        "settling adds the key switch and rounding"
+    );
     let dc = Bound::dot_const(&[0.5, 0.25], &[&v[0], &v[1]]);
-    let separate = v[0].clone() * 0.5 + v[1].clone() * 0.25;
-    assert!(dc.error().unwrap() < separate.error().unwrap());
-    assert_eq!(dc.level().unwrap(), 2);
+    assert_eq!(dc, v[0].clone() * 0.5 + v[1].clone() * 0.25);
+    assert_eq!(dc.level().unwrap(), 3);
 }
 
 #[test]
@@ -185,9 +216,8 @@ fn mismatched_operands_are_faults() {
             .fault()
             .is_some()
     );
-    // Δ = 2^44 over primes ≈ 2^40: after a product the scale is 2^48, and
-    // adding a fresh value aligns it (as the engine does) at the product's
-    // level, charging the rescale of the conversion.
+    // Δ = 2^44: a product is at 2^88, and adding a fresh value lifts it
+    // by the exact integer 2^44 (as the engine does): no level, no noise.
     let big = model(&CkksNoiseParams {
         scale: 2f64.powi(44),
         ..p
@@ -197,7 +227,8 @@ fn mismatched_operands_are_faults() {
     let sum = yy.clone() + y.clone();
     assert!(sum.fault().is_none(), "{:?}", sum.fault());
     assert_eq!(sum.level().unwrap(), yy.level().unwrap());
-    assert!(sum.error().unwrap() > yy.error().unwrap() + y.error().unwrap());
+    assert!(sum.error().unwrap() >= yy.error().unwrap() + y.error().unwrap());
+    assert_eq!(sum.scale().unwrap(), yy.scale().unwrap());
 }
 
 #[test]
@@ -206,9 +237,10 @@ fn one_digit_needs_a_special_modulus_as_large_as_the_chain() {
     // and the next product could wrap: the bound says so.
     let few = model(&params(1 << 12, 2, 1));
     let many = model(&params(1 << 12, 2, 3));
+    // The key switch happens when the square is multiplied again.
     let sq = |m: &Arc<NoiseModel>| {
         let x = Bound::fresh_value(m, 0.9);
-        x.clone() * &x
+        (x.clone() * &x) * &x
     };
     assert!(sq(&few).error().unwrap() > 1e3);
     assert!(sq(&many).error().unwrap() < 1e-3);

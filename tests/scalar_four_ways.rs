@@ -91,7 +91,6 @@ fn one_step_four_ways() {
 fn bound_reports_the_depth_of_each_integrator() {
     let params = Params::new(flatcrypt::closed_loop::params::literal(15, 8, 40)).unwrap();
     let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap();
-    let top = model.top_level();
     for (integrator, expected) in [
         (Integrator::Euler, 1),
         (Integrator::Heun, 2),
@@ -100,7 +99,11 @@ fn bound_reports_the_depth_of_each_integrator() {
         for secret in [false, true] {
             let mut d = Predicted::new(model.clone());
             let out = sample(&mut d, integrator, secret);
-            let depth = out.iter().map(|b| top - b.level().unwrap()).max().unwrap();
+            let depth = out
+                .iter()
+                .map(|b| b.levels_needed().unwrap())
+                .max()
+                .unwrap();
             assert_eq!(depth, expected, "{integrator:?}, encrypted gains: {secret}");
             assert!(out.iter().all(|b| b.fault().is_none()));
         }

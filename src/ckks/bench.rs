@@ -6,6 +6,9 @@ use super::{Decryptor, Encoder, Encryptor, Evaluator, KeyGenerator, Params, Symm
 use std::sync::Arc;
 use std::time::Instant;
 
+/// One timed operation.
+type Op<'a> = Box<dyn FnMut() + 'a>;
+
 /// The operations [`run`] times, in its order.
 pub const OPERATIONS: [&str; 9] = [
     "encode",
@@ -60,7 +63,7 @@ pub fn run(
     let ct_mul = ev.mul(&ct, &ct)?;
     // The closures re-run operations that already succeeded once above on
     // the same inputs, so their results can be ignored.
-    let mut ops: Vec<(&'static str, Box<dyn FnMut() + '_>)> = vec![
+    let mut ops: Vec<(&'static str, Op<'_>)> = vec![
         ("encode", Box::new(|| drop(enc.encode(&values, l, s)))),
         ("encrypt_pk", Box::new(|| drop(pke.encrypt(&pt)))),
         ("encrypt_seeded", Box::new(|| drop(ske.encrypt_seeded(&pt)))),

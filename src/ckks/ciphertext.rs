@@ -16,25 +16,24 @@ pub struct Plaintext {
     pub(crate) fingerprint: u64,
 }
 
-/// A CKKS ciphertext (c0, c1) with c0 + c1·s ≈ m.
+/// A CKKS ciphertext (c0, c1) with c0 + c1·s ≈ m, or, straight out of a
+/// tensor product and not yet relinearized, (c0, c1, c2) with
+/// c0 + c1·s + c2·s² ≈ m. Degree 2 is worth keeping when the next consumer
+/// is an addition or the secret-key holder: relinearization (a key switch)
+/// is by far the most expensive operation, and decryption needs none.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ciphertext {
-    pub(crate) c0: RnsPoly<Ntt>,
-    pub(crate) c1: RnsPoly<Ntt>,
+    /// c0, c1 (and c2): `MIN_PARTS..=MAX_PARTS` polynomials over q_0..q_ℓ.
+    pub(crate) parts: Vec<RnsPoly<Ntt>>,
     pub(crate) level: usize,
     pub(crate) scale: f64,
     pub(crate) fingerprint: u64,
 }
 
-/// A degree-2 ciphertext (d0, d1, d2) with d0 + d1·s + d2·s² ≈ m, the
-/// result of a tensor product before relinearization.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TensorCiphertext {
-    pub(crate) d: [RnsPoly<Ntt>; 3],
-    pub(crate) level: usize,
-    pub(crate) scale: f64,
-    pub(crate) fingerprint: u64,
-}
+/// Parts of a relinearized ciphertext.
+pub const MIN_PARTS: usize = 2;
+/// Parts of a tensor product before relinearization.
+pub const MAX_PARTS: usize = 3;
 
 /// A symmetric ciphertext sent as (c0, seed): c1 is expanded from the
 /// 32-byte seed, halving the size on the wire.
@@ -67,7 +66,13 @@ macro_rules! meta {
 }
 meta!(Plaintext);
 meta!(Ciphertext);
-meta!(TensorCiphertext);
+
+impl Ciphertext {
+    /// Degree in s: 1 once relinearized (or fresh), 2 after a tensor product.
+    pub fn degree(&self) -> usize {
+        self.parts.len() - 1
+    }
+}
 meta!(SeededCiphertext);
 
 impl SeededCiphertext {
@@ -80,8 +85,7 @@ impl SeededCiphertext {
             params.n(),
         );
         Ok(Ciphertext {
-            c0: self.c0.clone(),
-            c1,
+            parts: vec![self.c0.clone(), c1],
             level: self.level,
             scale: self.scale,
             fingerprint: self.fingerprint,

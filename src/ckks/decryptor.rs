@@ -47,8 +47,19 @@ impl Decryptor {
     pub fn decrypt(&self, ct: &Ciphertext) -> Result<Plaintext, CkksError> {
         check_fingerprint(&self.params, ct.fingerprint)?;
         let plans = self.params.q_plans(ct.level);
-        let mut m = ct.c0.clone();
-        m.mul_acc(&ct.c1, &self.sk.ntt, plans);
+        // Horner in s: m = (c2·s + c1)·s + c0.
+        let mut parts = ct.parts.iter().rev();
+        let mut m = parts
+            .next()
+            .ok_or(CkksError::Degree {
+                op: "decrypt",
+                degree: 0,
+            })?
+            .clone();
+        for p in parts {
+            m = RnsPoly::mul(&m, &self.sk.ntt, plans);
+            m.add_assign(p, self.params.q_moduli(ct.level));
+        }
         Ok(Plaintext {
             poly: m,
             level: ct.level,

@@ -29,11 +29,27 @@ impl Encoder {
     /// The largest |value| encodable at `level` and `scale`: the smaller of
     /// Q_ℓ/2^(1+HEADROOM_BITS)/scale and 2^62/scale (integer coefficients).
     pub fn max_value(&self, level: usize, scale: f64) -> f64 {
-        let log_limit = (self.params.log_q_at(level) - 1.0 - HEADROOM_BITS as f64).min(62.0);
-        2f64.powf(log_limit) / scale
+        self.max_constant(level, scale).min(2f64.powi(62) / scale)
+    }
+
+    /// The largest |value| [`Encoder::encode_constant`] takes: its single
+    /// coefficient is reduced exactly at any size, so only Q_ℓ limits it
+    /// (a product's scale Δ² is fine).
+    pub fn max_constant(&self, level: usize, scale: f64) -> f64 {
+        2f64.powf(self.params.log_q_at(level) - 1.0 - HEADROOM_BITS as f64) / scale
     }
 
     fn check_values(&self, values: &[f64], level: usize, scale: f64) -> Result<(), CkksError> {
+        self.check_values_below(values, level, scale, self.max_value(level, scale))
+    }
+
+    fn check_values_below(
+        &self,
+        values: &[f64],
+        level: usize,
+        scale: f64,
+        limit: f64,
+    ) -> Result<(), CkksError> {
         check_level(&self.params, level)?;
         check_scale(&self.params, "encode", scale, level)?;
         if values.len() > self.params.slots() {
@@ -46,7 +62,6 @@ impl Encoder {
             return Err(CkksError::NonFinite { index });
         }
         let max_abs = values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let limit = self.max_value(level, scale);
         if max_abs >= limit {
             return Err(CkksError::ValueTooLarge {
                 max_abs,
@@ -92,7 +107,7 @@ impl Encoder {
         level: usize,
         scale: f64,
     ) -> Result<Plaintext, CkksError> {
-        self.check_values(&[value], level, scale)?;
+        self.check_values_below(&[value], level, scale, self.max_constant(level, scale))?;
         Ok(Plaintext {
             poly: constant_poly(&self.params, (value * scale).round(), level),
             level,

@@ -72,8 +72,7 @@ impl Encryptor {
         let c1 = mod_down(params, l, o1, Some(&self.sampler.gaussian(n)));
         c0.add_assign(&pt.poly, params.q_moduli(l));
         Ok(Ciphertext {
-            c0,
-            c1,
+            parts: vec![c0, c1],
             level: l,
             scale: pt.scale,
             fingerprint: pt.fingerprint,

@@ -94,6 +94,10 @@ pub enum CkksError {
     /// More values than slots.
     #[error("{given} values do not fit in {slots} slots")]
     TooManyValues { given: usize, slots: usize },
+    /// An operation that needs a relinearized (degree-1) ciphertext, or a
+    /// ciphertext with no parts.
+    #[error("{op}: needs a ciphertext of degree 1 (relinearize first), got degree {degree}")]
+    Degree { op: &'static str, degree: usize },
     /// A level above the top of the chain.
     #[error("level {level} does not exist (top level is {max})")]
     NoSuchLevel { level: usize, max: usize },

@@ -1,13 +1,14 @@
 //! Homomorphic operations on NTT-form ciphertexts with exact scale tracking
 //! (see the module documentation of [`crate::ckks`] for the semantics).
 
-use super::ciphertext::{Ciphertext, Plaintext, TensorCiphertext, check_fingerprint, check_scale};
+use super::ciphertext::{Ciphertext, Plaintext, check_fingerprint, check_scale};
 use super::encoder::Encoder;
 use super::error::CkksError;
 use super::keys::{GaloisKey, GaloisKeys, RelinKey, permute};
 use super::keyswitch::{self, key_switch, key_switch_ext, mod_down_rescale};
 use super::params::Params;
-use crate::math::poly::RnsPoly;
+use crate::math::modular::Modulus;
+use crate::math::poly::{Ntt, RnsPoly};
 
 /// Largest |c| for which [`Evaluator::mul_const`] multiplies by the exact
 /// integer c without consuming a level.
@@ -51,26 +52,44 @@ impl Evaluator {
         check_fingerprint(&self.params, ct.fingerprint)
     }
 
+    /// `check`, and degree 1 (operations that key-switch c1).
+    fn check_linear(&self, op: &'static str, ct: &Ciphertext) -> Result<(), CkksError> {
+        self.check(ct)?;
+        match ct.degree() {
+            1 => Ok(()),
+            degree => Err(CkksError::Degree { op, degree }),
+        }
+    }
+
     /// a + b, aligning levels and scales first (see [`Evaluator::align`]).
     pub fn add(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        let (x, y) = self.align("add", a, b)?;
-        let mut x = x.into_owned();
-        let m = self.params.q_moduli(x.level);
-        x.c0.add_assign(&y.c0, m);
-        x.c1.add_assign(&y.c1, m);
-        // Operands at scales within the tolerance: the result is read at the
-        // target scale (b's, or the lower operand's; see `align`).
-        x.scale = y.scale;
-        Ok(x)
+        self.combine("add", a, b, RnsPoly::add_assign)
     }
 
     /// a − b, aligning levels and scales first.
     pub fn sub(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        let (x, y) = self.align("sub", a, b)?;
+        self.combine("sub", a, b, RnsPoly::sub_assign)
+    }
+
+    /// a ∘ b part by part after alignment; the lower-degree operand is
+    /// padded with zero parts.
+    fn combine(
+        &self,
+        op: &'static str,
+        a: &Ciphertext,
+        b: &Ciphertext,
+        f: fn(&mut RnsPoly<Ntt>, &RnsPoly<Ntt>, &[Modulus]),
+    ) -> Result<Ciphertext, CkksError> {
+        let (x, y) = self.align(op, a, b)?;
         let mut x = x.into_owned();
         let m = self.params.q_moduli(x.level);
-        x.c0.sub_assign(&y.c0, m);
-        x.c1.sub_assign(&y.c1, m);
+        let zero = RnsPoly::zero(self.params.n(), x.level + 1);
+        while x.parts.len() < y.parts.len() {
+            x.parts.push(zero.clone());
+        }
+        for (i, xp) in x.parts.iter_mut().enumerate() {
+            f(xp, y.parts.get(i).unwrap_or(&zero), m);
+        }
         // Operands at scales within the tolerance: the result is read at the
         // target scale (b's, or the lower operand's; see `align`).
         x.scale = y.scale;
@@ -82,8 +101,7 @@ impl Evaluator {
         self.check(a)?;
         let mut x = a.clone();
         let m = self.params.q_moduli(x.level);
-        x.c0.neg_assign(m);
-        x.c1.neg_assign(m);
+        x.parts.iter_mut().for_each(|p| p.neg_assign(m));
         Ok(x)
     }
 
@@ -133,9 +151,9 @@ impl Evaluator {
         let mut x = a.clone();
         let m = self.params.q_moduli(x.level);
         if negate {
-            x.c0.sub_assign(&pt.poly, m)
+            x.parts[0].sub_assign(&pt.poly, m)
         } else {
-            x.c0.add_assign(&pt.poly, m)
+            x.parts[0].add_assign(&pt.poly, m)
         }
         Ok(x)
     }
@@ -145,7 +163,7 @@ impl Evaluator {
         self.check(a)?;
         let pt = Encoder::new(&self.params).encode_constant(c, a.level, a.scale)?;
         let mut x = a.clone();
-        x.c0.add_assign(&pt.poly, self.params.q_moduli(x.level));
+        x.parts[0].add_assign(&pt.poly, self.params.q_moduli(x.level));
         Ok(x)
     }
 
@@ -155,8 +173,9 @@ impl Evaluator {
         let mut x = a.clone();
         let moduli = self.params.q_moduli(x.level);
         let ks: Vec<_> = moduli.iter().map(|m| m.shoup(m.reduce_f64(k))).collect();
-        x.c0.mul_scalar_assign(&ks, moduli);
-        x.c1.mul_scalar_assign(&ks, moduli);
+        x.parts
+            .iter_mut()
+            .for_each(|p| p.mul_scalar_assign(&ks, moduli));
         x
     }
 
@@ -167,12 +186,8 @@ impl Evaluator {
     /// constant and ciphertext products at one level add without alignment.
     /// Value error |c − K/s|·|x| ≤ |x|/(2s).
     pub fn mul_const(&self, a: &Ciphertext, c: f64) -> Result<Ciphertext, CkksError> {
-        self.check(a)?;
-        if !c.is_finite() {
-            return Err(CkksError::NonFinite { index: 0 });
-        }
-        if c.fract() == 0.0 && c.abs() <= EXACT_INTEGER_LIMIT {
-            return Ok(self.mul_integer(a, c));
+        if is_exact_integer(c) || !c.is_finite() {
+            return self.mul_const_unrescaled(a, c);
         }
         if a.level == 0 {
             return Err(CkksError::LevelExhausted {
@@ -180,9 +195,26 @@ impl Evaluator {
                 level: 0,
             });
         }
+        self.rescale(&self.mul_const_unrescaled(a, c)?)
+    }
+
+    /// a · c before the rescale [`Evaluator::mul_const`] would do: an
+    /// integer |c| ≤ 2^20 exactly (scale unchanged), any other c as
+    /// K = round(c·s) at scale s² — for lazy rescaling, where the rescale
+    /// waits until the value is multiplied again.
+    pub fn mul_const_unrescaled(&self, a: &Ciphertext, c: f64) -> Result<Ciphertext, CkksError> {
+        self.check(a)?;
+        if !c.is_finite() {
+            return Err(CkksError::NonFinite { index: 0 });
+        }
+        if is_exact_integer(c) {
+            return Ok(self.mul_integer(a, c));
+        }
+        let scale = a.scale * a.scale;
+        check_scale(&self.params, "mul_const", scale, a.level)?;
         let mut x = self.mul_integer(a, (c * a.scale).round());
-        x.scale = a.scale * a.scale;
-        self.rescale(&x)
+        x.scale = scale;
+        Ok(x)
     }
 
     /// a · pt (scales multiply; no rescale). The plaintext must be at level ≥ a's.
@@ -192,22 +224,33 @@ impl Evaluator {
         check_scale(&self.params, "mul_plain", scale, a.level)?;
         let plans = self.params.q_plans(a.level);
         Ok(Ciphertext {
-            c0: RnsPoly::mul(&a.c0, &pt.poly, plans),
-            c1: RnsPoly::mul(&a.c1, &pt.poly, plans),
+            parts: a
+                .parts
+                .iter()
+                .map(|p| RnsPoly::mul(p, &pt.poly, plans))
+                .collect(),
             level: a.level,
             scale,
             fingerprint: a.fingerprint,
         })
     }
 
-    /// The degree-2 product (a0b0, a0b1 + a1b0, a1b1); the operand at the
-    /// higher level is first aligned to the other's level and scale (see
-    /// [`Evaluator::align`]). Scale = a.scale · b.scale.
-    pub fn tensor(&self, a: &Ciphertext, b: &Ciphertext) -> Result<TensorCiphertext, CkksError> {
+    /// The degree-2 product (a0b0, a0b1 + a1b0, a1b1) of two degree-1
+    /// ciphertexts; the operand at the higher level is first aligned to the
+    /// other's level and scale (see [`Evaluator::align`]). Scale = a.scale · b.scale.
+    pub fn tensor(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(a)?;
         self.check(b)?;
+        for x in [a, b] {
+            if x.degree() != 1 {
+                return Err(CkksError::Degree {
+                    op: "mul",
+                    degree: x.degree(),
+                });
+            }
+        }
         // The higher operand is brought to the lower one's level *and scale*
-        // (as additions do), so products at one level share one scale.
+        // (as additions do), so the products at one level share one scale.
         let converted;
         let (a, b) = match a.level.cmp(&b.level) {
             std::cmp::Ordering::Greater => {
@@ -224,40 +267,33 @@ impl Evaluator {
         let scale = a.scale * b.scale;
         check_scale(&self.params, "mul", scale, level)?;
         let plans = self.params.q_plans(level);
-        let mut d1 = RnsPoly::mul(&a.c0, &b.c1, plans);
-        d1.mul_acc(&a.c1, &b.c0, plans);
-        Ok(TensorCiphertext {
-            d: [
-                RnsPoly::mul(&a.c0, &b.c0, plans),
-                d1,
-                RnsPoly::mul(&a.c1, &b.c1, plans),
-            ],
+        // Degree 1 (checked above): exactly two parts each.
+        let (a0, a1, b0, b1) = (&a.parts[0], &a.parts[1], &b.parts[0], &b.parts[1]);
+        let mut d1 = RnsPoly::mul(a0, b1, plans);
+        d1.mul_acc(a1, b0, plans);
+        Ok(Ciphertext {
+            parts: vec![RnsPoly::mul(a0, b0, plans), d1, RnsPoly::mul(a1, b1, plans)],
             level,
             scale,
             fingerprint: a.fingerprint,
         })
     }
 
-    /// Adds two tensors at the same level and scale (for sums of products).
-    pub(crate) fn tensor_add_assign(&self, acc: &mut TensorCiphertext, t: &TensorCiphertext) {
-        let m = self.params.q_moduli(acc.level);
-        for (x, y) in acc.d.iter_mut().zip(&t.d) {
-            x.add_assign(y, m);
-        }
-    }
-
-    /// Switches the s² part back to s with the relinearization key.
-    pub fn relinearize(&self, t: &TensorCiphertext) -> Result<Ciphertext, CkksError> {
-        check_fingerprint(&self.params, t.fingerprint)?;
+    /// Switches the s² part back to s with the relinearization key
+    /// (degree 1 is returned as is).
+    pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(t)?;
+        let [d0, d1, d2] = &t.parts[..] else {
+            return Ok(t.clone());
+        };
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
-        let [k0, k1] = key_switch(&self.params, t.level, &t.d[2], &key.0);
+        let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
         let m = self.params.q_moduli(t.level);
-        let (mut c0, mut c1) = (t.d[0].clone(), t.d[1].clone());
+        let (mut c0, mut c1) = (d0.clone(), d1.clone());
         c0.add_assign(&k0, m);
         c1.add_assign(&k1, m);
         Ok(Ciphertext {
-            c0,
-            c1,
+            parts: vec![c0, c1],
             level: t.level,
             scale: t.scale,
             fingerprint: t.fingerprint,
@@ -285,20 +321,23 @@ impl Evaluator {
         self.relin_rescale(&self.tensor(a, b)?)
     }
 
-    /// Relinearizes and rescales a tensor in one step: the key-switching
-    /// sum over Q_ℓ ∪ P plus P·(d0, d1) is divided by q_ℓ·P with a single
-    /// rounding (fused ModDown and rescale), saving the NTTs of a separate
-    /// ModDown. Level − 1, scale / q_ℓ.
-    pub(crate) fn relin_rescale(&self, t: &TensorCiphertext) -> Result<Ciphertext, CkksError> {
-        check_fingerprint(&self.params, t.fingerprint)?;
+    /// Relinearizes and rescales in one step: the key-switching sum over
+    /// Q_ℓ ∪ P plus P·(d0, d1) is divided by q_ℓ·P with a single rounding
+    /// (fused ModDown and rescale), saving the NTTs of a separate ModDown.
+    /// A degree-1 ciphertext is only rescaled. Level − 1, scale / q_ℓ.
+    pub fn relin_rescale(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(t)?;
+        let [d0, d1, d2] = &t.parts[..] else {
+            return self.rescale(t);
+        };
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let l = t.level;
         let scale = self.rescaled_scale(t.scale, l)?;
         let lc = self.params.level(l);
         let m = self.params.q_moduli(l);
-        let [mut a0, mut a1] = key_switch_ext(&self.params, l, &t.d[2], &key.0);
-        a0.add_scaled_assign(&t.d[0], &lc.p_mod_q, m);
-        a1.add_scaled_assign(&t.d[1], &lc.p_mod_q, m);
+        let [mut a0, mut a1] = key_switch_ext(&self.params, l, d2, &key.0);
+        a0.add_scaled_assign(d0, &lc.p_mod_q, m);
+        a1.add_scaled_assign(d1, &lc.p_mod_q, m);
         let exhausted = CkksError::LevelExhausted {
             op: "rescale",
             level: l,
@@ -306,12 +345,31 @@ impl Evaluator {
         let c0 = mod_down_rescale(&self.params, l, a0).ok_or(exhausted.clone())?;
         let c1 = mod_down_rescale(&self.params, l, a1).ok_or(exhausted)?;
         Ok(Ciphertext {
-            c0,
-            c1,
+            parts: vec![c0, c1],
             level: l - 1,
             scale,
             fingerprint: t.fingerprint,
         })
+    }
+
+    /// Whether `scale` is a product's (≥ Δ^1.5 for the default scale Δ):
+    /// what a lazy rescale leaves for later.
+    pub fn is_product_scale(&self, scale: f64) -> bool {
+        scale >= self.params.default_scale().powf(1.5)
+    }
+
+    /// `a` ready to be a factor of a product: a degree-2 tensor is
+    /// relinearized, a value at a product's scale rescaled (both at once
+    /// when both hold: the fused step). What lazy products defer.
+    pub fn settle(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        match (a.degree() == 2, self.is_product_scale(a.scale)) {
+            (_, true) => self.relin_rescale(a),
+            (true, false) => self.relinearize(a),
+            (false, false) => {
+                self.check(a)?;
+                Ok(a.clone())
+            }
+        }
     }
 
     /// The scale after dividing by q_l, checked; `LevelExhausted` at level 0.
@@ -336,11 +394,13 @@ impl Evaluator {
             op: "rescale",
             level: l,
         };
-        let c0 = keyswitch::rescale(&self.params, l, a.c0.clone()).ok_or(exhausted.clone())?;
-        let c1 = keyswitch::rescale(&self.params, l, a.c1.clone()).ok_or(exhausted)?;
+        let parts = a
+            .parts
+            .iter()
+            .map(|p| keyswitch::rescale(&self.params, l, p.clone()).ok_or(exhausted.clone()))
+            .collect::<Result<_, _>>()?;
         Ok(Ciphertext {
-            c0,
-            c1,
+            parts,
             level: l - 1,
             scale,
             fingerprint: a.fingerprint,
@@ -357,8 +417,7 @@ impl Evaluator {
             });
         }
         let mut x = a.clone();
-        x.c0.truncate(level + 1);
-        x.c1.truncate(level + 1);
+        x.parts.iter_mut().for_each(|p| p.truncate(level + 1));
         x.level = level;
         Ok(x)
     }
@@ -366,7 +425,7 @@ impl Evaluator {
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);
     /// needs the Galois key for step mod N/2.
     pub fn rotate(&self, a: &Ciphertext, step: i64) -> Result<Ciphertext, CkksError> {
-        self.check(a)?;
+        self.check_linear("rotate", a)?;
         let r = step.rem_euclid(self.params.slots() as i64) as usize;
         if r == 0 {
             return Ok(a.clone());
@@ -382,7 +441,7 @@ impl Evaluator {
     /// Complex conjugation of every slot (X → X^(2N−1)); on real data it
     /// only conjugates the noise.
     pub fn conjugate(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        self.check(a)?;
+        self.check_linear("conjugate", a)?;
         let key = self
             .galois
             .conjugation
@@ -392,13 +451,12 @@ impl Evaluator {
     }
 
     fn apply_galois(&self, a: &Ciphertext, key: &GaloisKey) -> Ciphertext {
-        let mut c0 = permute(&a.c0, &key.permutation);
-        let c1 = permute(&a.c1, &key.permutation);
+        let mut c0 = permute(&a.parts[0], &key.permutation);
+        let c1 = permute(&a.parts[1], &key.permutation);
         let [k0, k1] = key_switch(&self.params, a.level, &c1, &key.key);
         c0.add_assign(&k0, self.params.q_moduli(a.level));
         Ciphertext {
-            c0,
-            c1: k1,
+            parts: vec![c0, k1],
             level: a.level,
             scale: a.scale,
             fingerprint: a.fingerprint,
@@ -411,6 +469,11 @@ impl Evaluator {
         x.scale = a.scale * k;
         x
     }
+}
+
+/// Whether `c` multiplies exactly as an integer, without a level.
+pub fn is_exact_integer(c: f64) -> bool {
+    c.fract() == 0.0 && c.abs() <= EXACT_INTEGER_LIMIT
 }
 
 /// Relative tolerance under which two scales count as equal: 2^-32. The

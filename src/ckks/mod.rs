@@ -63,12 +63,14 @@ mod params;
 mod security;
 pub mod wire;
 
-pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext, TensorCiphertext};
+pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};
 pub use decryptor::Decryptor;
 pub use encoder::{Encoder, HEADROOM_BITS};
 pub use encryptor::{Encryptor, SymmetricEncryptor};
 pub use error::{CkksError, EvalError, ParamsError};
-pub use evaluator::{EXACT_INTEGER_LIMIT, Evaluator, SCALE_TOLERANCE, same_scale};
+pub use evaluator::{
+    EXACT_INTEGER_LIMIT, Evaluator, SCALE_TOLERANCE, is_exact_integer, same_scale,
+};
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
 pub use security::{SecurityLevel, max_log_qp};

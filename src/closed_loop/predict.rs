@@ -16,7 +16,8 @@ use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted};
 /// What the dry run predicts.
 #[derive(Debug, Clone, Copy)]
 pub struct Prediction {
-    /// Levels consumed by one sample (the deepest value the cloud returns).
+    /// Levels one sample needs: the most any value the cloud returns
+    /// consumed, plus one if it is a pending product.
     pub depth: usize,
     /// Largest error bound of any value the cloud returns, decoded units.
     pub error: f64,
@@ -30,7 +31,6 @@ pub fn predict<Sys: FlatSystem>(
 ) -> Result<Prediction, LoopError> {
     let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
-    let top = model.top_level();
     // The dry run takes the layout the encrypted run will take.
     let lanes = super::layout::lanes_for(cfg.pack_chains, system.info().orders);
     let mut domain = Predicted::with_lanes(model, lanes);
@@ -40,8 +40,8 @@ pub fn predict<Sys: FlatSystem>(
     };
     let mut inspect = |d: &Downlink<Bound>| {
         for b in d.z_hat.iter().chain(&d.input) {
-            if let (Ok(l), Ok(e)) = (b.level(), b.error()) {
-                out.depth = out.depth.max(top - l);
+            if let (Ok(l), Ok(e)) = (b.levels_needed(), b.error()) {
+                out.depth = out.depth.max(l);
                 out.error = out.error.max(e);
             }
         }

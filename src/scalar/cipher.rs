@@ -1,5 +1,14 @@
 //! `Cipher`: a CKKS ciphertext bound to the cloud's evaluation context.
 //!
+//! Products are lazy, in the manner of OpenFHE's FLEXIBLEAUTO: a product is
+//! left as a degree-2 tensor at scale s_a·s_b, neither relinearized nor
+//! rescaled, and is only relinearized and rescaled (one fused step) when it
+//! becomes a factor of another product. Additions of products and of fresh
+//! values meet at one level by an exact integer lift (see
+//! [`Evaluator::align`]). What the cloud sends back is decrypted as it is:
+//! a value that is only added to and then decrypted never pays for a key
+//! switch, and the last product of a sample spends no level.
+//!
 //! The context is an [`Evaluator`]: public parameters and evaluation keys
 //! only, so nothing reachable from a `Cipher` can decrypt. An operation that
 //! fails (levels exhausted, scale out of range, parameter mismatch) does not
@@ -61,53 +70,48 @@ impl Cipher {
         self.ciphertext().ok().map(Ciphertext::level)
     }
 
-    /// Applies a unary evaluator operation.
-    fn unary(
+    /// Applies a linear evaluator operation to `self` and `others` (the
+    /// first fault wins).
+    fn linear(
         self,
+        others: &[&Cipher],
         op: &'static str,
-        f: impl FnOnce(&Evaluator, &Ciphertext) -> Result<Ciphertext, CkksError>,
+        f: impl FnOnce(&Evaluator, &Ciphertext, &[&Ciphertext]) -> Result<Ciphertext, CkksError>,
     ) -> Self {
-        match self.0 {
-            Inner::Ok { ctx, ct } => match f(&ctx, &ct) {
-                Ok(ct) => Cipher(Inner::Ok {
-                    ctx,
-                    ct: Arc::new(ct),
-                }),
-                Err(e) => Cipher(Inner::Failed(fault(op, e))),
-            },
-            failed => Cipher(failed),
+        let (ctx, ct) = match self.0 {
+            Inner::Ok { ctx, ct } => (ctx, ct),
+            failed => return Cipher(failed),
+        };
+        let mut rest = Vec::with_capacity(others.len());
+        for o in others {
+            match &o.0 {
+                Inner::Ok { ct, .. } => rest.push(ct.as_ref()),
+                Inner::Failed(g) => return Cipher(Inner::Failed(g.clone())),
+            }
         }
+        let r = f(&ctx, &ct, &rest);
+        Self::from_result(op, ctx, r)
     }
 
-    /// Applies a binary evaluator operation; the first fault wins.
-    fn binary(
-        self,
-        other: &Cipher,
+    /// The context and the factors of a slice (each settled, see
+    /// [`Evaluator::settle`]), or the first fault.
+    fn factors(
         op: &'static str,
-        f: impl FnOnce(&Evaluator, &Ciphertext, &Ciphertext) -> Result<Ciphertext, CkksError>,
-    ) -> Self {
-        match (&self.0, &other.0) {
-            (Inner::Failed(_), _) => self,
-            (_, Inner::Failed(g)) => Cipher(Inner::Failed(g.clone())),
-            (Inner::Ok { .. }, Inner::Ok { ct: b, .. }) => self.unary(op, |ev, a| f(ev, a, b)),
-        }
-    }
-
-    /// The context and ciphertexts of a slice, or the first fault.
-    fn gather<'a>(xs: &[&'a Cipher]) -> Result<(Arc<Evaluator>, Vec<&'a Ciphertext>), Fault> {
+        xs: &[&Cipher],
+    ) -> Result<(Arc<Evaluator>, Vec<Ciphertext>), Fault> {
         let mut ctx = None;
         let mut cts = Vec::with_capacity(xs.len());
         for x in xs {
             match &x.0 {
                 Inner::Ok { ctx: c, ct } => {
                     ctx.get_or_insert_with(|| c.clone());
-                    cts.push(ct.as_ref());
+                    cts.push(c.settle(ct).map_err(|e| fault(op, e))?);
                 }
                 Inner::Failed(f) => return Err(f.clone()),
             }
         }
         ctx.map(|c| (c, cts))
-            .ok_or_else(|| Fault::new("dot", "an empty sum has no evaluation context"))
+            .ok_or_else(|| Fault::new(op, "an empty sum has no evaluation context"))
     }
 
     fn from_result(
@@ -120,6 +124,59 @@ impl Cipher {
             Err(e) => Cipher(Inner::Failed(fault(op, e))),
         }
     }
+
+    /// Σ aᵢ·bᵢ as one pending tensor.
+    fn products(op: &'static str, a: &[&Cipher], b: &[&Cipher]) -> Self {
+        match (Self::factors(op, a), Self::factors(op, b)) {
+            (Ok((ctx, a)), Ok((_, b))) => {
+                let a: Vec<&Ciphertext> = a.iter().collect();
+                let b: Vec<&Ciphertext> = b.iter().collect();
+                let r = ctx.dot_tensor(&a, &b);
+                Self::from_result(op, ctx, r)
+            }
+            (Err(f), _) | (_, Err(f)) => Self::from_fault(f),
+        }
+    }
+
+    /// Σ cᵢ·bᵢ: exact small integers leave the values as they are; other
+    /// constants are encoded at the factors' scales (a pending result).
+    fn const_products(op: &'static str, c: &[f64], b: &[&Cipher]) -> Self {
+        let exact = c.iter().all(|&k| crate::ckks::is_exact_integer(k));
+        if exact {
+            return match Self::gather_raw(b) {
+                Ok((ctx, cts)) => {
+                    let r = ctx.dot_const_unrescaled(&cts, c);
+                    Self::from_result(op, ctx, r)
+                }
+                Err(f) => Self::from_fault(f),
+            };
+        }
+        match Self::factors(op, b) {
+            Ok((ctx, b)) => {
+                let b: Vec<&Ciphertext> = b.iter().collect();
+                let r = ctx.dot_const_unrescaled(&b, c);
+                Self::from_result(op, ctx, r)
+            }
+            Err(f) => Self::from_fault(f),
+        }
+    }
+
+    /// The context and ciphertexts as they are, or the first fault.
+    fn gather_raw<'a>(xs: &[&'a Cipher]) -> Result<(Arc<Evaluator>, Vec<&'a Ciphertext>), Fault> {
+        let mut ctx = None;
+        let mut cts = Vec::with_capacity(xs.len());
+        for x in xs {
+            match &x.0 {
+                Inner::Ok { ctx: c, ct, .. } => {
+                    ctx.get_or_insert_with(|| c.clone());
+                    cts.push(ct.as_ref());
+                }
+                Inner::Failed(f) => return Err(f.clone()),
+            }
+        }
+        ctx.map(|c| (c, cts))
+            .ok_or_else(|| Fault::new("dot_const", "an empty sum has no evaluation context"))
+    }
 }
 
 impl Scalar for Cipher {
@@ -131,76 +188,79 @@ impl Scalar for Cipher {
         self.ciphertext().err()
     }
 
-    /// One tensor sum, one relinearization, one rescale.
+    /// One tensor sum, left pending (relinearized and rescaled only if it
+    /// is multiplied again).
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
-        match (Self::gather(a), Self::gather(b)) {
-            (Ok((ctx, a)), Ok((_, b))) => {
-                let r = ctx.dot(&a, &b);
-                Self::from_result("dot", ctx, r)
-            }
-            (Err(f), _) | (_, Err(f)) => Self::from_fault(f),
-        }
+        Self::products("dot", a, b)
     }
 
-    /// All constants encoded at once, one rescale.
+    /// All constants encoded at once, left pending.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
-        match Self::gather(b) {
-            Ok((ctx, b)) => {
-                let r = ctx.dot_const(&b, c);
-                Self::from_result("dot_const", ctx, r)
-            }
-            Err(f) => Self::from_fault(f),
-        }
+        Self::const_products("dot_const", c, b)
     }
 }
 
-macro_rules! binary_ops {
+macro_rules! linear_ops {
     ($($trait:ident $method:ident $eval:ident $name:literal;)*) => {$(
         impl $trait for Cipher {
             type Output = Cipher;
             fn $method(self, rhs: Cipher) -> Cipher {
-                self.binary(&rhs, $name, |ev, a, b| ev.$eval(a, b))
+                self.$method(&rhs)
             }
         }
         impl<'a> $trait<&'a Cipher> for Cipher {
             type Output = Cipher;
             fn $method(self, rhs: &'a Cipher) -> Cipher {
-                self.binary(rhs, $name, |ev, a, b| ev.$eval(a, b))
+                // One other operand, so `b` has exactly one entry.
+                self.linear(&[rhs], $name, |ev, a, b| ev.$eval(a, b[0]))
             }
         }
     )*};
 }
 
-binary_ops! {
+linear_ops! {
     Add add add "add";
     Sub sub sub "sub";
-    Mul mul mul_relin_rescale "mul";
+}
+
+impl Mul for Cipher {
+    type Output = Cipher;
+    fn mul(self, rhs: Cipher) -> Cipher {
+        Cipher::products("mul", &[&self], &[&rhs])
+    }
+}
+
+impl<'a> Mul<&'a Cipher> for Cipher {
+    type Output = Cipher;
+    fn mul(self, rhs: &'a Cipher) -> Cipher {
+        Cipher::products("mul", &[&self], &[rhs])
+    }
 }
 
 impl Neg for Cipher {
     type Output = Cipher;
     fn neg(self) -> Cipher {
-        self.unary("neg", |ev, a| ev.neg(a))
+        self.linear(&[], "neg", |ev, a, _| ev.neg(a))
     }
 }
 
 impl Add<f64> for Cipher {
     type Output = Cipher;
     fn add(self, c: f64) -> Cipher {
-        self.unary("add_const", |ev, a| ev.add_const(a, c))
+        self.linear(&[], "add_const", |ev, a, _| ev.add_const(a, c))
     }
 }
 
 impl Sub<f64> for Cipher {
     type Output = Cipher;
     fn sub(self, c: f64) -> Cipher {
-        self.unary("sub_const", |ev, a| ev.add_const(a, -c))
+        self.linear(&[], "sub_const", |ev, a, _| ev.add_const(a, -c))
     }
 }
 
 impl Mul<f64> for Cipher {
     type Output = Cipher;
     fn mul(self, c: f64) -> Cipher {
-        self.unary("mul_const", |ev, a| ev.mul_const(a, c))
+        Cipher::const_products("mul_const", &[c], &[&self])
     }
 }

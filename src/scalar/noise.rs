@@ -129,6 +129,8 @@ pub struct NoiseModel {
     fresh_scale: f64,
     fresh_noise: f64,
     rescale_noise: f64,
+    /// The same for a degree-2 ciphertext (aligning a pending tensor).
+    rescale_noise_quadratic: f64,
     key_switch: Option<KeySwitch>,
     exact_integer_limit: f64,
     scale_tolerance: f64,
@@ -181,7 +183,7 @@ impl NoiseModel {
             None => n,
         };
         let alpha = primes.div_ceil(p.digits);
-        let (fresh, rescale, per_digit) = match p.tightness {
+        let (fresh, rescale, rescale_quadratic, per_digit) = match p.tightness {
             Tightness::WorstCase => {
                 let encrypt = match p.encryption {
                     FreshEncryption::PublicKey => {
@@ -197,7 +199,13 @@ impl NoiseModel {
                 // B_ks = 8σN/√3 for a digit uniform in ±Q/2 (variance Q²/12);
                 // a ModUp'd digit is bounded by αQ (variance ≤ α²Q²), 2√3α
                 // times the standard deviation: 16σNα per unit of Q.
-                (encrypt + encode, rescale, 16.0 * sigma * n * alpha as f64)
+                let quadratic = rescale + (n / 3.0).sqrt() * 8.0 * h;
+                (
+                    encrypt + encode,
+                    rescale,
+                    quadratic,
+                    16.0 * sigma * n * alpha as f64,
+                )
             }
             Tightness::HighProbability => {
                 let s2 = sigma * sigma;
@@ -207,9 +215,10 @@ impl NoiseModel {
                 } + 1.0 / 12.0;
                 let fresh = 6.0 * (n * coeff_var).sqrt();
                 let rescale = 6.0 * (n * (1.0 + h) / 12.0).sqrt();
+                let quadratic = 6.0 * (n * (1.0 + h + h * h) / 12.0).sqrt();
                 // Slot variance N²σ²E[D²], E[D²] ≤ (αQ)²/3 per digit.
                 let per_digit = 6.0 * n * sigma * alpha as f64 / 3f64.sqrt();
-                (fresh, rescale, per_digit)
+                (fresh, rescale, quadratic, per_digit)
             }
         };
         Ok(NoiseModel {
@@ -217,6 +226,7 @@ impl NoiseModel {
             fresh_scale: scale,
             fresh_noise: fresh,
             rescale_noise: rescale,
+            rescale_noise_quadratic: rescale_quadratic,
             key_switch: Some(KeySwitch {
                 per_digit_modulus: per_digit,
                 special: p.special_moduli.iter().product(),
@@ -240,6 +250,7 @@ impl NoiseModel {
             fresh_scale: quantum,
             fresh_noise: 0.5,
             rescale_noise: 0.5,
+            rescale_noise_quadratic: 0.5,
             key_switch: None,
             exact_integer_limit: EXACT_INTEGER_LIMIT,
             scale_tolerance: 0.0,
@@ -276,6 +287,28 @@ impl NoiseModel {
         self.rescale_noise
     }
 
+    /// Rescale rounding noise of a ciphertext of `degree` in s: B_scale, or
+    /// for degree 2 B_scale plus the rounding of c2 times s² (where ‖s‖
+    /// counts √h, ‖s²‖ counts h).
+    pub fn rescale_noise_of_degree(&self, degree: usize) -> f64 {
+        if degree < 2 {
+            return self.rescale_noise;
+        }
+        self.rescale_noise_quadratic
+    }
+
+    /// Whether `scale` is a product's (≥ Δ^1.5), as
+    /// `ckks::Evaluator::is_product_scale` decides.
+    pub fn is_product_scale(&self, scale: f64) -> bool {
+        scale >= self.fresh_scale.powf(1.5)
+    }
+
+    /// Whether products stay pending until multiplied again (CKKS, as
+    /// `Cipher` does) rather than rescaled at once (fixed point).
+    pub fn lazy_rescale(&self) -> bool {
+        matches!(self.chain, Chain::Primes(_))
+    }
+
     /// The modulus a rescale at `level` divides by and the level after it;
     /// `None` when no level is left.
     pub fn rescale_step(&self, level: usize) -> Option<(f64, usize)> {
@@ -301,11 +334,16 @@ impl NoiseModel {
     }
 
     /// Rounding error (decoded units) of encoding constant `c` at `scale`:
-    /// none when c·scale is exactly an integer, else half a unit.
+    /// none when c·scale is exactly an integer, else half a unit plus the
+    /// f64 rounding of c·scale (which dominates at a product's scale Δ²).
     pub fn encode_error(&self, c: f64, scale: f64) -> f64 {
         let product = c * scale;
         let exact = c.mul_add(scale, -product) == 0.0 && product.fract() == 0.0;
-        if exact { 0.0 } else { 0.5 / scale }
+        if exact {
+            0.0
+        } else {
+            0.5 / scale + c.abs() * f64::EPSILON
+        }
     }
 
     /// Whether `c` is multiplied in exactly (small integer, no rescale).

@@ -1,10 +1,12 @@
 //! Wire bodies of plaintexts and ciphertexts: level (u8), scale (f64 bits),
-//! then the packed polynomials over q_0..q_ℓ (a seeded ciphertext sends c0
-//! and the 32-byte seed of c1 instead of c1).
+//! (for a ciphertext, its degree: u8, 1 or 2), then the packed polynomials
+//! over q_0..q_ℓ (a seeded ciphertext sends c0 and the 32-byte seed of c1
+//! instead of c1).
 
 use super::codec::{Reader, Writer, poly_fits, poly_len};
 use super::error::{ObjectKind, WireError};
 use super::object::{WireObject, wire_methods};
+use crate::ckks::ciphertext::{MAX_PARTS, MIN_PARTS};
 use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext};
 
 /// Whether `level` exists and each polynomial has its limbs q_0..q_ℓ.
@@ -27,28 +29,46 @@ const META_LEN: usize = 1 + 8;
 impl WireObject for Ciphertext {
     const KIND: ObjectKind = ObjectKind::Ciphertext;
     fn fits(&self, params: &Params) -> bool {
-        fits_level(params, self.fingerprint, self.level, &[&self.c0, &self.c1])
+        let parts: Vec<_> = self.parts.iter().collect();
+        (MIN_PARTS..=MAX_PARTS).contains(&parts.len())
+            && fits_level(params, self.fingerprint, self.level, &parts)
     }
     fn fingerprint_for(&self, _: &Params) -> u64 {
         self.fingerprint
     }
     fn body_len(&self, params: &Params) -> usize {
-        META_LEN + 2 * poly_len(params.q_moduli(self.level), params.n())
+        META_LEN + 1 + self.parts.len() * poly_len(params.q_moduli(self.level), params.n())
     }
     fn write_body(&self, params: &Params, w: &mut Writer) {
         let m = params.q_moduli(self.level);
         w.u8(self.level as u8); // level ≤ max_level < MAX_LIMBS = 64 (checked in fits)
         w.f64(self.scale);
-        w.poly(&self.c0, m);
-        w.poly(&self.c1, m);
+        w.u8(self.degree() as u8); // 1 or 2 (checked in fits)
+        for p in &self.parts {
+            w.poly(p, m);
+        }
     }
     fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
         let level = r.level(params)?;
         let scale = r.scale(params, level)?;
+        let offset = r.pos();
+        let degree = r.u8("degree")?;
+        if !(MIN_PARTS..=MAX_PARTS).contains(&(degree as usize + 1)) {
+            return Err(WireError::InvalidByte {
+                offset,
+                what: "degree",
+                found: degree,
+                allowed: "1 or 2",
+            });
+        }
         let (m, n) = (params.q_moduli(level), params.n());
+        const NAMES: [&str; MAX_PARTS] = ["c0", "c1", "c2"];
+        let parts = NAMES[..=degree as usize]
+            .iter()
+            .map(|name| r.poly(name, m, n))
+            .collect::<Result<_, _>>()?;
         Ok(Ciphertext {
-            c0: r.poly("c0", m, n)?,
-            c1: r.poly("c1", m, n)?,
+            parts,
             level,
             scale,
             fingerprint: params.fingerprint(),

@@ -10,7 +10,7 @@ use crate::math::poly::{Ntt, RnsPoly};
 /// The four bytes that open every object.
 pub const MAGIC: [u8; 4] = *b"FCKK";
 /// The only format version this build writes and reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// Magic (4) + version (2) + kind (1) + reserved (1) + fingerprint (8).
 pub const HEADER_LEN: usize = 16;
 

@@ -33,6 +33,8 @@ struct Live {
     level: usize,
     depth: usize,
     scale: f64,
+    /// Degree in s of the ciphertext (2: a tensor not yet relinearized).
+    degree: usize,
     model: Arc<NoiseModel>,
 }
 
@@ -47,6 +49,7 @@ impl fmt::Debug for Live {
             .field("level", &self.level)
             .field("depth", &self.depth)
             .field("scale", &self.scale)
+            .field("degree", &self.degree)
             .finish()
     }
 }
@@ -59,7 +62,8 @@ impl Live {
         }
         let need = ((self.magnitude + self.error) * self.scale).log2();
         let capacity = self.model.capacity_log2(self.level);
-        if need > capacity {
+        // The engine refuses a scale ≥ Q_ℓ (capacity + 1 bits) outright.
+        if need > capacity || self.scale.log2() >= capacity + 1.0 {
             return Err(Fault::new(
                 op,
                 format!(
@@ -94,6 +98,7 @@ impl Bound {
             level: model.top_level(),
             depth: 0,
             scale: model.fresh_scale(),
+            degree: 1,
             model: Arc::clone(model),
         };
         Bound(live.checked("fresh"))
@@ -139,6 +144,16 @@ impl Bound {
         self.get(|l| l.depth)
     }
 
+    /// Levels the value needs below the top: those its rescales consumed,
+    /// plus one if it is a pending product (its scale s² needs a prime
+    /// above q_0 to decrypt).
+    pub fn levels_needed(&self) -> Result<usize, Fault> {
+        self.get(|l| {
+            l.model.top_level().saturating_sub(l.level)
+                + usize::from(l.model.is_product_scale(l.scale))
+        })
+    }
+
     /// The exact scale the ciphertext will carry.
     pub fn scale(&self) -> Result<f64, Fault> {
         self.get(|l| l.scale)
@@ -164,14 +179,15 @@ impl Scalar for Bound {
         self.0.as_ref().err().cloned()
     }
 
-    /// One relinearization and one rescale for the whole sum, as the
-    /// ciphertext does.
+    /// One tensor sum, relinearized and rescaled only when multiplied
+    /// again, as the ciphertext does.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
         Bound(ops::dot("dot", a, b))
     }
 
-    /// Constants encoded at the operands' scale, one rescale for the whole
-    /// sum (none when every constant is a small integer), as the ciphertext does.
+    /// Constants encoded at the operands' scale, the rescale deferred
+    /// (none needed when every constant is a small integer), as the
+    /// ciphertext does.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
         Bound(ops::dot_const("dot_const", c, b))
     }

@@ -74,23 +74,64 @@ fn bring_to(op: &'static str, hi: &Live, level: usize, scale: f64) -> Result<Liv
     let k = (scale * q / hi.scale).round();
     let converted = hi.scale * k / q;
     Ok(Live {
-        error: hi.error + model.rescale_noise() / converted,
+        error: hi.error + model.rescale_noise_of_degree(hi.degree) / converted,
         level,
-        depth: hi.depth.max(model.top_level().saturating_sub(level)),
         scale: converted,
         ..hi.clone()
     })
 }
 
+/// Whether the engine aligns scales a and b by an integer lift (ratio ≥ 2^31).
+fn liftable(a: f64, b: f64) -> bool {
+    a.max(b) >= 2147483648.0 * a.min(b)
+}
+
 /// The operands of a linear operation brought to one level and (within the
-/// tolerance) one scale, mirroring `ckks::Evaluator::align`: the higher
-/// operand is converted down; at equal levels with different scales `a` is
-/// converted one level down and `b` dropped.
+/// tolerance) one scale, mirroring `ckks::Evaluator::align`: scales a
+/// factor ≥ 2^31 apart meet by an exact integer lift of the smaller (no
+/// error in decoded units); otherwise the higher operand is converted down,
+/// and at equal levels with different scales `a` is converted one level
+/// down and `b` dropped.
 fn align(op: &'static str, a: &Live, b: &Live) -> Result<(Live, Live), Fault> {
     let tolerance = a.model.scale_tolerance();
     let same = (a.scale - b.scale).abs() <= tolerance * a.scale.max(b.scale);
     Ok(if a.level == b.level && same {
         (a.clone(), b.clone())
+    } else if liftable(a.scale, b.scale) && {
+        let (big, small) = if a.scale > b.scale { (a, b) } else { (b, a) };
+        big.level > small.level
+    } {
+        let (big, small) = if a.scale > b.scale { (a, b) } else { (b, a) };
+        let big = bring_to(op, big, small.level, small.scale * small.scale.round())?;
+        let small = Live {
+            scale: small.scale * (big.scale / small.scale).round(),
+            ..small.clone()
+        };
+        if a.scale > b.scale {
+            (big, small)
+        } else {
+            (small, big)
+        }
+    } else if liftable(a.scale, b.scale) {
+        let level = a.level.min(b.level);
+        let lift = |x: &Live, to: f64| Live {
+            level,
+            scale: x.scale * (to / x.scale).round(),
+            ..x.clone()
+        };
+        if a.scale < b.scale {
+            (lift(a, b.scale), lift(b, b.scale))
+        } else {
+            (lift(a, a.scale), lift(b, a.scale))
+        }
+    } else if a.scale.max(b.scale) >= 2.0 * a.scale.min(b.scale) {
+        // A product against a value, too close to lift: the engine rescales
+        // the product first.
+        if a.scale > b.scale {
+            align(op, &rescaled(op, a, 0.0)?, b)?
+        } else {
+            align(op, a, &rescaled(op, b, 0.0)?)?
+        }
     } else if a.level == b.level {
         let Some(l) = a.level.checked_sub(1) else {
             return Err(Fault::new(
@@ -110,11 +151,9 @@ fn align(op: &'static str, a: &Live, b: &Live) -> Result<(Live, Live), Fault> {
     })
 }
 
-/// a ± b: errors and magnitudes add after alignment; level min, depth max.
-fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault> {
-    let operands = live(op, &[a, b])?;
-    // `live` returns one entry per operand: exactly two here.
-    let (x, y) = align(op, operands[0], operands[1])?;
+/// x ± y: errors and magnitudes add after alignment; level min, depth max.
+fn sum_live(op: &'static str, x: &Live, y: &Live, sign: f64) -> Result<Live, Fault> {
+    let (x, y) = align(op, x, y)?;
     let (x, y) = (&x, &y);
     let (scale, charge) = common_scale(
         op,
@@ -131,20 +170,99 @@ fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault>
         level: x.level.min(y.level),
         depth: x.depth.max(y.depth),
         scale,
+        degree: x.degree.max(y.degree),
         model: Arc::clone(&x.model),
     }
     .checked(op)
 }
 
-/// Σ aᵢ·bᵢ with one relinearization and one rescale (a single product is
-/// `mul`): ε = Σ(ν_a ε_b + ν_b ε_a + ε_a ε_b) + relin(ℓ)/(s_a s_b) + B_scale/s_out,
-/// at ℓ = the lowest operand level, which must have a prime to rescale by.
+/// a ± b for tracked values.
+fn sum(op: &'static str, a: &Bound, b: &Bound, sign: f64) -> Result<Live, Fault> {
+    let operands = live(op, &[a, b])?;
+    // `live` returns one entry per operand: exactly two here.
+    sum_live(op, operands[0], operands[1], sign)
+}
+
+/// The sum of terms, added left to right as the engine adds them.
+fn sum_all(op: &'static str, terms: Vec<Live>) -> Result<Live, Fault> {
+    let mut terms = terms.into_iter();
+    let first = terms
+        .next()
+        .ok_or_else(|| Fault::new(op, "an empty sum has no value"))?;
+    terms.try_fold(first, |acc, t| sum_live(op, &acc, &t, 1.0))
+}
+
+/// `x` as a factor of a product, as `ckks::Evaluator::settle` makes it: a
+/// degree-2 tensor is relinearized (the key-switch noise at its scale), a
+/// value at a product's scale rescaled (rounding at the new scale), one
+/// level down.
+fn factor(op: &'static str, x: &Live) -> Result<Live, Fault> {
+    let model = &x.model;
+    let relin = if x.degree == 2 {
+        model.relinearize_noise(x.level) / x.scale
+    } else {
+        0.0
+    };
+    if !model.is_product_scale(x.scale) {
+        return Live {
+            error: x.error + relin,
+            degree: 1,
+            ..x.clone()
+        }
+        .checked(op);
+    }
+    rescaled(op, x, relin)
+}
+
+/// `x` rescaled by q_ℓ, its degree reset to 1 after `extra` error (a fused
+/// relinearization) — or, for a degree-2 `x` with no `extra`, kept.
+fn rescaled(op: &'static str, x: &Live, extra: f64) -> Result<Live, Fault> {
+    let model = &x.model;
+    let Some((q, level)) = model.rescale_step(x.level) else {
+        return Err(Fault::new(
+            op,
+            format!("no level left to rescale (level {})", x.level),
+        ));
+    };
+    let scale = x.scale / q;
+    let fused = extra > 0.0 || x.degree == 1;
+    let rounding = if fused {
+        model.rescale_noise()
+    } else {
+        model.rescale_noise_of_degree(x.degree)
+    };
+    Live {
+        error: x.error + extra + rounding / scale,
+        level,
+        scale,
+        degree: if fused { 1 } else { x.degree },
+        ..x.clone()
+    }
+    .checked(op)
+}
+
+/// Settles a product at once under an eager model (fixed point rescales
+/// every product); CKKS keeps it pending.
+fn settle(op: &'static str, x: Live) -> Result<Live, Fault> {
+    if x.model.lazy_rescale() {
+        Ok(x)
+    } else {
+        factor(op, &x)
+    }
+}
+
+/// Σ aᵢ·bᵢ, left pending: each factor settled (`factor`), dropped to the
+/// lowest level, ε = ν_a ε_b + ν_b ε_a + ε_a ε_b per product (Lemma 1) at
+/// scale s_a·s_b, the products summed as additions are.
 pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, Fault> {
     crate::scalar::check_lengths(op, a.len(), b.len())?;
-    let all = live(op, &[a, b].concat())?;
+    let all = live(op, &[a, b].concat())?
+        .into_iter()
+        .map(|l| factor(op, l))
+        .collect::<Result<Vec<Live>, Fault>>()?;
     let level = all.iter().map(|l| l.level).min().unwrap_or(0);
     // Operands above the lowest level are converted to it, at the scale of
-    // an operand already there (the engine's `tensor`/`dot`).
+    // an operand already there (the engine's `tensor`/`dot_tensor`).
     let target = all
         .iter()
         .find(|l| l.level == level)
@@ -153,57 +271,37 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
         .iter()
         .map(|l| {
             if l.level == level {
-                Ok((*l).clone())
+                Ok(l.clone())
             } else {
                 bring_to(op, l, level, target)
             }
         })
         .collect::<Result<Vec<Live>, Fault>>()?;
     let (xs, ys) = all.split_at(a.len());
-    let model = Arc::clone(&xs[0].model);
-    let Some((q, level_out)) = model.rescale_step(level) else {
-        return Err(Fault::new(
-            op,
-            format!("no level left to rescale (level {level})"),
-        ));
-    };
-    let terms: Vec<_> = xs
+    let products = xs
         .iter()
         .zip(ys)
         .map(|(x, y)| {
-            let nu = x.magnitude * y.magnitude;
-            let eps = x.magnitude * y.error + y.magnitude * x.error + x.error * y.error;
-            (nu, eps, x.scale * y.scale)
+            Live {
+                nominal: x.nominal.zip(&y.nominal, |a, b| a * b),
+                magnitude: x.magnitude * y.magnitude,
+                error: x.magnitude * y.error + y.magnitude * x.error + x.error * y.error,
+                level,
+                depth: x.depth.max(y.depth) + 1,
+                scale: x.scale * y.scale,
+                degree: 2,
+                model: Arc::clone(&x.model),
+            }
+            .checked(op)
         })
-        .collect();
-    let (product_scale, charge) = common_scale(op, model.scale_tolerance(), &terms)?;
-    let scale = product_scale / q;
-    let product = |x: &Live, y: &Live| x.nominal.zip(&y.nominal, |a, b| a * b);
-    let nominal = xs[1..]
-        .iter()
-        .zip(&ys[1..])
-        .fold(product(&xs[0], &ys[0]), |acc, (x, y)| {
-            acc.zip(&product(x, y), |a, b| a + b)
-        });
-    Live {
-        nominal,
-        magnitude: terms.iter().map(|t| t.0).sum(),
-        error: terms.iter().map(|t| t.1).sum::<f64>()
-            + charge
-            + model.relinearize_noise(level) / product_scale
-            + model.rescale_noise() / scale,
-        level: level_out,
-        depth: xs.iter().chain(ys).map(|l| l.depth).max().unwrap_or(0) + 1,
-        scale,
-        model,
-    }
-    .checked(op)
+        .collect::<Result<Vec<Live>, Fault>>()?;
+    settle(op, sum_all(op, products)?)
 }
 
-/// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ, no
-/// level. Otherwise each cᵢ is encoded at the operands' scale s (rounding
-/// e_c ≤ 1/(2s)), multiplied, summed and rescaled once: the scale becomes
-/// s²/q_ℓ and ε = Σ(|cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ) + B_scale/(s²/q_ℓ).
+/// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ,
+/// nothing settled. Otherwise each factor is settled and cᵢ encoded at its
+/// scale s (rounding e_c), the term at s² and pending:
+/// ε = |cᵢ|εᵢ + (νᵢ+εᵢ)e_cᵢ; the terms are summed as additions are.
 pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Live, Fault> {
     crate::scalar::check_lengths(op, c.len(), b.len())?;
     if let Some(bad) = c.iter().find(|k| !k.is_finite()) {
@@ -211,72 +309,30 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
     }
     let ys = live(op, b)?;
     let model = Arc::clone(&ys[0].model);
-    // Operands at different levels or scales: the engine multiplies each
-    // and adds with alignment; mirror that.
-    let tolerance = model.scale_tolerance();
-    let uniform = ys.iter().all(|y| {
-        y.level == ys[0].level
-            && (y.scale - ys[0].scale).abs() <= tolerance * y.scale.max(ys[0].scale)
-    });
-    if !uniform && c.len() > 1 {
-        let mut acc = Bound(dot_const(op, &c[..1], &b[..1]));
-        for (k, y) in c[1..].iter().zip(&b[1..]) {
-            acc = Bound(sum(op, &acc, &Bound(dot_const(op, &[*k], &[*y])), 1.0));
-        }
-        return acc.0;
-    }
-    let level = ys.iter().map(|l| l.level).min().unwrap_or(0);
-    let depth = ys.iter().map(|l| l.depth).max().unwrap_or(0);
     let exact = c.iter().all(|&k| model.is_exact_integer(k));
-    let step = if exact {
-        None
-    } else {
-        let Some(step) = model.rescale_step(level) else {
-            return Err(Fault::new(
-                op,
-                format!("no level left to rescale (level {level})"),
-            ));
-        };
-        Some(step)
-    };
-    let terms: Vec<_> = c
+    let terms = c
         .iter()
         .zip(&ys)
         .map(|(&k, y)| {
-            let e_c = step.map_or(0.0, |_| model.encode_error(k, y.scale));
-            let nu = k.abs() * y.magnitude;
-            (
-                nu,
-                k.abs() * y.error + (y.magnitude + y.error) * e_c,
-                y.scale,
-            )
+            let term = |y: &Live, e_c: f64, scale: f64, depth: usize| Live {
+                nominal: y.nominal.map(|a| a * k),
+                magnitude: k.abs() * y.magnitude,
+                error: k.abs() * y.error + (y.magnitude + y.error) * e_c,
+                scale,
+                depth,
+                ..y.clone()
+            };
+            if exact {
+                Ok(term(y, 0.0, y.scale, y.depth))
+            } else {
+                let y = factor(op, y)?;
+                let e_c = model.encode_error(k, y.scale);
+                term(&y, e_c, y.scale * y.scale, y.depth + 1).checked(op)
+            }
         })
-        .collect();
-    let (scale, charge) = common_scale(op, model.scale_tolerance(), &terms)?;
-    let nominal = ys[1..]
-        .iter()
-        .zip(&c[1..])
-        .fold(ys[0].nominal.map(|a| a * c[0]), |acc, (y, &k)| {
-            acc.zip(&y.nominal, |a, b| a + b * k)
-        });
-    // Each constant is encoded at the operands' scale s, so the rescaled
-    // result is at s²/q_ℓ, like a product of two values at s.
-    let scale = step.map_or(scale, |(q, _)| scale * scale / q);
-    let rescale_error = if exact {
-        0.0
-    } else {
-        model.rescale_noise() / scale
-    };
-    Live {
-        nominal,
-        magnitude: terms.iter().map(|t| t.0).sum(),
-        error: terms.iter().map(|t| t.1).sum::<f64>() + charge + rescale_error,
-        level: step.map_or(level, |(_, l)| l),
-        depth: depth + usize::from(!exact),
-        scale,
-        model,
-    }
-    .checked(op)
+        .collect::<Result<Vec<Live>, Fault>>()?;
+    let total = sum_all(op, terms)?;
+    if exact { Ok(total) } else { settle(op, total) }
 }
 
 impl Bound {
