@@ -124,6 +124,22 @@ fn seeded_and_full_symmetric_encryption_agree() {
     let other = k.ske.encrypt(&pt).unwrap();
     assert_ne!(other, full); // fresh seed and noise every time
     assert!(precision_bits(&k.decrypt(&other), &a) > 30.0);
+    // Encoding and encrypting in one pass (error added before the NTT)
+    // decrypts as well, and refuses what encoding refuses.
+    let (l, s) = (k.params.max_level(), k.params.default_scale());
+    let enc = k.enc.clone();
+    let fused = k.ske.encrypt_values_seeded(&enc, &a, l, s).unwrap();
+    assert_eq!((fused.level(), fused.scale()), (l, s));
+    let fused = fused.expand(&k.params).unwrap();
+    assert!(precision_bits(&k.decrypt(&fused), &a) > 30.0);
+    assert!(matches!(
+        k.ske.encrypt_values_seeded(&enc, &[f64::NAN], l, s),
+        Err(CkksError::NonFinite { index: 0 })
+    ));
+    assert!(matches!(
+        k.ske.encrypt_values_seeded(&enc, &[1e30], l, s),
+        Err(CkksError::ValueTooLarge { .. })
+    ));
 }
 
 #[test]

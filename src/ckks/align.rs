@@ -140,10 +140,10 @@ impl Evaluator {
     /// Σ aᵢ·bᵢ as one degree-2 ciphertext, neither relinearized nor
     /// rescaled (each product at the lowest operand level, the sum aligned
     /// as additions are): for lazy relinearization and rescaling.
-    pub fn dot_tensor(
+    pub fn dot_tensor<'a>(
         &self,
-        a: &[&Ciphertext],
-        b: &[&Ciphertext],
+        a: &[&'a Ciphertext],
+        b: &[&'a Ciphertext],
     ) -> Result<Ciphertext, CkksError> {
         if a.len() != b.len() || a.is_empty() {
             return Err(CkksError::DotLengths {
@@ -159,16 +159,16 @@ impl Evaluator {
             .chain(b)
             .find(|c| c.level == level)
             .map_or(a[0].scale, |c| c.scale);
-        let at = |c: &Ciphertext| -> Result<Ciphertext, CkksError> {
+        let at = |c: &'a Ciphertext| -> Result<Cow<'a, Ciphertext>, CkksError> {
             if c.level == level {
-                Ok(c.clone())
+                Ok(Cow::Borrowed(c))
             } else {
-                self.bring_to("dot", c, level, target)
+                self.bring_to("dot", c, level, target).map(Cow::Owned)
             }
         };
         let mut acc: Option<Ciphertext> = None;
         for (x, y) in a.iter().zip(b) {
-            let t = self.tensor(&at(x)?, &at(y)?)?;
+            let t = self.tensor(&*at(x)?, &*at(y)?)?;
             acc = Some(match acc {
                 None => t,
                 Some(s) => self.add(&s, &t)?,

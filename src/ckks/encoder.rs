@@ -26,6 +26,11 @@ impl Encoder {
         }
     }
 
+    /// The parameters it encodes for.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
     /// The largest |value| encodable at `level` and `scale`: the smaller of
     /// Q_ℓ/2^(1+HEADROOM_BITS)/scale and 2^62/scale (integer coefficients).
     pub fn max_value(&self, level: usize, scale: f64) -> f64 {
@@ -75,6 +80,26 @@ impl Encoder {
 
     /// Encodes up to N/2 values (missing slots are 0) at `level` and `scale`.
     pub fn encode(&self, values: &[f64], level: usize, scale: f64) -> Result<Plaintext, CkksError> {
+        let coeffs = self.encode_coefficients(values, level, scale)?;
+        let poly = RnsPoly::from_signed(&coeffs, self.params.q_moduli(level))
+            .into_ntt(self.params.q_plans(level));
+        Ok(Plaintext {
+            poly,
+            level,
+            scale,
+            fingerprint: self.params.0.fingerprint,
+        })
+    }
+
+    /// The signed integer coefficients `encode` reduces into RNS (each
+    /// |c| < 2^62): what an encryption can add its error to before a single
+    /// NTT ([`super::SymmetricEncryptor::encrypt_values_seeded`]).
+    pub(crate) fn encode_coefficients(
+        &self,
+        values: &[f64],
+        level: usize,
+        scale: f64,
+    ) -> Result<Vec<i64>, CkksError> {
         self.check_values(values, level, scale)?;
         let p = &self.params.0;
         let slots = self.params.slots();
@@ -89,14 +114,7 @@ impl Encoder {
             coeffs[k] = (wk.re * scale).round() as i64;
             coeffs[k + slots] = (wk.im * scale).round() as i64;
         }
-        let poly = RnsPoly::from_signed(&coeffs, self.params.q_moduli(level))
-            .into_ntt(self.params.q_plans(level));
-        Ok(Plaintext {
-            poly,
-            level,
-            scale,
-            fingerprint: p.fingerprint,
-        })
+        Ok(coeffs)
     }
 
     /// Encodes `value` in every slot: the constant polynomial round(value·scale),

@@ -2,6 +2,7 @@
 //! secret key into a compact [`SeededCiphertext`] (the plant).
 
 use super::ciphertext::{Ciphertext, Plaintext, SeededCiphertext, check_fingerprint};
+use super::encoder::Encoder;
 use super::error::CkksError;
 use super::keys::{PublicKey, SecretKey};
 use super::keyswitch::mod_down;
@@ -132,6 +133,41 @@ impl SymmetricEncryptor {
             level: l,
             scale: pt.scale,
             fingerprint: pt.fingerprint,
+        })
+    }
+
+    /// Encodes and encrypts `values` into the seeded form in one pass: the
+    /// error is added to the message's integer coefficients, so one NTT
+    /// per limb serves both (encoding, then `encrypt_seeded`, takes two).
+    /// The same distribution as that pair.
+    pub fn encrypt_values_seeded(
+        &mut self,
+        encoder: &Encoder,
+        values: &[f64],
+        level: usize,
+        scale: f64,
+    ) -> Result<SeededCiphertext, CkksError> {
+        check_fingerprint(&self.params, encoder.params().fingerprint())?;
+        let mut coeffs = encoder.encode_coefficients(values, level, scale)?;
+        let params = &self.params;
+        for (c, e) in coeffs.iter_mut().zip(self.sampler.gaussian(params.n())) {
+            // |c| < 2^62 and |e| ≤ 19: no overflow.
+            *c += e;
+        }
+        let seed = self.sampler.seed();
+        let a = uniform_from_seed(&seed, params.q_moduli(level), params.n());
+        let mut c0 =
+            RnsPoly::from_signed(&coeffs, params.q_moduli(level)).into_ntt(params.q_plans(level));
+        c0.sub_assign(
+            &RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(level)),
+            params.q_moduli(level),
+        );
+        Ok(SeededCiphertext {
+            c0,
+            seed,
+            level,
+            scale,
+            fingerprint: params.fingerprint(),
         })
     }
 

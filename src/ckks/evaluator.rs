@@ -358,6 +358,11 @@ impl Evaluator {
         scale >= self.params.default_scale().powf(1.5)
     }
 
+    /// Whether [`Evaluator::settle`] would change `a`.
+    pub fn needs_settling(&self, a: &Ciphertext) -> bool {
+        a.degree() == 2 || self.is_product_scale(a.scale)
+    }
+
     /// `a` ready to be a factor of a product: a degree-2 tensor is
     /// relinearized, a value at a product's scale rescaled (both at once
     /// when both hold: the fused step). What lazy products defer.
@@ -416,10 +421,12 @@ impl Evaluator {
                 max: a.level,
             });
         }
-        let mut x = a.clone();
-        x.parts.iter_mut().for_each(|p| p.truncate(level + 1));
-        x.level = level;
-        Ok(x)
+        Ok(Ciphertext {
+            parts: a.parts.iter().map(|p| p.prefix(level + 1)).collect(),
+            level,
+            scale: a.scale,
+            fingerprint: a.fingerprint,
+        })
     }
 
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);

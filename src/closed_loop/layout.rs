@@ -8,11 +8,13 @@
 //! chain has the same order), so one ciphertext operation advances every
 //! chain. The cloud runs the same generic `chain_sample` once on the packed
 //! values. The cloud polynomial, affine in v for every built-in system
-//! (u = M(features)·v + d), becomes the lane-wise products Mⱼ ⊙ v, which the
-//! plant sums after decryption; the plant finds M and d by probing the
-//! system's polynomial in the clear. Each product is one multiplication per
-//! lane, exactly as the per-value polynomial multiplies each term, so the
-//! `Bound` prediction of the per-value layout covers this one too.
+//! (u = M(features)·v + d), becomes one lane-wise product R ⊙ v: the chains
+//! are tiled once per cloud output (lane j·p + i holds chain i for output
+//! j, so v arrives tiled too) and R holds row Mⱼ in block j. The plant sums
+//! each block after decryption; it finds M and d by probing the system's
+//! polynomial in the clear. Each lane is one multiplication, exactly as the
+//! per-value polynomial multiplies each term, so the `Bound` prediction of
+//! the per-value layout covers this one too.
 
 use super::cloud::{self, CloudError, Downlink, Uplink};
 use crate::control::{CloudGains, ControlError, Gain, StepGains, chain_sample};
@@ -129,10 +131,24 @@ impl<D: Domain, G: Gain<D::Value>> Layout<D> for PerValue<G> {
 pub struct Packed<G> {
     /// One sample's gains, entry e holding every chain's e-th gain in its lanes.
     pub gains: StepGains<G>,
-    /// Number of chains p (the lanes).
+    /// Number of chains p.
     pub chains: usize,
     /// Their common order γ.
     pub order: usize,
+    /// Copies of the chains side by side: one per cloud output (lanes = p · blocks).
+    pub blocks: usize,
+}
+
+impl<G> Packed<G> {
+    /// The chains' lanes repeated once per block.
+    fn tile(&self, lanes: &[f64]) -> Vec<f64> {
+        tile(lanes, self.blocks)
+    }
+}
+
+/// `lanes` repeated `blocks` times (the lanes of a [`Packed`] value).
+pub fn tile(lanes: &[f64], blocks: usize) -> Vec<f64> {
+    lanes.repeat(blocks.max(1))
 }
 
 /// Whether every chain has the same order, so chains can share ciphertexts.
@@ -140,11 +156,12 @@ pub fn packable(orders: &[usize]) -> bool {
     !orders.is_empty() && orders.windows(2).all(|w| w[0] == w[1])
 }
 
-/// Lanes an encrypted run (and its dry run) uses for chains of `orders`:
-/// one per chain when packing is asked for and possible, else one.
-pub fn lanes_for(pack_chains: bool, orders: &[usize]) -> usize {
+/// Lanes an encrypted run (and its dry run) uses for chains of `orders`
+/// and a cloud polynomial of `blocks` outputs: one per chain and output when
+/// packing is asked for and possible, else one.
+pub fn lanes_for(pack_chains: bool, orders: &[usize], blocks: usize) -> usize {
     if pack_chains && packable(orders) {
-        orders.len()
+        orders.len() * blocks.max(1)
     } else {
         1
     }
@@ -196,9 +213,9 @@ impl<D: Domain, G: Gain<D::Value>> Layout<D> for Packed<G> {
     ) -> Result<Self::Reference, DomainError> {
         let z = by_derivative(z_ref, self.chains, self.order)
             .iter()
-            .map(|lanes| d.encode(lanes))
+            .map(|lanes| d.encode(&self.tile(lanes)))
             .collect::<Result<_, _>>()?;
-        Ok((z, d.encode(v_ref)?))
+        Ok((z, d.encode(&self.tile(v_ref))?))
     }
 
     fn exchange<Sys: FlatSystem>(
@@ -213,18 +230,22 @@ impl<D: Domain, G: Gain<D::Value>> Layout<D> for Packed<G> {
         let (m, offset) = affine_form(system, s.features, p)?;
         let z_hat = by_derivative(s.z_hat, p, order)
             .iter()
-            .map(|lanes| d.encode(lanes))
+            .map(|lanes| d.encode(&self.tile(lanes)))
             .collect::<Result<Vec<_>, _>>()?;
-        let y = d.encode(s.y)?;
-        let rows = m
-            .iter()
-            .map(|row| d.encode(row))
-            .collect::<Result<Vec<_>, _>>()?;
-        // Cloud: every chain at once, then the lane-wise products Mⱼ ⊙ v.
+        let y = d.encode(&self.tile(s.y))?;
+        if m.len() != self.blocks {
+            return Err(ExchangeError::Control(ControlError::Dimension {
+                what: "cloud outputs (blocks of lanes)",
+                expected: self.blocks,
+                got: m.len(),
+            }));
+        }
+        let rows = d.encode(&m.concat())?;
+        // Cloud: every chain at once, then the lane-wise product R ⊙ v.
         let (next, v) = chain_sample(&self.gains, &z_hat, &y, &z_ref, &v_ref)
             .map_err(ExchangeError::Control)?;
         let down = Downlink {
-            input: rows.iter().map(|r| r.clone() * &v).collect(),
+            input: vec![rows * &v],
             z_hat: next,
         };
         inspect(&down);
@@ -236,8 +257,11 @@ impl<D: Domain, G: Gain<D::Value>> Layout<D> for Packed<G> {
             }
         }
         let mut outputs = offset;
-        for (j, value) in down.input.iter().enumerate() {
-            outputs[j] += d.decode(value)?.iter().take(p).sum::<f64>();
+        for value in &down.input {
+            let lanes = d.decode(value)?;
+            for (out, block) in outputs.iter_mut().zip(lanes.chunks(p)) {
+                *out += block.iter().sum::<f64>();
+            }
         }
         Ok((stacked, outputs))
     }

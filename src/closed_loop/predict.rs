@@ -32,7 +32,11 @@ pub fn predict<Sys: FlatSystem>(
     let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
     // The dry run takes the layout the encrypted run will take.
-    let lanes = super::layout::lanes_for(cfg.pack_chains, system.info().orders);
+    let lanes = super::layout::lanes_for(
+        cfg.pack_chains,
+        system.info().orders,
+        system.info().cloud_outputs.len(),
+    );
     let mut domain = Predicted::with_lanes(model, lanes);
     let mut out = Prediction {
         depth: 0,

@@ -6,7 +6,9 @@
 use super::cloud::Downlink;
 use super::config::{LoopConfig, ObserverInit, default_poles};
 use super::error::LoopError;
-use super::layout::{ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable};
+use super::layout::{
+    ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable, tile,
+};
 use super::plant::{Plant, PlantError};
 use super::progress::Progress;
 use super::record::Recording;
@@ -100,9 +102,11 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     let orders = design.chains.orders().to_vec();
     let lanes = domain.lanes();
     let packed = lanes > 1;
-    if packed && !(packable(&orders) && lanes == orders.len()) {
+    let blocks = system.info().cloud_outputs.len().max(1);
+    if packed && !(packable(&orders) && lanes == orders.len() * blocks) {
         return Err(LoopError::Option(format!(
-            "a domain of {lanes} lanes packs chains of one order, one per lane; the chains have orders {orders:?}"
+            "a domain of {lanes} lanes packs chains of one order, one per lane and cloud output \
+             ({blocks}); the chains have orders {orders:?}"
         )));
     }
     let (chains, order) = (orders.len(), orders.first().copied().unwrap_or(0));
@@ -150,17 +154,21 @@ pub fn run<Sys: FlatSystem, D: Domain>(
                 gains: first,
                 chains,
                 order,
+                blocks,
             };
             run_in!(layout)
         }
         (true, true) => {
-            let gains = secret_gains(domain, |encode| pack_gains(&design, encode))
-                .map_err(setup)?
-                .ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
+            let gains = secret_gains(domain, |encode| {
+                pack_gains(&design, |lanes| encode(&tile(lanes, blocks)))
+            })
+            .map_err(setup)?
+            .ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
             let layout = Packed {
                 gains,
                 chains,
                 order,
+                blocks,
             };
             run_in!(layout)
         }

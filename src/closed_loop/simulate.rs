@@ -137,7 +137,8 @@ fn run_modes<Sys: FlatSystem>(
         p.finish();
     }
     if matches!(opts.mode, Mode::Encrypted | Mode::All) {
-        let lanes = super::layout::lanes_for(cfg.pack_chains, info.orders);
+        let lanes =
+            super::layout::lanes_for(cfg.pack_chains, info.orders, info.cloud_outputs.len());
         let mut domain = match opts.seed {
             Some(seed) => Encrypted::from_seed_insecure(&params, seed, lanes, &[]),
             None => Encrypted::generate(&params, lanes, &[]),

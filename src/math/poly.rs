@@ -72,6 +72,17 @@ impl<R> RnsPoly<R> {
         &self.data
     }
 
+    /// A copy of the first `limbs` limbs (dropping moduli from the top),
+    /// without copying the rest.
+    pub fn prefix(&self, limbs: usize) -> Self {
+        let limbs = limbs.min(self.limb_count());
+        RnsPoly {
+            n: self.n,
+            data: self.data[..limbs * self.n].to_vec(),
+            _repr: std::marker::PhantomData,
+        }
+    }
+
     /// Keeps the first `limbs` limbs (dropping moduli from the top).
     pub fn truncate(&mut self, limbs: usize) {
         self.data.truncate(limbs * self.n);

@@ -3,7 +3,7 @@
 
 use super::modular::Modulus;
 use super::poly::{Ntt, RnsPoly};
-use rand::{Rng, SeedableRng};
+use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 
 /// Standard deviation of the error distribution (HomomorphicEncryption.org).
@@ -124,14 +124,24 @@ impl Sampler {
 
 fn uniform_from_rng(rng: &mut ChaCha20Rng, m: &Modulus, out: &mut [u64]) {
     let p = m.value();
-    let mask = u64::MAX >> p.leading_zeros();
-    for x in out.iter_mut() {
-        *x = loop {
-            let r = rng.next_u64() & mask;
-            if r < p {
-                break r;
+    // Words below the largest multiple of p under 2^64 are uniform modulo p;
+    // the rest (fewer than p of 2^64: ≤ 2^-2 for p < 2^62, 2^-23 for a
+    // 41-bit prime) are redrawn. Masking to p's bit length instead would
+    // reject half the draws for primes just above a power of two.
+    let limit = u64::MAX - (u64::MAX % p + 1) % p;
+    let mut buf = [0u64; 512];
+    let mut filled = 0;
+    while filled < out.len() {
+        rng.fill(&mut buf[..]);
+        for &r in &buf {
+            if r <= limit {
+                out[filled] = m.reduce(r);
+                filled += 1;
+                if filled == out.len() {
+                    break;
+                }
             }
-        };
+        }
     }
 }
 

@@ -98,14 +98,20 @@ impl Cipher {
     fn factors(
         op: &'static str,
         xs: &[&Cipher],
-    ) -> Result<(Arc<Evaluator>, Vec<Ciphertext>), Fault> {
+    ) -> Result<(Arc<Evaluator>, Vec<Arc<Ciphertext>>), Fault> {
         let mut ctx = None;
         let mut cts = Vec::with_capacity(xs.len());
         for x in xs {
             match &x.0 {
                 Inner::Ok { ctx: c, ct } => {
                     ctx.get_or_insert_with(|| c.clone());
-                    cts.push(c.settle(ct).map_err(|e| fault(op, e))?);
+                    // A settled value is shared, not copied.
+                    let settled = if c.needs_settling(ct) {
+                        Arc::new(c.settle(ct).map_err(|e| fault(op, e))?)
+                    } else {
+                        Arc::clone(ct)
+                    };
+                    cts.push(settled);
                 }
                 Inner::Failed(f) => return Err(f.clone()),
             }
@@ -129,8 +135,8 @@ impl Cipher {
     fn products(op: &'static str, a: &[&Cipher], b: &[&Cipher]) -> Self {
         match (Self::factors(op, a), Self::factors(op, b)) {
             (Ok((ctx, a)), Ok((_, b))) => {
-                let a: Vec<&Ciphertext> = a.iter().collect();
-                let b: Vec<&Ciphertext> = b.iter().collect();
+                let a: Vec<&Ciphertext> = a.iter().map(|c| c.as_ref()).collect();
+                let b: Vec<&Ciphertext> = b.iter().map(|c| c.as_ref()).collect();
                 let r = ctx.dot_tensor(&a, &b);
                 Self::from_result(op, ctx, r)
             }
@@ -153,7 +159,7 @@ impl Cipher {
         }
         match Self::factors(op, b) {
             Ok((ctx, b)) => {
-                let b: Vec<&Ciphertext> = b.iter().collect();
+                let b: Vec<&Ciphertext> = b.iter().map(|c| c.as_ref()).collect();
                 let r = ctx.dot_const_unrescaled(&b, c);
                 Self::from_result(op, ctx, r)
             }

@@ -306,14 +306,20 @@ impl Domain for Encrypted {
             });
         }
         let (level, scale) = (self.params.max_level(), self.params.default_scale());
-        // One lane is broadcast to every slot: a constant polynomial, no FFT.
-        let pt = match lanes {
-            [v] => self.encoder.encode_constant(*v, level, scale)?,
-            _ => self.encoder.encode(lanes, level, scale)?,
+        // One lane is broadcast to every slot: a constant polynomial, no FFT;
+        // otherwise message and error share one NTT.
+        let seeded = match lanes {
+            [v] => {
+                let pt = self.encoder.encode_constant(*v, level, scale)?;
+                self.encryptor.encrypt_seeded(&pt)?
+            }
+            _ => self
+                .encryptor
+                .encrypt_values_seeded(&self.encoder, lanes, level, scale)?,
         };
         // The uplink travels seeded (c0 and the seed of c1: half a
         // ciphertext), through the wire format, and the cloud expands it.
-        let bytes = self.encryptor.encrypt_seeded(&pt)?.to_bytes(&self.params);
+        let bytes = seeded.to_bytes(&self.params);
         self.traffic.up += bytes.len();
         let ct = SeededCiphertext::from_bytes(&self.params, &bytes)
             .map_err(CkksError::from)?
