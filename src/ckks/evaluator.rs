@@ -83,12 +83,14 @@ impl Evaluator {
         let (x, y) = self.align(op, a, b)?;
         let mut x = x.into_owned();
         let m = self.params.q_moduli(x.level);
-        let zero = RnsPoly::zero(self.params.n(), x.level + 1);
-        while x.parts.len() < y.parts.len() {
-            x.parts.push(zero.clone());
+        for (xp, yp) in x.parts.iter_mut().zip(&y.parts) {
+            f(xp, yp, m);
         }
-        for (i, xp) in x.parts.iter_mut().enumerate() {
-            f(xp, y.parts.get(i).unwrap_or(&zero), m);
+        // Parts only y has: 0 ∘ y.
+        for yp in &y.parts[x.parts.len().min(y.parts.len())..] {
+            let mut p = RnsPoly::zero(self.params.n(), x.level + 1);
+            f(&mut p, yp, m);
+            x.parts.push(p);
         }
         // Operands at scales within the tolerance: the result is read at the
         // target scale (b's, or the lower operand's; see `align`).

@@ -4,7 +4,7 @@
 use super::modular::Modulus;
 use super::poly::{Ntt, RnsPoly};
 use rand::{Rng, RngExt, SeedableRng};
-use rand_chacha::ChaCha20Rng;
+use rand_chacha::{ChaCha12Rng, ChaCha20Rng};
 
 /// Standard deviation of the error distribution (HomomorphicEncryption.org).
 pub const SIGMA: f64 = 3.2;
@@ -122,7 +122,7 @@ impl Sampler {
     }
 }
 
-fn uniform_from_rng(rng: &mut ChaCha20Rng, m: &Modulus, out: &mut [u64]) {
+fn uniform_from_rng(rng: &mut impl Rng, m: &Modulus, out: &mut [u64]) {
     let p = m.value();
     // Words below the largest multiple of p under 2^64 are uniform modulo p;
     // the rest (fewer than p of 2^64: ≤ 2^-2 for p < 2^62, 2^-23 for a
@@ -148,8 +148,15 @@ fn uniform_from_rng(rng: &mut ChaCha20Rng, m: &Modulus, out: &mut [u64]) {
 /// The uniform polynomial (taken to be in NTT form, where uniform is
 /// uniform) expanded deterministically from a 32-byte seed over `moduli`.
 /// Sender and receiver expand the same seed to the same polynomial.
+///
+/// The expansion is ChaCha12 (rand's `StdRng` choice; the best published
+/// attacks reach 7 rounds): it only has to make the public part `a` of a
+/// ciphertext look uniform, and it is the bulk of the randomness — N words
+/// per limb, drawn by the plant and again by the cloud — where ChaCha20
+/// cost 10% of an encrypted closed-loop sample. Secrets and errors keep
+/// ChaCha20 ([`Sampler`]).
 pub fn uniform_from_seed(seed: &[u8; 32], moduli: &[Modulus], n: usize) -> RnsPoly<Ntt> {
-    let mut rng = ChaCha20Rng::from_seed(*seed);
+    let mut rng = ChaCha12Rng::from_seed(*seed);
     let mut p = RnsPoly::zero(n, moduli.len());
     for (i, m) in moduli.iter().enumerate() {
         uniform_from_rng(&mut rng, m, p.limb_mut(i));
