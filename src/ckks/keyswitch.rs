@@ -8,6 +8,7 @@ use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
+use crate::math::simd;
 
 /// (k0, k1) over Q_ℓ with k0 + k1·s = d·s' + e_ks, for a key from s' to s.
 pub(crate) fn key_switch(
@@ -141,15 +142,11 @@ fn divide_round(
                     .zip(e)
                     .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
                 plan.fwd(dl);
-                xl.iter_mut()
-                    .zip(dl.iter())
-                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.add(*xv, dv), w));
+                simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
             }
             None => {
                 plan.fwd(dl);
-                xl.iter_mut()
-                    .zip(dl.iter())
-                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.sub(*xv, dv), w));
+                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
             }
         }
     }

@@ -7,3 +7,4 @@ pub mod poly;
 pub mod primes;
 pub mod rns;
 pub mod sampler;
+pub(crate) mod simd;

@@ -10,6 +10,7 @@
 
 use super::modular::{Modulus, ShoupConst};
 use super::ntt::NttPlan;
+use super::simd;
 use std::marker::PhantomData;
 
 /// Coefficient representation (marker).
@@ -100,7 +101,7 @@ impl<R> RnsPoly<R> {
     pub fn mul_scalar_assign(&mut self, c: &[ShoupConst], moduli: &[Modulus]) {
         let n = self.n;
         for ((limb, m), &w) in self.data.chunks_exact_mut(n).zip(moduli).zip(c) {
-            limb.iter_mut().for_each(|x| *x = m.mul_shoup(*x, w));
+            simd::mul_shoup_assign(limb, m, w);
         }
     }
 
@@ -115,9 +116,7 @@ impl<R> RnsPoly<R> {
             .zip(moduli)
             .zip(c)
         {
-            a.iter_mut()
-                .zip(b)
-                .for_each(|(x, &y)| *x = m.add(*x, m.mul_shoup(y, w)));
+            simd::add_mul_shoup_assign(a, b, m, w);
         }
     }
 

@@ -2,6 +2,7 @@
 //! centered reconstruction to f64 (Garner), and fast basis conversion.
 
 use super::modular::{Modulus, ShoupConst};
+use super::simd;
 
 /// Most limbs a basis may have (stack buffers in reconstruction).
 pub const MAX_LIMBS: usize = 64;
@@ -106,15 +107,15 @@ pub struct BasisConverter {
     q_inv_f64: Vec<f64>,
     /// qhat_mod_b[j][i] = (Q/q_i) mod b_j.
     qhat_mod_b: Vec<Vec<ShoupConst>>,
-    /// v_q_mod_b[j][v] = v·Q mod b_j for v = 0..=from.len().
-    v_q_mod_b: Vec<Vec<u64>>,
+    /// v_q_mod_b[j][v] = v·Q mod b_j for v = 0..=from.len() (zero beyond).
+    v_q_mod_b: Vec<[u64; 16]>,
 }
 
 impl BasisConverter {
     /// A converter from `from` to `to`; `None` if the moduli of `from` are
     /// not pairwise coprime or more than 15.
     pub fn new(from: &[Modulus], to: &[Modulus]) -> Option<Self> {
-        if from.is_empty() || from.len() > 15 {
+        if from.is_empty() || from.len() > simd::MAX_DOT_TERMS {
             return None;
         }
         let prod_except = |m: &Modulus, skip: usize| {
@@ -140,7 +141,11 @@ impl BasisConverter {
             .iter()
             .map(|b| {
                 let q = prod_except(b, usize::MAX);
-                (0..=from.len() as u64).map(|v| b.mul(v, q)).collect()
+                let mut row = [0u64; 16];
+                for (v, r) in row.iter_mut().enumerate().take(from.len() + 1) {
+                    *r = b.mul(v as u64, q);
+                }
+                row
             })
             .collect();
         Some(BasisConverter {
@@ -179,38 +184,20 @@ impl BasisConverter {
         // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} and the overflow count
         // v = round(Σ y_i / q_i) ∈ 0..=k.
         let mut y = input[..k * n].to_vec();
-        let mut frac = vec![0.0f64; n];
-        for (i, (limb, m)) in y.chunks_exact_mut(n).zip(&self.from).enumerate() {
-            let (w, inv) = (self.qhat_inv[i], self.q_inv_f64[i]);
+        for ((limb, m), &w) in y.chunks_exact_mut(n).zip(&self.from).zip(&self.qhat_inv) {
             if w.w != 1 {
-                limb.iter_mut().for_each(|yc| *yc = m.mul_shoup(*yc, w));
-            }
-            for (&yc, f) in limb.iter().zip(frac.iter_mut()) {
-                *f += yc as f64 * inv;
+                simd::mul_shoup_assign(limb, m, w);
             }
         }
-        let v: Vec<u8> = frac.iter().map(|f| f.round() as u8).collect();
-        // Pass 2, per target limb: Σ y_i·(Q/q_i) accumulated exactly in
-        // u128 (k ≤ 15 products < 2^124 each), one Barrett reduction, − v·Q.
-        let mut acc = vec![0u128; n];
+        let mut v = vec![0u64; n];
+        simd::overflow_counts(&y, n, &self.q_inv_f64, &mut v);
+        // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q, reduced term by term.
         for ((out, b), (row, vq)) in output
             .chunks_exact_mut(n)
             .zip(&self.to)
             .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
         {
-            let w0 = row[0].w as u128;
-            acc.iter_mut()
-                .zip(&y[..n])
-                .for_each(|(a, &yc)| *a = yc as u128 * w0);
-            for (yl, w) in y.chunks_exact(n).zip(row).skip(1) {
-                let w = w.w as u128;
-                acc.iter_mut()
-                    .zip(yl)
-                    .for_each(|(a, &yc)| *a += yc as u128 * w);
-            }
-            for ((o, &a), &vc) in out.iter_mut().zip(&acc).zip(&v) {
-                *o = b.sub(b.reduce_u128(a), vq[vc as usize]);
-            }
+            simd::dot_sub(out, &y, n, row, vq, &v, b);
         }
     }
 
@@ -218,25 +205,8 @@ impl BasisConverter {
     fn convert_one(&self, input: &[u64], output: &mut [u64]) {
         let n = input.len();
         let q = self.from[0].value();
-        let half = q / 2;
-        for ((out, b), vq) in output
-            .chunks_exact_mut(n)
-            .zip(&self.to)
-            .zip(&self.v_q_mod_b)
-        {
-            let bv = b.value();
-            if bv > q {
-                // x < q < b: x − q ≡ x + (b − q), already < b.
-                let d = bv - q;
-                for (o, &x) in out.iter_mut().zip(input) {
-                    *o = x + (d & ((x > half) as u64).wrapping_neg());
-                }
-            } else {
-                let qb = vq[1];
-                for (o, &x) in out.iter_mut().zip(input) {
-                    *o = b.sub(b.reduce(x), qb & ((x > half) as u64).wrapping_neg());
-                }
-            }
+        for (out, b) in output.chunks_exact_mut(n).zip(&self.to) {
+            simd::lift_centered(out, input, q, b);
         }
     }
 }

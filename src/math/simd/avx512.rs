@@ -1,0 +1,218 @@
+//! AVX-512 (F + DQ) versions of the kernels in [`super`], eight
+//! coefficients per step. Exact: every lane computes the same integer as the
+//! scalar oracle. The 64×64-bit high product that Shoup multiplication needs
+//! is emulated with four 32×32-bit multiplies (`_mm512_mul_epu32`).
+//!
+//! Every function here requires AVX-512 F and DQ; callers check
+//! [`super::avx512_available`] first. Each handles the first `n − n % 8`
+//! coefficients and returns that count; the caller finishes the tail with
+//! the scalar code.
+
+use crate::math::modular::{Modulus, ShoupConst};
+use core::arch::x86_64::*;
+
+/// Lanes per vector.
+pub(super) const LANES: usize = 8;
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn load(s: &[u64], i: usize) -> __m512i {
+    assert!(i + LANES <= s.len());
+    // SAFETY: the assert keeps the 8 lanes read inside `s`; unaligned load.
+    unsafe { _mm512_loadu_si512(s.as_ptr().add(i).cast()) }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn store(s: &mut [u64], i: usize, v: __m512i) {
+    assert!(i + LANES <= s.len());
+    // SAFETY: the assert keeps the 8 lanes written inside `s`; unaligned store.
+    unsafe { _mm512_storeu_si512(s.as_mut_ptr().add(i).cast(), v) }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn splat(x: u64) -> __m512i {
+    _mm512_set1_epi64(x as i64)
+}
+
+/// The high 64 bits of the 128-bit products a·b, exactly.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn mulhi(a: __m512i, b: __m512i) -> __m512i {
+    let lo32 = _mm512_set1_epi64(0xffff_ffff);
+    let (a_hi, b_hi) = (_mm512_srli_epi64::<32>(a), _mm512_srli_epi64::<32>(b));
+    let ll = _mm512_mul_epu32(a, b);
+    let lh = _mm512_mul_epu32(a, b_hi);
+    let hl = _mm512_mul_epu32(a_hi, b);
+    let hh = _mm512_mul_epu32(a_hi, b_hi);
+    // The middle column: three terms < 2^32 each, no overflow.
+    let mid = _mm512_add_epi64(
+        _mm512_srli_epi64::<32>(ll),
+        _mm512_add_epi64(_mm512_and_si512(lh, lo32), _mm512_and_si512(hl, lo32)),
+    );
+    _mm512_add_epi64(
+        _mm512_add_epi64(hh, _mm512_srli_epi64::<32>(lh)),
+        _mm512_add_epi64(_mm512_srli_epi64::<32>(hl), _mm512_srli_epi64::<32>(mid)),
+    )
+}
+
+/// r − p where that does not wrap, else r (for r < 2p < 2^63).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn reduce_once(r: __m512i, p: __m512i) -> __m512i {
+    _mm512_min_epu64(r, _mm512_sub_epi64(r, p))
+}
+
+/// (a + b) mod p for a, b < p.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn add_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
+    reduce_once(_mm512_add_epi64(a, b), p)
+}
+
+/// (a − b) mod p for a, b < p.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn sub_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
+    let d = _mm512_sub_epi64(a, b);
+    _mm512_min_epu64(d, _mm512_add_epi64(d, p))
+}
+
+/// A Shoup constant broadcast to all lanes, with its modulus.
+#[derive(Clone, Copy)]
+struct VShoup {
+    w: __m512i,
+    w_shoup: __m512i,
+    p: __m512i,
+}
+
+impl VShoup {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn new(m: &Modulus, w: ShoupConst) -> Self {
+        VShoup {
+            w: splat(w.w),
+            w_shoup: splat(w.w_shoup),
+            p: splat(m.value()),
+        }
+    }
+
+    /// (x · w) mod p for any x < 2^64 (Shoup: the quotient estimate is off
+    /// by at most one, so x·w − q·p ∈ [0, 2p)).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn mul(&self, x: __m512i) -> __m512i {
+        let q = mulhi(x, self.w_shoup);
+        let r = _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p));
+        reduce_once(r, self.p)
+    }
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
+    let s = VShoup::new(m, w);
+    let end = x.len() - x.len() % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(x, i, s.mul(load(x, i)));
+    }
+    end
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn add_mul_shoup_assign(
+    acc: &mut [u64],
+    y: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup::new(m, w);
+    let len = acc.len().min(y.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
+    }
+    end
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn combine_mul_shoup_assign<const ADD: bool>(
+    x: &mut [u64],
+    d: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup::new(m, w);
+    let len = x.len().min(d.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let (a, b) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, b, s.p)
+        } else {
+            sub_mod(a, b, s.p)
+        };
+        store(x, i, s.mul(t));
+    }
+    end
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
+    let one = VShoup::new(b, b.shoup(1));
+    let half = splat(q / 2);
+    let qb = splat(b.reduce(q));
+    let len = out.len().min(x.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let xv = load(x, i);
+        let big = _mm512_cmpgt_epu64_mask(xv, half);
+        let r = sub_mod(one.mul(xv), _mm512_maskz_mov_epi64(big, qb), one.p);
+        store(out, i, r);
+    }
+    end
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64]) -> usize {
+    let end = n - n % LANES;
+    for c in (0..end).step_by(LANES) {
+        let mut f = _mm512_setzero_pd();
+        for (i, &qi) in inv.iter().enumerate() {
+            let yf = _mm512_cvtepu64_pd(load(y, i * n + c));
+            f = _mm512_add_pd(f, _mm512_mul_pd(yf, _mm512_set1_pd(qi)));
+        }
+        let r = _mm512_cvt_roundpd_epu64::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(f);
+        store(v, c, r);
+    }
+    end
+}
+
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn dot_sub(
+    out: &mut [u64],
+    y: &[u64],
+    n: usize,
+    w: &[ShoupConst],
+    vq: &[u64; 16],
+    v: &[u64],
+    b: &Modulus,
+) -> usize {
+    let end = n.min(out.len()) - n.min(out.len()) % LANES;
+    let p = splat(b.value());
+    let (vq_lo, vq_hi) = (load(vq, 0), load(vq, 8));
+    let mut ws = [VShoup::new(b, ShoupConst { w: 0, w_shoup: 0 }); super::MAX_DOT_TERMS];
+    let k = w.len().min(super::MAX_DOT_TERMS);
+    for (s, &wi) in ws.iter_mut().zip(w) {
+        *s = VShoup::new(b, wi);
+    }
+    for c in (0..end).step_by(LANES) {
+        let mut acc = _mm512_setzero_si512();
+        for (i, s) in ws[..k].iter().enumerate() {
+            acc = add_mod(acc, s.mul(load(y, i * n + c)), p);
+        }
+        let t = _mm512_permutex2var_epi64(vq_lo, load(v, c), vq_hi);
+        store(out, c, sub_mod(acc, t, p));
+    }
+    end
+}

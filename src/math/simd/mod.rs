@@ -1,0 +1,168 @@
+//! The hot modular loops of key switching and basis conversion, each as a
+//! portable scalar kernel (the reference, and the fallback) plus an AVX-512
+//! version picked at run time when the CPU has it (x86-64 only).
+//!
+//! Every kernel computes exactly the same integers on both paths; the tests
+//! below check that on random and edge inputs. Slices are limb-major where a
+//! kernel reads several limbs (`y[i·n + c]` = coefficient c of limb i).
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+#[cfg(test)]
+mod tests;
+
+use super::modular::{Modulus, ShoupConst};
+
+/// Most terms [`dot_sub`] sums (the basis converter's source-size limit).
+pub(crate) const MAX_DOT_TERMS: usize = 15;
+
+/// Whether the AVX-512 kernels may run (F and DQ); detected once.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn avx512_available() -> bool {
+    use std::sync::OnceLock;
+    static AVAILABLE: OnceLock<bool> = OnceLock::new();
+    *AVAILABLE.get_or_init(|| {
+        std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq")
+    })
+}
+
+/// Whether the AVX-512 kernels may run: never off x86-64.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn avx512_available() -> bool {
+    false
+}
+
+/// Runs the AVX-512 kernel `$f` when available (returning how many leading
+/// coefficients it handled), else 0.
+macro_rules! vector_prefix {
+    ($f:ident $(::<$g:ident>)? ($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        let done = if avx512_available() {
+            // SAFETY: the kernel only needs AVX-512 F/DQ, detected just above.
+            unsafe { avx512::$f $(::<$g>)? ($($arg),*) }
+        } else {
+            0
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0usize;
+        done
+    }};
+}
+
+/// x ← x·w mod p, for any x < 2^64.
+pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
+    let done = vector_prefix!(mul_shoup_assign(x, m, w));
+    scalar::mul_shoup_assign(&mut x[done..], m, w);
+}
+
+/// acc ← acc + y·w mod p, for acc < p and any y < 2^64 (common length).
+pub(crate) fn add_mul_shoup_assign(acc: &mut [u64], y: &[u64], m: &Modulus, w: ShoupConst) {
+    let done = vector_prefix!(add_mul_shoup_assign(acc, y, m, w));
+    scalar::add_mul_shoup_assign(&mut acc[done..], &y[done.min(y.len())..], m, w);
+}
+
+/// x ← (x + d)·w mod p if `ADD`, else (x − d)·w mod p; x, d < p.
+pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
+    x: &mut [u64],
+    d: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) {
+    let done = vector_prefix!(combine_mul_shoup_assign::<ADD>(x, d, m, w));
+    scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
+}
+
+/// out ← (x − q·[x > q/2]) mod b for x < q: the centered residue of x
+/// modulo q, brought to modulus b.
+pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
+    let done = vector_prefix!(lift_centered(out, x, q, b));
+    scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
+}
+
+/// v[c] ← round_ties_even(Σ_i y_i[c]·inv[i]) in f64 (the overflow count of
+/// a fast basis conversion), for the `inv.len()` limbs of n coefficients in y.
+pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64]) {
+    let done = vector_prefix!(overflow_counts(y, n, inv, v));
+    scalar::overflow_counts(y, n, inv, v, done);
+}
+
+/// out[c] ← Σ_i y_i[c]·w[i] − vq[v[c]] mod b, for the `w.len()` ≤
+/// [`MAX_DOT_TERMS`] limbs of n coefficients in y (any values), v[c] < 16
+/// and vq entries < b.
+pub(crate) fn dot_sub(
+    out: &mut [u64],
+    y: &[u64],
+    n: usize,
+    w: &[ShoupConst],
+    vq: &[u64; 16],
+    v: &[u64],
+    b: &Modulus,
+) {
+    let done = vector_prefix!(dot_sub(out, y, n, w, vq, v, b));
+    scalar::dot_sub(out, y, n, w, vq, v, b, done);
+}
+
+/// The portable kernels: the reference for the vector ones and the fallback.
+/// Multi-limb kernels take `start`, the first coefficient still to do.
+pub(crate) mod scalar {
+    use super::super::modular::{Modulus, ShoupConst};
+
+    pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
+        x.iter_mut().for_each(|v| *v = m.mul_shoup(*v, w));
+    }
+
+    pub(crate) fn add_mul_shoup_assign(acc: &mut [u64], y: &[u64], m: &Modulus, w: ShoupConst) {
+        acc.iter_mut()
+            .zip(y)
+            .for_each(|(a, &yv)| *a = m.add(*a, m.mul_shoup(yv, w)));
+    }
+
+    pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
+        x: &mut [u64],
+        d: &[u64],
+        m: &Modulus,
+        w: ShoupConst,
+    ) {
+        x.iter_mut().zip(d).for_each(|(a, &dv)| {
+            let t = if ADD { m.add(*a, dv) } else { m.sub(*a, dv) };
+            *a = m.mul_shoup(t, w);
+        });
+    }
+
+    pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
+        let (half, qb) = (q / 2, b.reduce(q));
+        for (o, &xv) in out.iter_mut().zip(x) {
+            *o = b.sub(b.reduce(xv), qb & ((xv > half) as u64).wrapping_neg());
+        }
+    }
+
+    pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64], start: usize) {
+        for (c, vc) in v.iter_mut().enumerate().take(n).skip(start) {
+            let mut f = 0.0f64;
+            for (i, &qi) in inv.iter().enumerate() {
+                f += y[i * n + c] as f64 * qi;
+            }
+            *vc = f.round_ties_even() as u64;
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)] // mirrors the vector kernel
+    pub(crate) fn dot_sub(
+        out: &mut [u64],
+        y: &[u64],
+        n: usize,
+        w: &[ShoupConst],
+        vq: &[u64; 16],
+        v: &[u64],
+        b: &Modulus,
+        start: usize,
+    ) {
+        for (c, o) in out.iter_mut().enumerate().take(n).skip(start) {
+            let acc = w
+                .iter()
+                .enumerate()
+                .fold(0, |a, (i, &wi)| b.add(a, b.mul_shoup(y[i * n + c], wi)));
+            *o = b.sub(acc, vq[v[c] as usize & 15]);
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! Dispatching kernels (vector on AVX-512 machines) against the scalar
+//! oracle, and the oracle against plain u128 arithmetic.
+
+use super::*;
+use proptest::prelude::*;
+
+/// Values below `bound`, biased to the edges: 0, 1, bound − 1, bound/2, bound/2 + 1.
+fn values(bound: u64, len: usize, seed: u64) -> Vec<u64> {
+    let mut s = seed | 1;
+    (0..len)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            match s % 8 {
+                0 => 0,
+                1 => bound - 1,
+                2 => bound / 2,
+                3 => (bound / 2 + 1).min(bound - 1),
+                4 => 1 % bound,
+                _ => (s >> 3) % bound,
+            }
+        })
+        .collect()
+}
+
+fn mulmod(a: u64, b: u64, p: u64) -> u64 {
+    (a as u128 * b as u128 % p as u128) as u64
+}
+
+fn modulus() -> impl Strategy<Value = Modulus> {
+    prop_oneof![
+        2u64..(1 << 62),
+        (1u64 << 61)..(1 << 62),
+        (1u64 << 39)..(1 << 41),
+        Just((1u64 << 62) - 57),
+    ]
+    .prop_map(|p| Modulus::new(p).unwrap())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn shoup_kernels_match_oracle(m in modulus(), w in any::<u64>(), len in 0usize..70, seed in any::<u64>()) {
+        let p = m.value();
+        let ws = m.shoup(w);
+        let x = values(p, len, seed);
+        let y = values(u64::MAX, len, seed ^ 1);
+
+        let mut got = y.clone();
+        mul_shoup_assign(&mut got, &m, ws);
+        let expect: Vec<u64> = y.iter().map(|&v| mulmod(v, ws.w, p)).collect();
+        prop_assert_eq!(&got, &expect);
+
+        let mut got = x.clone();
+        add_mul_shoup_assign(&mut got, &y, &m, ws);
+        let expect: Vec<u64> = x.iter().zip(&y).map(|(&a, &b)| m.add(a, mulmod(b, ws.w, p))).collect();
+        prop_assert_eq!(&got, &expect);
+
+        let d = values(p, len, seed ^ 2);
+        let mut got = x.clone();
+        combine_mul_shoup_assign::<false>(&mut got, &d, &m, ws);
+        let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.sub(a, b), ws.w, p)).collect();
+        prop_assert_eq!(&got, &expect);
+        let mut got = x.clone();
+        combine_mul_shoup_assign::<true>(&mut got, &d, &m, ws);
+        let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.add(a, b), ws.w, p)).collect();
+        prop_assert_eq!(&got, &expect);
+    }
+
+    #[test]
+    fn centered_lift_matches_oracle(q in modulus(), b in modulus(), len in 0usize..70, seed in any::<u64>()) {
+        let x = values(q.value(), len, seed);
+        let mut got = vec![0u64; len];
+        lift_centered(&mut got, &x, q.value(), &b);
+        let expect: Vec<u64> = x
+            .iter()
+            .map(|&v| (q.center(v) as i128).rem_euclid(b.value() as i128) as u64)
+            .collect();
+        prop_assert_eq!(got, expect);
+    }
+
+    #[test]
+    fn conversion_kernels_match_oracle(
+        qs in prop::collection::vec(modulus(), 1..6),
+        b in modulus(),
+        n in 1usize..40,
+        seed in any::<u64>(),
+    ) {
+        let k = qs.len();
+        let y: Vec<u64> = qs.iter().enumerate().flat_map(|(i, q)| values(q.value(), n, seed ^ i as u64)).collect();
+        let inv: Vec<f64> = qs.iter().map(|q| 1.0 / q.value() as f64).collect();
+        let mut v = vec![0u64; n];
+        overflow_counts(&y, n, &inv, &mut v);
+        let mut expect = vec![0u64; n];
+        scalar::overflow_counts(&y, n, &inv, &mut expect, 0);
+        prop_assert_eq!(&v, &expect);
+        prop_assert!(v.iter().all(|&c| c <= k as u64));
+
+        let w: Vec<ShoupConst> = values(u64::MAX, k, seed ^ 7).into_iter().map(|x| b.shoup(x)).collect();
+        let mut vq = [0u64; 16];
+        vq.iter_mut().zip(values(b.value(), 16, seed ^ 9)).for_each(|(t, x)| *t = x);
+        let mut got = vec![0u64; n];
+        dot_sub(&mut got, &y, n, &w, &vq, &v, &b);
+        let expect: Vec<u64> = (0..n)
+            .map(|c| {
+                let s = (0..k).fold(0u128, |a, i| a + y[i * n + c] as u128 * w[i].w as u128);
+                let s = (s % b.value() as u128) as u64;
+                b.sub(s, vq[v[c] as usize])
+            })
+            .collect();
+        prop_assert_eq!(got, expect);
+    }
+}
