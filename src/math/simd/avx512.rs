@@ -41,7 +41,14 @@ fn splat(x: u64) -> __m512i {
 #[target_feature(enable = "avx512f,avx512dq")]
 fn mulhi(a: __m512i, b: __m512i) -> __m512i {
     let lo32 = _mm512_set1_epi64(0xffff_ffff);
-    let (a_hi, b_hi) = (_mm512_srli_epi64::<32>(a), _mm512_srli_epi64::<32>(b));
+    // Swapping the 32-bit halves (rather than shifting) brings the high
+    // halves down for `_mm512_mul_epu32`, which reads only the low halves;
+    // it also keeps LLVM from rewriting the whole thing as eight scalar
+    // 64×64 multiplies, which it does for the shift form.
+    let (a_hi, b_hi) = (
+        _mm512_shuffle_epi32::<0b1011_0001>(a),
+        _mm512_shuffle_epi32::<0b1011_0001>(b),
+    );
     let ll = _mm512_mul_epu32(a, b);
     let lh = _mm512_mul_epu32(a, b_hi);
     let hl = _mm512_mul_epu32(a_hi, b);
@@ -164,6 +171,20 @@ pub(super) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> 
     let qb = splat(b.reduce(q));
     let len = out.len().min(x.len());
     let end = len - len % LANES;
+    if q <= 2 * b.value() {
+        // x < q ≤ 2b: one conditional subtraction reduces x.
+        for i in (0..end).step_by(LANES) {
+            let xv = load(x, i);
+            let big = _mm512_cmpgt_epu64_mask(xv, half);
+            let r = sub_mod(
+                reduce_once(xv, one.p),
+                _mm512_maskz_mov_epi64(big, qb),
+                one.p,
+            );
+            store(out, i, r);
+        }
+        return end;
+    }
     for i in (0..end).step_by(LANES) {
         let xv = load(x, i);
         let big = _mm512_cmpgt_epu64_mask(xv, half);
@@ -213,6 +234,105 @@ pub(super) fn dot_sub(
         }
         let t = _mm512_permutex2var_epi64(vq_lo, load(v, c), vq_hi);
         store(out, c, sub_mod(acc, t, p));
+    }
+    end
+}
+
+/// Two inner products over `a.len()` ≤ 16 terms, sharing the reads of `a`:
+/// out_t[c] = Σ_j a_j[c]·b_t,j[c] mod p (t = 0, 1), all inputs < p < 2^62.
+/// Each product is accumulated exactly in 128 bits (lo word with carry into
+/// hi), then hi·2^64 + lo is reduced once with two Shoup multiplications.
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn dot_products(
+    out: [&mut [u64]; 2],
+    a: &[&[u64]],
+    b: [&[&[u64]]; 2],
+    m: &Modulus,
+) -> usize {
+    let len = out[0].len().min(out[1].len());
+    let len = a
+        .iter()
+        .chain(b[0])
+        .chain(b[1])
+        .fold(len, |l, s| l.min(s.len()));
+    let end = len - len % LANES;
+    let two64 = VShoup::new(m, m.shoup(((1u128 << 64) % m.value() as u128) as u64));
+    let one = VShoup::new(m, m.shoup(1));
+    let one_bit = splat(1);
+    let [out0, out1] = out;
+    for c in (0..end).step_by(LANES) {
+        let mut acc = [[_mm512_setzero_si512(); 2]; 2];
+        for (j, aj) in a.iter().enumerate() {
+            let x = load(aj, c);
+            for (t, acc_t) in acc.iter_mut().enumerate() {
+                let y = load(b[t][j], c);
+                let lo = _mm512_mullo_epi64(x, y);
+                let hi = mulhi(x, y);
+                acc_t[0] = _mm512_add_epi64(acc_t[0], lo);
+                let carry = _mm512_cmplt_epu64_mask(acc_t[0], lo);
+                let h = _mm512_add_epi64(acc_t[1], hi);
+                acc_t[1] = _mm512_mask_add_epi64(h, carry, h, one_bit);
+            }
+        }
+        for (o, acc_t) in [&mut *out0, &mut *out1].into_iter().zip(acc) {
+            store(o, c, add_mod(two64.mul(acc_t[1]), one.mul(acc_t[0]), one.p));
+        }
+    }
+    end
+}
+
+/// [`dot_products`] for p < 2^50 with AVX-512 IFMA: the 52-bit halves of
+/// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
+/// hi·2^52 + lo is reduced with two 52-bit Shoup multiplications.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn dot_products_ifma(
+    out: [&mut [u64]; 2],
+    a: &[&[u64]],
+    b: [&[&[u64]]; 2],
+    m: &Modulus,
+) -> usize {
+    let len = out[0].len().min(out[1].len());
+    let len = a
+        .iter()
+        .chain(b[0])
+        .chain(b[1])
+        .fold(len, |l, s| l.min(s.len()));
+    let end = len - len % LANES;
+    let p = m.value();
+    let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
+    let c52 = (1u64 << 52) % p;
+    let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
+    let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
+    let [out0, out1] = out;
+    for c in (0..end).step_by(LANES) {
+        let mut acc = [[zero; 2]; 2];
+        for (j, aj) in a.iter().enumerate() {
+            let x = load(aj, c);
+            for (t, acc_t) in acc.iter_mut().enumerate() {
+                let y = load(b[t][j], c);
+                acc_t[0] = _mm512_madd52lo_epu64(acc_t[0], x, y);
+                acc_t[1] = _mm512_madd52hi_epu64(acc_t[1], x, y);
+            }
+        }
+        for (o, [lo, hi]) in [&mut *out0, &mut *out1].into_iter().zip(acc) {
+            // value = t·2^52 + l with t < 2^52, l < 2^52.
+            let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
+            let l = _mm512_and_si512(lo, mask52);
+            let qt = _mm512_madd52hi_epu64(zero, t, vc52_s);
+            let rt = _mm512_sub_epi64(
+                _mm512_madd52lo_epu64(zero, t, vc52),
+                _mm512_madd52lo_epu64(zero, qt, vp),
+            );
+            let ql = _mm512_madd52hi_epu64(zero, l, vone_s);
+            let rl = _mm512_sub_epi64(l, _mm512_madd52lo_epu64(zero, ql, vp));
+            // Both remainders are in [0, 2p) modulo 2^52.
+            let s = _mm512_add_epi64(_mm512_and_si512(rt, mask52), _mm512_and_si512(rl, mask52));
+            store(
+                o,
+                c,
+                reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
+            );
+        }
     }
     end
 }

@@ -26,6 +26,14 @@ pub(crate) fn avx512_available() -> bool {
     })
 }
 
+/// Whether the IFMA (52-bit multiply-add) kernels may run; detected once.
+#[cfg(target_arch = "x86_64")]
+fn ifma_available() -> bool {
+    use std::sync::OnceLock;
+    static AVAILABLE: OnceLock<bool> = OnceLock::new();
+    *AVAILABLE.get_or_init(|| avx512_available() && std::is_x86_feature_detected!("avx512ifma"))
+}
+
 /// Whether the AVX-512 kernels may run: never off x86-64.
 #[cfg(not(target_arch = "x86_64"))]
 pub(crate) fn avx512_available() -> bool {
@@ -102,10 +110,71 @@ pub(crate) fn dot_sub(
     scalar::dot_sub(out, y, n, w, vq, v, b, done);
 }
 
+/// Most terms one pass of [`dot_products`] accumulates exactly (16 products
+/// of values < 2^62 stay below 2^128).
+const DOT_PRODUCT_CHUNK: usize = 16;
+
+/// The two inner products of key switching, sharing the reads of `a`:
+/// out_t ← Σ_j a_j·b_t[j] mod p, for t = 0, 1, all inputs < p (common length;
+/// any number of terms).
+pub(crate) fn dot_products(out: [&mut [u64]; 2], a: &[&[u64]], b: [&[&[u64]]; 2], m: &Modulus) {
+    let [out0, out1] = out;
+    let mut chunks = a.chunks(DOT_PRODUCT_CHUNK).enumerate();
+    let Some((_, first)) = chunks.next() else {
+        out0.fill(0);
+        out1.fill(0);
+        return;
+    };
+    let k = first.len();
+    dot_products_chunk([out0, out1], first, [&b[0][..k], &b[1][..k]], m);
+    let mut tmp = [vec![0u64; out0.len()], vec![0u64; out1.len()]];
+    for (ci, chunk) in chunks {
+        let r = ci * DOT_PRODUCT_CHUNK..ci * DOT_PRODUCT_CHUNK + chunk.len();
+        let [t0, t1] = &mut tmp;
+        dot_products_chunk([t0, t1], chunk, [&b[0][r.clone()], &b[1][r]], m);
+        for (o, t) in [&mut *out0, &mut *out1].into_iter().zip(&tmp) {
+            o.iter_mut().zip(t).for_each(|(x, &y)| *x = m.add(*x, y));
+        }
+    }
+}
+
+fn dot_products_chunk(out: [&mut [u64]; 2], a: &[&[u64]], b: [&[&[u64]]; 2], m: &Modulus) {
+    let [out0, out1] = out;
+    #[cfg(target_arch = "x86_64")]
+    let done = if m.value() < 1 << 50 && ifma_available() {
+        // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
+        unsafe { avx512::dot_products_ifma([&mut *out0, &mut *out1], a, b, m) }
+    } else {
+        vector_prefix!(dot_products([&mut *out0, &mut *out1], a, b, m))
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0usize;
+    scalar::dot_products([out0, out1], a, b, m, done);
+}
+
 /// The portable kernels: the reference for the vector ones and the fallback.
 /// Multi-limb kernels take `start`, the first coefficient still to do.
 pub(crate) mod scalar {
     use super::super::modular::{Modulus, ShoupConst};
+
+    /// Exact u128 accumulation (≤ 16 terms), one Barrett reduction.
+    pub(crate) fn dot_products(
+        out: [&mut [u64]; 2],
+        a: &[&[u64]],
+        b: [&[&[u64]]; 2],
+        m: &Modulus,
+        start: usize,
+    ) {
+        for (o, bt) in out.into_iter().zip(b) {
+            for (c, oc) in o.iter_mut().enumerate().skip(start) {
+                let s = a
+                    .iter()
+                    .zip(bt)
+                    .fold(0u128, |s, (x, y)| s + x[c] as u128 * y[c] as u128);
+                *oc = m.reduce_u128(s);
+            }
+        }
+    }
 
     pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
         x.iter_mut().for_each(|v| *v = m.mul_shoup(*v, w));

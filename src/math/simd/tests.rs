@@ -113,3 +113,26 @@ proptest! {
         prop_assert_eq!(got, expect);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn dot_products_match_u128(m in modulus(), terms in 0usize..20, len in 0usize..40, seed in any::<u64>()) {
+        let p = m.value();
+        let a: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, seed ^ j as u64)).collect();
+        let b: Vec<Vec<Vec<u64>>> = (0..2u64)
+            .map(|t| (0..terms).map(|j| values(p, len, seed ^ (100 * (t + 1)) ^ j as u64)).collect())
+            .collect();
+        let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
+        let br: Vec<Vec<&[u64]>> = b.iter().map(|bt| bt.iter().map(|v| v.as_slice()).collect()).collect();
+        let (mut o0, mut o1) = (vec![7u64; len], vec![7u64; len]);
+        dot_products([&mut o0, &mut o1], &ar, [&br[0], &br[1]], &m);
+        for (t, o) in [o0, o1].iter().enumerate() {
+            let expect: Vec<u64> = (0..len)
+                .map(|c| (0..terms).fold(0u64, |s, j| m.add(s, mulmod(a[j][c], b[t][j][c], p))))
+                .collect();
+            prop_assert_eq!(o, &expect);
+        }
+    }
+}
