@@ -8,6 +8,7 @@ use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
+use crate::math::scratch::Scratch;
 use crate::math::simd;
 
 /// (k0, k1) over Q_ℓ with k0 + k1·s = d·s' + e_ks, for a key from s' to s.
@@ -35,67 +36,54 @@ pub(crate) fn key_switch_ext(
     let lc = params.level(level);
     let n = params.n();
     let total = lc.qp_moduli.len();
-    let d_coeff = d.clone().into_coeff(params.q_plans(level));
-    with_scratch(|ups| {
-        // ModUp every digit first: ups[offsets[j]..] holds, in NTT form, the
-        // limbs outside digit j (in limb order).
-        let mut offsets = Vec::with_capacity(lc.digits.len());
-        let size: usize = lc.modup.iter().map(|c| c.to_len() * n).sum();
-        ups.resize(size, 0);
-        let mut at = 0;
-        for (digit, conv) in lc.digits.iter().zip(&lc.modup) {
-            let buf = &mut ups[at..at + conv.to_len() * n];
-            conv.convert(&d_coeff.data[digit.start * n..digit.end * n], buf);
-            let outside = (0..total).filter(|k| !digit.contains(k));
-            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                lc.qp_plans[k].fwd(limb);
-            }
-            offsets.push(at);
-            at += conv.to_len() * n;
-        }
-        // The inner product with the key, all digits at once per limb.
-        let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::zero(n, total));
-        for k in 0..total {
-            let g = params.qp_global(level, k);
-            let src: Vec<&[u64]> = lc
-                .digits
-                .iter()
-                .zip(&offsets)
-                .map(|(digit, &off)| {
-                    if digit.contains(&k) {
-                        d.limb(k)
-                    } else {
-                        let t = if k < digit.start { k } else { k - digit.len() };
-                        &ups[off + t * n..off + (t + 1) * n]
-                    }
-                })
-                .collect();
-            let digits = &key.digits[..src.len()];
-            let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
-            let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
-            simd::dot_products(
-                [a0.limb_mut(k), a1.limb_mut(k)],
-                &src,
-                [&kb, &ka],
-                &lc.qp_moduli[k],
-            );
-        }
-        [a0, a1]
-    })
-}
-
-/// Runs `f` with this thread's reusable scratch vector (contents
-/// unspecified), so hot paths do not allocate and fault in fresh pages on
-/// every call.
-fn with_scratch<T>(f: impl FnOnce(&mut Vec<u64>) -> T) -> T {
-    thread_local! {
-        static SCRATCH: std::cell::RefCell<Vec<u64>> = const { std::cell::RefCell::new(Vec::new()) };
+    let mut d_coeff = Scratch::take(d.data().len());
+    d_coeff.copy_from_slice(d.data());
+    for (limb, plan) in d_coeff.chunks_exact_mut(n).zip(params.q_plans(level)) {
+        plan.inv(limb);
     }
-    SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut v) => f(&mut v),
-        // Re-entered (never in this module): a fresh vector instead.
-        Err(_) => f(&mut Vec::new()),
-    })
+    // ModUp every digit first: ups[offsets[j]..] holds, in NTT form, the
+    // limbs outside digit j (in limb order).
+    let mut ups = Scratch::take(lc.modup.iter().map(|c| c.to_len() * n).sum());
+    let mut offsets = Vec::with_capacity(lc.digits.len());
+    let mut at = 0;
+    for (digit, conv) in lc.digits.iter().zip(&lc.modup) {
+        let buf = &mut ups[at..at + conv.to_len() * n];
+        conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
+        let outside = (0..total).filter(|k| !digit.contains(k));
+        for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+            lc.qp_plans[k].fwd(limb);
+        }
+        offsets.push(at);
+        at += conv.to_len() * n;
+    }
+    // The inner product with the key, all digits at once per limb.
+    let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::zero(n, total));
+    for k in 0..total {
+        let g = params.qp_global(level, k);
+        let src: Vec<&[u64]> = lc
+            .digits
+            .iter()
+            .zip(&offsets)
+            .map(|(digit, &off)| {
+                if digit.contains(&k) {
+                    d.limb(k)
+                } else {
+                    let t = if k < digit.start { k } else { k - digit.len() };
+                    &ups[off + t * n..off + (t + 1) * n]
+                }
+            })
+            .collect();
+        let digits = &key.digits[..src.len()];
+        let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
+        let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
+        simd::dot_products(
+            [a0.limb_mut(k), a1.limb_mut(k)],
+            &src,
+            [&kb, &ka],
+            &lc.qp_moduli[k],
+        );
+    }
+    [a0, a1]
 }
 
 /// round((x + e)/P) over Q_ℓ for x over Q_ℓ ∪ P (NTT form) and an optional
@@ -159,7 +147,7 @@ fn divide_round(
                 .for_each(|(v, &ei)| *v = m.add(*v, m.reduce_small(ei)));
         }
     }
-    let mut delta = vec![0u64; kept * n];
+    let mut delta = Scratch::take(kept * n);
     conv.convert(hi, &mut delta);
     for ((xl, dl), (plan, &w)) in lo
         .chunks_exact_mut(n)

@@ -7,4 +7,5 @@ pub mod poly;
 pub mod primes;
 pub mod rns;
 pub mod sampler;
+pub(crate) mod scratch;
 pub(crate) mod simd;

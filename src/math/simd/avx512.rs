@@ -238,30 +238,33 @@ pub(super) fn dot_sub(
     end
 }
 
-/// Two inner products over `a.len()` ≤ 16 terms, sharing the reads of `a`:
-/// out_t[c] = Σ_j a_j[c]·b_t,j[c] mod p (t = 0, 1), all inputs < p < 2^62.
+/// The shortest of all slices.
+fn common_len<const T: usize>(out: &[&mut [u64]; T], a: &[&[u64]], b: &[&[&[u64]]; T]) -> usize {
+    let len = out.iter().map(|o| o.len()).min().unwrap_or(0);
+    a.iter()
+        .chain(b.iter().flat_map(|bt| bt.iter()))
+        .fold(len, |l, s| l.min(s.len()))
+}
+
+/// T inner products over `a.len()` ≤ 16 terms, sharing the reads of `a`:
+/// out_t[c] = Σ_j a_j[c]·b_t,j[c] mod p all inputs < p < 2^62.
 /// Each product is accumulated exactly in 128 bits (lo word with carry into
 /// hi), then hi·2^64 + lo is reduced once with two Shoup multiplications.
 #[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn dot_products(
-    out: [&mut [u64]; 2],
+pub(super) fn dot_products<const T: usize>(
+    out: [&mut [u64]; T],
     a: &[&[u64]],
-    b: [&[&[u64]]; 2],
+    b: [&[&[u64]]; T],
     m: &Modulus,
 ) -> usize {
-    let len = out[0].len().min(out[1].len());
-    let len = a
-        .iter()
-        .chain(b[0])
-        .chain(b[1])
-        .fold(len, |l, s| l.min(s.len()));
+    let len = common_len(&out, a, &b);
     let end = len - len % LANES;
     let two64 = VShoup::new(m, m.shoup(((1u128 << 64) % m.value() as u128) as u64));
     let one = VShoup::new(m, m.shoup(1));
     let one_bit = splat(1);
-    let [out0, out1] = out;
+    let mut out = out;
     for c in (0..end).step_by(LANES) {
-        let mut acc = [[_mm512_setzero_si512(); 2]; 2];
+        let mut acc = [[_mm512_setzero_si512(); 2]; T];
         for (j, aj) in a.iter().enumerate() {
             let x = load(aj, c);
             for (t, acc_t) in acc.iter_mut().enumerate() {
@@ -274,7 +277,7 @@ pub(super) fn dot_products(
                 acc_t[1] = _mm512_mask_add_epi64(h, carry, h, one_bit);
             }
         }
-        for (o, acc_t) in [&mut *out0, &mut *out1].into_iter().zip(acc) {
+        for (o, acc_t) in out.iter_mut().zip(acc) {
             store(o, c, add_mod(two64.mul(acc_t[1]), one.mul(acc_t[0]), one.p));
         }
     }
@@ -285,27 +288,22 @@ pub(super) fn dot_products(
 /// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
 /// hi·2^52 + lo is reduced with two 52-bit Shoup multiplications.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn dot_products_ifma(
-    out: [&mut [u64]; 2],
+pub(super) fn dot_products_ifma<const T: usize>(
+    out: [&mut [u64]; T],
     a: &[&[u64]],
-    b: [&[&[u64]]; 2],
+    b: [&[&[u64]]; T],
     m: &Modulus,
 ) -> usize {
-    let len = out[0].len().min(out[1].len());
-    let len = a
-        .iter()
-        .chain(b[0])
-        .chain(b[1])
-        .fold(len, |l, s| l.min(s.len()));
+    let len = common_len(&out, a, &b);
     let end = len - len % LANES;
     let p = m.value();
     let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
     let c52 = (1u64 << 52) % p;
     let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
     let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
-    let [out0, out1] = out;
+    let mut out = out;
     for c in (0..end).step_by(LANES) {
-        let mut acc = [[zero; 2]; 2];
+        let mut acc = [[zero; 2]; T];
         for (j, aj) in a.iter().enumerate() {
             let x = load(aj, c);
             for (t, acc_t) in acc.iter_mut().enumerate() {
@@ -314,7 +312,7 @@ pub(super) fn dot_products_ifma(
                 acc_t[1] = _mm512_madd52hi_epu64(acc_t[1], x, y);
             }
         }
-        for (o, [lo, hi]) in [&mut *out0, &mut *out1].into_iter().zip(acc) {
+        for (o, [lo, hi]) in out.iter_mut().zip(acc) {
             // value = t·2^52 + l with t < 2^52, l < 2^52.
             let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
             let l = _mm512_and_si512(lo, mask52);

@@ -12,6 +12,7 @@ mod avx512;
 mod tests;
 
 use super::modular::{Modulus, ShoupConst};
+use super::scratch::Scratch;
 
 /// Most terms [`dot_sub`] sums (the basis converter's source-size limit).
 pub(crate) const MAX_DOT_TERMS: usize = 15;
@@ -114,42 +115,65 @@ pub(crate) fn dot_sub(
 /// of values < 2^62 stay below 2^128).
 const DOT_PRODUCT_CHUNK: usize = 16;
 
-/// The two inner products of key switching, sharing the reads of `a`:
-/// out_t ← Σ_j a_j·b_t[j] mod p, for t = 0, 1, all inputs < p (common length;
-/// any number of terms).
-pub(crate) fn dot_products(out: [&mut [u64]; 2], a: &[&[u64]], b: [&[&[u64]]; 2], m: &Modulus) {
-    let [out0, out1] = out;
+/// T inner products sharing the reads of `a` (T = 2 in key switching):
+/// out_t ← Σ_j a_j·b_t[j] mod p, all inputs < p (common length; any
+/// number of terms).
+pub(crate) fn dot_products<const T: usize>(
+    out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) {
+    let mut out = out;
     let mut chunks = a.chunks(DOT_PRODUCT_CHUNK).enumerate();
     let Some((_, first)) = chunks.next() else {
-        out0.fill(0);
-        out1.fill(0);
+        out.iter_mut().for_each(|o| o.fill(0));
         return;
     };
     let k = first.len();
-    dot_products_chunk([out0, out1], first, [&b[0][..k], &b[1][..k]], m);
-    let mut tmp = [vec![0u64; out0.len()], vec![0u64; out1.len()]];
+    dot_products_chunk(
+        out.each_mut().map(|o| &mut **o),
+        first,
+        b.map(|bt| &bt[..k]),
+        m,
+    );
+    let mut tmp = [(); T].map(|_| Scratch::take(0));
     for (ci, chunk) in chunks {
+        if ci == 1 {
+            tmp = [(); T].map(|_| Scratch::take(out[0].len()));
+        }
         let r = ci * DOT_PRODUCT_CHUNK..ci * DOT_PRODUCT_CHUNK + chunk.len();
-        let [t0, t1] = &mut tmp;
-        dot_products_chunk([t0, t1], chunk, [&b[0][r.clone()], &b[1][r]], m);
-        for (o, t) in [&mut *out0, &mut *out1].into_iter().zip(&tmp) {
-            o.iter_mut().zip(t).for_each(|(x, &y)| *x = m.add(*x, y));
+        dot_products_chunk(
+            tmp.each_mut().map(|t| &mut **t),
+            chunk,
+            b.map(|bt| &bt[r.clone()]),
+            m,
+        );
+        for (o, t) in out.iter_mut().zip(&tmp) {
+            o.iter_mut()
+                .zip(t.iter())
+                .for_each(|(x, &y)| *x = m.add(*x, y));
         }
     }
 }
 
-fn dot_products_chunk(out: [&mut [u64]; 2], a: &[&[u64]], b: [&[&[u64]]; 2], m: &Modulus) {
-    let [out0, out1] = out;
+fn dot_products_chunk<const T: usize>(
+    out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) {
+    let mut out = out;
     #[cfg(target_arch = "x86_64")]
     let done = if m.value() < 1 << 50 && ifma_available() {
         // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
-        unsafe { avx512::dot_products_ifma([&mut *out0, &mut *out1], a, b, m) }
+        unsafe { avx512::dot_products_ifma(out.each_mut().map(|o| &mut **o), a, b, m) }
     } else {
-        vector_prefix!(dot_products([&mut *out0, &mut *out1], a, b, m))
+        vector_prefix!(dot_products(out.each_mut().map(|o| &mut **o), a, b, m))
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0usize;
-    scalar::dot_products([out0, out1], a, b, m, done);
+    scalar::dot_products(out, a, b, m, done);
 }
 
 /// The portable kernels: the reference for the vector ones and the fallback.
@@ -158,10 +182,10 @@ pub(crate) mod scalar {
     use super::super::modular::{Modulus, ShoupConst};
 
     /// Exact u128 accumulation (≤ 16 terms), one Barrett reduction.
-    pub(crate) fn dot_products(
-        out: [&mut [u64]; 2],
+    pub(crate) fn dot_products<const T: usize>(
+        out: [&mut [u64]; T],
         a: &[&[u64]],
-        b: [&[&[u64]]; 2],
+        b: [&[&[u64]]; T],
         m: &Modulus,
         start: usize,
     ) {
