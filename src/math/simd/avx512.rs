@@ -36,10 +36,11 @@ fn splat(x: u64) -> __m512i {
     _mm512_set1_epi64(x as i64)
 }
 
-/// The high 64 bits of the 128-bit products a·b, exactly.
+/// The 128-bit products a·b as (low, high) words, exactly, from four
+/// 32×32-bit multiplies (no 64-bit multiply instruction).
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn mulhi(a: __m512i, b: __m512i) -> __m512i {
+fn mul_wide(a: __m512i, b: __m512i) -> (__m512i, __m512i) {
     let lo32 = _mm512_set1_epi64(0xffff_ffff);
     // Swapping the 32-bit halves (rather than shifting) brings the high
     // halves down for `_mm512_mul_epu32`, which reads only the low halves;
@@ -58,10 +59,19 @@ fn mulhi(a: __m512i, b: __m512i) -> __m512i {
         _mm512_srli_epi64::<32>(ll),
         _mm512_add_epi64(_mm512_and_si512(lh, lo32), _mm512_and_si512(hl, lo32)),
     );
-    _mm512_add_epi64(
+    let lo = _mm512_or_si512(_mm512_slli_epi64::<32>(mid), _mm512_and_si512(ll, lo32));
+    let hi = _mm512_add_epi64(
         _mm512_add_epi64(hh, _mm512_srli_epi64::<32>(lh)),
         _mm512_add_epi64(_mm512_srli_epi64::<32>(hl), _mm512_srli_epi64::<32>(mid)),
-    )
+    );
+    (lo, hi)
+}
+
+/// The high 64 bits of the 128-bit products a·b, exactly.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn mulhi(a: __m512i, b: __m512i) -> __m512i {
+    mul_wide(a, b).1
 }
 
 /// r − p where that does not wrap, else r (for r < 2p < 2^63).
@@ -269,8 +279,7 @@ pub(super) fn dot_products<const T: usize>(
             let x = load(aj, c);
             for (t, acc_t) in acc.iter_mut().enumerate() {
                 let y = load(b[t][j], c);
-                let lo = _mm512_mullo_epi64(x, y);
-                let hi = mulhi(x, y);
+                let (lo, hi) = mul_wide(x, y);
                 acc_t[0] = _mm512_add_epi64(acc_t[0], lo);
                 let carry = _mm512_cmplt_epu64_mask(acc_t[0], lo);
                 let h = _mm512_add_epi64(acc_t[1], hi);
@@ -331,6 +340,123 @@ pub(super) fn dot_products_ifma<const T: usize>(
                 reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
             );
         }
+    }
+    end
+}
+
+/// A Shoup constant for p < 2^50 in 52-bit form (w' = floor(w·2^52/p)), for
+/// IFMA multiplication of values < 2^52.
+#[derive(Clone, Copy)]
+struct VShoup52 {
+    w: __m512i,
+    w_shoup: __m512i,
+    p: __m512i,
+}
+
+impl VShoup52 {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn new(m: &Modulus, w: u64) -> Self {
+        let p = m.value();
+        let w = w % p;
+        VShoup52 {
+            w: splat(w),
+            w_shoup: splat((((w as u128) << 52) / p as u128) as u64),
+            p: splat(p),
+        }
+    }
+
+    /// (x · w) mod p in [0, 2p) for x < 2^52: the quotient estimate is off
+    /// by at most one, so the remainder is exact modulo 2^52.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul_lazy(&self, x: __m512i) -> __m512i {
+        let zero = _mm512_setzero_si512();
+        let q = _mm512_madd52hi_epu64(zero, x, self.w_shoup);
+        let r = _mm512_sub_epi64(
+            _mm512_madd52lo_epu64(zero, x, self.w),
+            _mm512_madd52lo_epu64(zero, q, self.p),
+        );
+        _mm512_and_si512(r, splat((1 << 52) - 1))
+    }
+
+    /// (x · w) mod p for x < 2^52.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul(&self, x: __m512i) -> __m512i {
+        reduce_once(self.mul_lazy(x), self.p)
+    }
+}
+
+/// [`mul_shoup_assign`] for p < 2^50 and x < 2^52, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn mul_shoup_assign_ifma(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let end = x.len() - x.len() % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(x, i, s.mul(load(x, i)));
+    }
+    end
+}
+
+/// [`add_mul_shoup_assign`] for p < 2^50 and y < 2^52, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn add_mul_shoup_assign_ifma(
+    acc: &mut [u64],
+    y: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let len = acc.len().min(y.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
+    }
+    end
+}
+
+/// [`combine_mul_shoup_assign`] for p < 2^50, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
+    x: &mut [u64],
+    d: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let len = x.len().min(d.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let (a, b) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, b, s.p)
+        } else {
+            sub_mod(a, b, s.p)
+        };
+        store(x, i, s.mul(t));
+    }
+    end
+}
+
+/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: x = x1·2^52 + x0
+/// reduces as x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
+    let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
+    let (half, qb, mask52) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 52) - 1));
+    let two_b = _mm512_slli_epi64::<1>(one.p);
+    let len = out.len().min(x.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let xv = load(x, i);
+        let big = _mm512_cmpgt_epu64_mask(xv, half);
+        let s = _mm512_add_epi64(
+            top.mul_lazy(_mm512_srli_epi64::<52>(xv)),
+            one.mul_lazy(_mm512_and_si512(xv, mask52)),
+        );
+        let r = reduce_once(reduce_once(s, two_b), one.p);
+        store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), one.p));
     }
     end
 }

@@ -58,15 +58,42 @@ macro_rules! vector_prefix {
     }};
 }
 
-/// x ← x·w mod p, for any x < 2^64.
+/// Runs the IFMA kernel `$fi` when `$ok` holds and the CPU has IFMA, else
+/// the AVX-512 kernel `$f` when available; evaluates to how many leading
+/// coefficients were handled.
+macro_rules! ifma_or_vector_prefix {
+    ($ok:expr, $fi:ident, $f:ident $(::<$g:ident>)? ($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        let done = if $ok && ifma_available() {
+            // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
+            unsafe { avx512::$fi $(::<$g>)? ($($arg),*) }
+        } else {
+            vector_prefix!($f $(::<$g>)? ($($arg),*))
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0usize;
+        done
+    }};
+}
+
+/// Below this bound a modulus takes the 52-bit IFMA paths.
+const IFMA_MODULUS: u64 = 1 << 50;
+
+/// x ← x·w mod p, for x < p.
 pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
-    let done = vector_prefix!(mul_shoup_assign(x, m, w));
+    let ok = m.value() < IFMA_MODULUS;
+    let done = ifma_or_vector_prefix!(ok, mul_shoup_assign_ifma, mul_shoup_assign(x, m, w));
     scalar::mul_shoup_assign(&mut x[done..], m, w);
 }
 
-/// acc ← acc + y·w mod p, for acc < p and any y < 2^64 (common length).
+/// acc ← acc + y·w mod p, for acc, y < p (common length).
 pub(crate) fn add_mul_shoup_assign(acc: &mut [u64], y: &[u64], m: &Modulus, w: ShoupConst) {
-    let done = vector_prefix!(add_mul_shoup_assign(acc, y, m, w));
+    let ok = m.value() < IFMA_MODULUS;
+    let done = ifma_or_vector_prefix!(
+        ok,
+        add_mul_shoup_assign_ifma,
+        add_mul_shoup_assign(acc, y, m, w)
+    );
     scalar::add_mul_shoup_assign(&mut acc[done..], &y[done.min(y.len())..], m, w);
 }
 
@@ -77,14 +104,21 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
     m: &Modulus,
     w: ShoupConst,
 ) {
-    let done = vector_prefix!(combine_mul_shoup_assign::<ADD>(x, d, m, w));
+    let ok = m.value() < IFMA_MODULUS;
+    let done = ifma_or_vector_prefix!(
+        ok,
+        combine_mul_shoup_assign_ifma,
+        combine_mul_shoup_assign::<ADD>(x, d, m, w)
+    );
     scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
 }
 
 /// out ← (x − q·[x > q/2]) mod b for x < q: the centered residue of x
 /// modulo q, brought to modulus b.
 pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
-    let done = vector_prefix!(lift_centered(out, x, q, b));
+    // The IFMA split pays off only where a Shoup reduction is needed (q > 2b).
+    let ok = b.value() < IFMA_MODULUS && q > 2 * b.value() && q < 1 << 62;
+    let done = ifma_or_vector_prefix!(ok, lift_centered_ifma, lift_centered(out, x, q, b));
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 

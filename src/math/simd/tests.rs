@@ -33,7 +33,10 @@ fn modulus() -> impl Strategy<Value = Modulus> {
         2u64..(1 << 62),
         (1u64 << 61)..(1 << 62),
         (1u64 << 39)..(1 << 41),
+        (1u64 << 49)..(1 << 50),
+        2u64..(1 << 20),
         Just((1u64 << 62) - 57),
+        Just((1u64 << 50) - 27),
     ]
     .prop_map(|p| Modulus::new(p).unwrap())
 }
@@ -46,7 +49,7 @@ proptest! {
         let p = m.value();
         let ws = m.shoup(w);
         let x = values(p, len, seed);
-        let y = values(u64::MAX, len, seed ^ 1);
+        let y = values(p, len, seed ^ 1);
 
         let mut got = y.clone();
         mul_shoup_assign(&mut got, &m, ws);
