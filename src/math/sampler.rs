@@ -122,16 +122,70 @@ impl Sampler {
     }
 }
 
+/// Lemire's exact interval map for residues below p from L-bit words:
+/// x·p = hi·2^L + lo, and hi is uniform below p over the words with
+/// lo ≥ 2^L mod p (each hi value then has exactly ⌊2^L/p⌋ preimages).
+#[derive(Clone, Copy)]
+struct Lemire {
+    p: u64,
+    /// L, the candidate width in bits (a multiple of 8, at most 64).
+    bits: u32,
+    /// 2^L mod p.
+    threshold: u64,
+}
+
+impl Lemire {
+    /// Candidates of whole bytes, at least 6 bits wider than p (so at most
+    /// one in 64 is rejected, except when p needs all 64 bits).
+    fn new(p: u64) -> Self {
+        let p_bits = 64 - p.leading_zeros();
+        let bits = (8 * (p_bits + 6).div_ceil(8)).min(64);
+        let threshold = ((1u128 << bits) % p as u128) as u64;
+        Lemire { p, bits, threshold }
+    }
+
+    fn bytes(&self) -> usize {
+        self.bits as usize / 8
+    }
+
+    /// The residue for the candidate word x < 2^L, and whether it is kept.
+    #[inline]
+    fn map(&self, x: u64) -> (u64, bool) {
+        let m = x as u128 * self.p as u128;
+        let lo = (m as u64) & (u64::MAX >> (64 - self.bits));
+        ((m >> self.bits) as u64, lo >= self.threshold)
+    }
+}
+
+/// Uniform residues modulo m by Lemire's exact rejection method, candidates
+/// read from ChaCha output drawn in bulk (a buffer at a time) and accepted
+/// without a branch.
 fn uniform_from_rng(rng: &mut ChaCha20Rng, m: &Modulus, out: &mut [u64]) {
-    let p = m.value();
-    let mask = u64::MAX >> p.leading_zeros();
-    for x in out.iter_mut() {
-        *x = loop {
-            let r = rng.next_u64() & mask;
-            if r < p {
-                break r;
+    const BUF: usize = 4096;
+    let lemire = Lemire::new(m.value());
+    let bytes = lemire.bytes();
+    let mask = u64::MAX >> (64 - lemire.bits);
+    // 8 spare bytes so every candidate is read as one 8-byte word (the mask
+    // drops the bytes beyond its own).
+    let mut buf = [0u8; BUF + 8];
+    let mut k = 0;
+    while k < out.len() {
+        // Candidates for the rest with some slack for rejections (rare: at
+        // most one in 4), at most a buffer.
+        let rest = out.len() - k;
+        let count = (rest + rest / 4 + 8).min(BUF / bytes);
+        rng.fill_bytes(&mut buf[..count * bytes]);
+        for c in 0..count {
+            if k == out.len() {
+                return;
             }
-        };
+            let word: [u8; 8] = buf[c * bytes..c * bytes + 8]
+                .try_into()
+                .expect("8 bytes: c·bytes + 8 ≤ BUF + 8");
+            let (r, keep) = lemire.map(u64::from_le_bytes(word) & mask);
+            out[k] = r;
+            k += keep as usize;
+        }
     }
 }
 
@@ -171,6 +225,73 @@ mod tests {
         s.uniform_into(&m, &mut u);
         assert!(u.iter().all(|&x| x < 97));
         assert!((u.iter().sum::<u64>() as f64 / 10_000.0 - 48.0).abs() < 2.0);
+    }
+
+    #[test]
+    fn lemire_map_is_exactly_uniform() {
+        // Every 8- or 16-bit candidate word, counted: each residue must be
+        // kept equally often.
+        for (p, bits) in [
+            (2u64, 8),
+            (3, 8),
+            (5, 8),
+            (97, 8),
+            (255, 16),
+            (257, 16),
+            (1000, 16),
+        ] {
+            let l = Lemire {
+                p,
+                bits,
+                threshold: ((1u64 << bits) % p),
+            };
+            let mut hits = vec![0u32; p as usize];
+            for x in 0..1u64 << bits {
+                let (r, keep) = l.map(x);
+                assert!(r < p);
+                if keep {
+                    hits[r as usize] += 1;
+                }
+            }
+            assert!(
+                hits.iter().all(|&h| h == ((1u64 << bits) / p) as u32),
+                "p={p}"
+            );
+        }
+        assert_eq!(Lemire::new(97).bits, 16);
+        assert_eq!(Lemire::new((1 << 40) + 1).bits, 48);
+        assert_eq!(Lemire::new((1 << 61) - 1).bits, 64);
+    }
+
+    #[test]
+    fn uniform_residues_cover_the_range_evenly() {
+        // Moduli just above and below powers of two (worst and best
+        // rejection rates), one byte to eight bytes per candidate.
+        for p in [
+            2u64,
+            3,
+            257,
+            (1 << 40) + 15,
+            (1 << 41) - 21,
+            (1 << 61) - 1,
+            (1 << 62) - 57,
+        ] {
+            let m = Modulus::new(p).unwrap();
+            let mut s = Sampler::from_seed_insecure([3; 32]);
+            let n = 40_000;
+            let mut u = vec![0; n];
+            s.uniform_into(&m, &mut u);
+            assert!(u.iter().all(|&x| x < p));
+            // Mean and the fraction in the top half of [0, p), within ~6σ.
+            let mean = u.iter().map(|&x| x as f64 / p as f64).sum::<f64>() / n as f64;
+            let expect = (p - 1) as f64 / 2.0 / p as f64;
+            assert!((mean - expect).abs() < 0.01, "p={p} mean={mean}");
+            let top = u.iter().filter(|&&x| x >= p / 2 + p % 2).count() as f64 / n as f64;
+            assert!(
+                (top - (p / 2) as f64 / p as f64).abs() < 0.015,
+                "p={p} top={top}"
+            );
+        }
     }
 
     #[test]

@@ -124,6 +124,15 @@ impl VShoup {
         let r = _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p));
         reduce_once(r, self.p)
     }
+
+    /// x mod p for any x < 2^64, when this constant is 1 (Barrett with the
+    /// Shoup quotient; saves the multiplication by w).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn reduce(&self, x: __m512i) -> __m512i {
+        let q = mulhi(x, self.w_shoup);
+        reduce_once(_mm512_sub_epi64(x, _mm512_mullo_epi64(q, self.p)), self.p)
+    }
 }
 
 #[target_feature(enable = "avx512f,avx512dq")]
@@ -198,7 +207,7 @@ pub(super) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> 
     for i in (0..end).step_by(LANES) {
         let xv = load(x, i);
         let big = _mm512_cmpgt_epu64_mask(xv, half);
-        let r = sub_mod(one.mul(xv), _mm512_maskz_mov_epi64(big, qb), one.p);
+        let r = sub_mod(one.reduce(xv), _mm512_maskz_mov_epi64(big, qb), one.p);
         store(out, i, r);
     }
     end
@@ -287,7 +296,11 @@ pub(super) fn dot_products<const T: usize>(
             }
         }
         for (o, acc_t) in out.iter_mut().zip(acc) {
-            store(o, c, add_mod(two64.mul(acc_t[1]), one.mul(acc_t[0]), one.p));
+            store(
+                o,
+                c,
+                add_mod(two64.mul(acc_t[1]), one.reduce(acc_t[0]), one.p),
+            );
         }
     }
     end
