@@ -8,6 +8,8 @@ use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
+use crate::math::scratch::Scratch;
+use crate::math::simd;
 
 /// (k0, k1) over Q_ℓ with k0 + k1·s = d·s' + e_ks, for a key from s' to s.
 pub(crate) fn key_switch(
@@ -34,36 +36,54 @@ pub(crate) fn key_switch_ext(
     let lc = params.level(level);
     let n = params.n();
     let total = lc.qp_moduli.len();
-    let d_coeff = d.clone().into_coeff(params.q_plans(level));
-    let mut acc = [
-        RnsPoly::<Ntt>::zero(n, total),
-        RnsPoly::<Ntt>::zero(n, total),
-    ];
-    let mut buf = vec![0u64; total * n];
-    for (j, digit) in lc.digits.iter().enumerate() {
-        let conv = &lc.modup[j];
-        conv.convert(
-            &d_coeff.data[digit.start * n..digit.end * n],
-            &mut buf[..conv.to_len() * n],
-        );
-        let [kb, ka] = &key.digits[j];
-        let mut t = 0;
-        for k in 0..total {
-            let g = params.qp_global(level, k);
-            let plan = &lc.qp_plans[k];
-            let src: &[u64] = if digit.contains(&k) {
-                d.limb(k)
-            } else {
-                let s = &mut buf[t * n..(t + 1) * n];
-                plan.fwd(s);
-                t += 1;
-                s
-            };
-            plan.mul_acc(acc[0].limb_mut(k), src, kb.limb(g));
-            plan.mul_acc(acc[1].limb_mut(k), src, ka.limb(g));
-        }
+    let mut d_coeff = Scratch::take(d.data().len());
+    d_coeff.copy_from_slice(d.data());
+    for (limb, plan) in d_coeff.chunks_exact_mut(n).zip(params.q_plans(level)) {
+        plan.inv(limb);
     }
-    acc
+    // ModUp every digit first: ups[offsets[j]..] holds, in NTT form, the
+    // limbs outside digit j (in limb order).
+    let mut ups = Scratch::take(lc.modup.iter().map(|c| c.to_len() * n).sum());
+    let mut offsets = Vec::with_capacity(lc.digits.len());
+    let mut at = 0;
+    for (digit, conv) in lc.digits.iter().zip(&lc.modup) {
+        let buf = &mut ups[at..at + conv.to_len() * n];
+        conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
+        let outside = (0..total).filter(|k| !digit.contains(k));
+        for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+            lc.qp_plans[k].fwd(limb);
+        }
+        offsets.push(at);
+        at += conv.to_len() * n;
+    }
+    // The inner product with the key, all digits at once per limb.
+    let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::zero(n, total));
+    for k in 0..total {
+        let g = params.qp_global(level, k);
+        let src: Vec<&[u64]> = lc
+            .digits
+            .iter()
+            .zip(&offsets)
+            .map(|(digit, &off)| {
+                if digit.contains(&k) {
+                    d.limb(k)
+                } else {
+                    let t = if k < digit.start { k } else { k - digit.len() };
+                    &ups[off + t * n..off + (t + 1) * n]
+                }
+            })
+            .collect();
+        let digits = &key.digits[..src.len()];
+        let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
+        let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
+        simd::dot_products(
+            [a0.limb_mut(k), a1.limb_mut(k)],
+            &src,
+            [&kb, &ka],
+            &lc.qp_moduli[k],
+        );
+    }
+    [a0, a1]
 }
 
 /// round((x + e)/P) over Q_ℓ for x over Q_ℓ ∪ P (NTT form) and an optional
@@ -127,7 +147,7 @@ fn divide_round(
                 .for_each(|(v, &ei)| *v = m.add(*v, m.reduce_small(ei)));
         }
     }
-    let mut delta = vec![0u64; kept * n];
+    let mut delta = Scratch::take(kept * n);
     conv.convert(hi, &mut delta);
     for ((xl, dl), (plan, &w)) in lo
         .chunks_exact_mut(n)
@@ -141,15 +161,11 @@ fn divide_round(
                     .zip(e)
                     .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
                 plan.fwd(dl);
-                xl.iter_mut()
-                    .zip(dl.iter())
-                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.add(*xv, dv), w));
+                simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
             }
             None => {
                 plan.fwd(dl);
-                xl.iter_mut()
-                    .zip(dl.iter())
-                    .for_each(|(xv, &dv)| *xv = m.mul_shoup(m.sub(*xv, dv), w));
+                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
             }
         }
     }
