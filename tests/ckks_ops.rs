@@ -202,3 +202,21 @@ fn flooded_decryption_adds_the_promised_noise() {
         "{std} vs {expect}"
     );
 }
+
+#[test]
+fn a_product_headed_for_decryption_drops_the_limbs_it_does_not_need() {
+    let mut k = kit().lock().unwrap();
+    let n = k.params.slots();
+    let a = values(n, 5);
+    let ca = k.encrypt(&a);
+    // A pending product at Δ² = 2^80 on 55 + 3·40 bits: 2^80 · 2^8 fits
+    // q_0 q_1 (95 bits), so levels 2 and 3 can go.
+    let t = k.ev.tensor(&ca, &ca).unwrap();
+    let dropped = k.ev.drop_to_fit(&t, 8.0).unwrap();
+    assert_eq!((t.level(), dropped.level()), (3, 1));
+    assert_eq!((dropped.degree(), dropped.scale()), (2, t.scale()));
+    let want: Vec<f64> = a.iter().map(|x| x * x).collect();
+    assert!(precision_bits(&k.decrypt(&dropped), &want) > 25.0);
+    // A magnitude the chain cannot hold keeps every limb.
+    assert_eq!(k.ev.drop_to_fit(&t, 300.0).unwrap().level(), 3);
+}

@@ -71,6 +71,38 @@ impl Evaluator {
         self.combine("sub", a, b, RnsPoly::sub_assign)
     }
 
+    /// a += b in place when no alignment is needed (same level and scale),
+    /// else as [`Evaluator::add`].
+    pub fn add_assign(&self, a: &mut Ciphertext, b: &Ciphertext) -> Result<(), CkksError> {
+        self.combine_assign("add", a, b, RnsPoly::add_assign)
+    }
+
+    /// a −= b in place when no alignment is needed, else as [`Evaluator::sub`].
+    pub fn sub_assign(&self, a: &mut Ciphertext, b: &Ciphertext) -> Result<(), CkksError> {
+        self.combine_assign("sub", a, b, RnsPoly::sub_assign)
+    }
+
+    fn combine_assign(
+        &self,
+        op: &'static str,
+        a: &mut Ciphertext,
+        b: &Ciphertext,
+        f: fn(&mut RnsPoly<Ntt>, &RnsPoly<Ntt>, &[Modulus]),
+    ) -> Result<(), CkksError> {
+        self.check(a)?;
+        self.check(b)?;
+        if a.level == b.level && same_scale(a.scale, b.scale) && a.parts.len() >= b.parts.len() {
+            let m = self.params.q_moduli(a.level);
+            for (xp, yp) in a.parts.iter_mut().zip(&b.parts) {
+                f(xp, yp, m);
+            }
+            a.scale = b.scale;
+            return Ok(());
+        }
+        *a = self.combine(op, a, b, f)?;
+        Ok(())
+    }
+
     /// a ∘ b part by part after alignment; the lower-degree operand is
     /// padded with zero parts.
     fn combine(
@@ -429,6 +461,23 @@ impl Evaluator {
             scale: a.scale,
             fingerprint: a.fingerprint,
         })
+    }
+
+    /// `a` dropped to the lowest level whose modulus still holds values of
+    /// magnitude below 2^`magnitude_bits` at a's scale (Q_ℓ/2 above
+    /// scale·2^bits): what a ciphertext headed for decryption needs, with
+    /// fewer limbs to send and to decrypt. The caller vouches for the
+    /// magnitude (e.g. from a `Bound` dry run); a value beyond it would wrap.
+    pub fn drop_to_fit(
+        &self,
+        a: &Ciphertext,
+        magnitude_bits: f64,
+    ) -> Result<Ciphertext, CkksError> {
+        let need = a.scale.log2() + magnitude_bits + 1.0;
+        let level = (0..=a.level)
+            .find(|&l| self.params.log_q_at(l) >= need)
+            .unwrap_or(a.level);
+        self.drop_level(a, level)
     }
 
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);

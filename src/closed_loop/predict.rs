@@ -21,6 +21,8 @@ pub struct Prediction {
     pub depth: usize,
     /// Largest error bound of any value the cloud returns, decoded units.
     pub error: f64,
+    /// Largest |value| + error bound of any value the cloud returns.
+    pub magnitude: f64,
 }
 
 /// The loop run with `Bound` values under the noise model of `params`.
@@ -41,12 +43,14 @@ pub fn predict<Sys: FlatSystem>(
     let mut out = Prediction {
         depth: 0,
         error: 0.0,
+        magnitude: 0.0,
     };
     let mut inspect = |d: &Downlink<Bound>| {
         for b in d.z_hat.iter().chain(&d.input) {
-            if let (Ok(l), Ok(e)) = (b.levels_needed(), b.error()) {
+            if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.error(), b.magnitude()) {
                 out.depth = out.depth.max(l);
                 out.error = out.error.max(e);
+                out.magnitude = out.magnitude.max(m + e);
             }
         }
     };

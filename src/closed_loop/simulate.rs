@@ -127,7 +127,8 @@ fn run_modes<Sys: FlatSystem>(
     let p = bar("clear");
     run(system, cfg, &mut Clear::default(), "clear", rec, &p, |_| ())?;
     p.finish();
-    let predicted = predict(system, cfg, &params)?.error;
+    let prediction = predict(system, cfg, &params)?;
+    let predicted = prediction.error;
 
     let mut stats = RunStats::default();
     if matches!(opts.mode, Mode::Quantized | Mode::All) {
@@ -144,6 +145,8 @@ fn run_modes<Sys: FlatSystem>(
             None => Encrypted::generate(&params, lanes, &[]),
         }
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
+        // The dry run bounds every value the cloud returns.
+        domain.compact_downlink(prediction.magnitude);
         let p = bar("encrypted");
         stats = run(system, cfg, &mut domain, "encrypted", rec, &p, |_| ())?;
         p.finish();

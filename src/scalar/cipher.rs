@@ -93,6 +93,27 @@ impl Cipher {
         Self::from_result(op, ctx, r)
     }
 
+    /// self ∘= rhs in place: the ciphertext is reused when this value holds
+    /// the only reference to it (the usual case in `a + &b`), else copied.
+    fn assign(
+        self,
+        rhs: &Cipher,
+        op: &'static str,
+        f: impl FnOnce(&Evaluator, &mut Ciphertext, &Ciphertext) -> Result<(), CkksError>,
+    ) -> Self {
+        let (ctx, ct) = match self.0 {
+            Inner::Ok { ctx, ct } => (ctx, ct),
+            failed => return Cipher(failed),
+        };
+        let b = match &rhs.0 {
+            Inner::Ok { ct, .. } => ct,
+            Inner::Failed(g) => return Cipher(Inner::Failed(g.clone())),
+        };
+        let mut a = Arc::try_unwrap(ct).unwrap_or_else(|shared| (*shared).clone());
+        let r = f(&ctx, &mut a, b).map(|()| a);
+        Self::from_result(op, ctx, r)
+    }
+
     /// The context and the factors of a slice (each settled, see
     /// [`Evaluator::settle`]), or the first fault.
     fn factors(
@@ -217,16 +238,15 @@ macro_rules! linear_ops {
         impl<'a> $trait<&'a Cipher> for Cipher {
             type Output = Cipher;
             fn $method(self, rhs: &'a Cipher) -> Cipher {
-                // One other operand, so `b` has exactly one entry.
-                self.linear(&[rhs], $name, |ev, a, b| ev.$eval(a, b[0]))
+                self.assign(rhs, $name, |ev, a, b| ev.$eval(a, b))
             }
         }
     )*};
 }
 
 linear_ops! {
-    Add add add "add";
-    Sub sub sub "sub";
+    Add add add_assign "add";
+    Sub sub sub_assign "sub";
 }
 
 impl Mul for Cipher {

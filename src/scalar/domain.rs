@@ -220,6 +220,8 @@ pub struct Encrypted {
     cloud: Arc<Evaluator>,
     lanes: usize,
     traffic: Traffic,
+    /// Bound on log2 |value| of everything the cloud returns, if known.
+    downlink_bits: Option<f64>,
 }
 
 impl Encrypted {
@@ -279,7 +281,19 @@ impl Encrypted {
             cloud,
             lanes,
             traffic: Traffic::default(),
+            downlink_bits: None,
         })
+    }
+
+    /// Lets the cloud drop what it returns to the lowest level that holds
+    /// values below `magnitude` (plus the encoder's headroom): fewer limbs
+    /// on the downlink and in decryption. `magnitude` must bound every
+    /// returned value, as a `Bound` dry run of the same loop does.
+    pub fn compact_downlink(&mut self, magnitude: f64) {
+        if magnitude.is_finite() && magnitude > 0.0 {
+            self.downlink_bits =
+                Some(magnitude.log2().max(0.0) + crate::ckks::HEADROOM_BITS as f64);
+        }
     }
 
     /// The cloud's evaluation context (public keys only).
@@ -328,7 +342,16 @@ impl Domain for Encrypted {
     }
 
     fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
-        let bytes = value.ciphertext()?.to_bytes(&self.params);
+        let ct = value.ciphertext()?;
+        let compact;
+        let ct = match self.downlink_bits {
+            Some(bits) => {
+                compact = self.cloud.drop_to_fit(ct, bits)?;
+                &compact
+            }
+            None => ct,
+        };
+        let bytes = ct.to_bytes(&self.params);
         self.traffic.down += bytes.len();
         let ct = Ciphertext::from_bytes(&self.params, &bytes).map_err(CkksError::from)?;
         let mut slots = self.decryptor.decrypt_decode(&ct)?;

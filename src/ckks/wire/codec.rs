@@ -77,26 +77,10 @@ impl Writer {
     pub fn poly(&mut self, poly: &RnsPoly<Ntt>, moduli: &[Modulus]) {
         for (limb, m) in poly.data.chunks_exact(poly.n.max(1)).zip(moduli) {
             let bits = limb_bits(m);
-            let mask = (1u128 << bits) - 1;
             let start = self.buf.len();
-            self.buf.resize(start + limb_len(m, limb.len()), 0);
-            let out = &mut self.buf[start..];
-            // Whole 64-bit words while they last, then the tail bytes.
-            let (mut acc, mut have, mut pos) = (0u128, 0u32, 0usize);
-            for &v in limb {
-                acc |= (v as u128 & mask) << have;
-                have += bits;
-                if have >= 64 {
-                    out[pos..pos + 8].copy_from_slice(&(acc as u64).to_le_bytes());
-                    pos += 8;
-                    acc >>= 64;
-                    have -= 64;
-                }
-            }
-            for b in &mut out[pos..] {
-                *b = acc as u8;
-                acc >>= 8;
-            }
+            let len = limb_len(m, limb.len());
+            self.buf.resize(start + len, 0);
+            pack_limb(limb, bits, &mut self.buf[start..]);
         }
     }
 
@@ -294,37 +278,55 @@ enum Unpack {
 /// Unpacks `dst.len()` residues of ⌈log2 q⌉ bits from `src` (exactly
 /// `limb_len` bytes), rejecting residues ≥ q and non-zero padding.
 fn unpack_limb(src: &[u8], m: &Modulus, dst: &mut [u64]) -> Result<(), Unpack> {
-    let bits = limb_bits(m);
-    let mask = (1u128 << bits) - 1;
-    let (mut acc, mut have, mut pos) = (0u128, 0u32, 0usize);
+    let bits = limb_bits(m) as usize;
+    let mask = (1u64 << bits) - 1;
+    if src.len() != (dst.len() * bits).div_ceil(8) {
+        return Err(Unpack::Padding);
+    }
     for (index, d) in dst.iter_mut().enumerate() {
-        while have < bits {
-            // A whole word when 8 bytes remain, else one byte; src holds
-            // ⌈n·bits/8⌉ bytes, so a short slice is reported as bad padding
-            // rather than trusted.
-            if let Some(word) = src.get(pos..pos + 8) {
-                let word: [u8; 8] = word.try_into().unwrap_or([0; 8]); // length is 8 by construction
-                acc |= (u64::from_le_bytes(word) as u128) << have;
-                pos += 8;
-                have += 64;
-            } else if let Some(&b) = src.get(pos) {
-                acc |= (b as u128) << have;
-                pos += 1;
-                have += 8;
-            } else {
-                return Err(Unpack::Padding);
+        // Residue i occupies bits [i·bits, (i+1)·bits): at most 9 bytes
+        // from byte i·bits/8 (bits ≤ 62), read as one little-endian u128.
+        let bit = index * bits;
+        let (byte, shift) = (bit / 8, bit % 8);
+        let word = match src.get(byte..byte + 16) {
+            Some(w) => u128::from_le_bytes(w.try_into().unwrap_or([0; 16])), // 16 bytes by construction
+            None => {
+                let mut w = [0u8; 16];
+                let tail = &src[byte.min(src.len())..];
+                w[..tail.len()].copy_from_slice(tail);
+                u128::from_le_bytes(w)
             }
-        }
-        let value = (acc & mask) as u64;
-        acc >>= bits;
-        have -= bits;
+        };
+        let value = (word >> shift) as u64 & mask;
         if value >= m.value() {
             return Err(Unpack::TooLarge { index, value });
         }
         *d = value;
     }
-    if acc != 0 || pos != src.len() {
+    // The bits after the last residue, up to the byte boundary, must be 0.
+    let used = dst.len() * bits;
+    if !used.is_multiple_of(8) && src.last().is_some_and(|&b| b >> (used % 8) != 0) {
         return Err(Unpack::Padding);
     }
     Ok(())
+}
+
+/// Packs residues of `bits` bits LSB first into `out` (⌈n·bits/8⌉ zeroed
+/// bytes): each residue is OR-ed into the 64-bit words it spans.
+fn pack_limb(limb: &[u64], bits: u32, out: &mut [u8]) {
+    let bits = bits as usize;
+    let mask = (1u64 << bits) - 1;
+    let mut words = vec![0u64; (limb.len() * bits).div_ceil(64) + 1];
+    for (i, &v) in limb.iter().enumerate() {
+        let v = v & mask;
+        let bit = i * bits;
+        let (w, s) = (bit / 64, bit % 64);
+        words[w] |= v << s;
+        if s + bits > 64 {
+            words[w + 1] |= v >> (64 - s);
+        }
+    }
+    for (chunk, w) in out.chunks_mut(8).zip(&words) {
+        chunk.copy_from_slice(&w.to_le_bytes()[..chunk.len()]);
+    }
 }
