@@ -165,11 +165,12 @@ pub(crate) fn decode_coeffs(
     let p = &params.0;
     let (n, slots, limbs) = (p.n, params.slots(), m.limb_count());
     let mut residues = vec![0u64; limbs];
+    let mut digits = vec![0u64; limbs];
     let mut coeff = |k: usize| {
         for (i, r) in residues.iter_mut().enumerate() {
             *r = m.data[i * n + k];
         }
-        (p.q_basis.reconstruct_centered(&residues) + extra(k)) / scale
+        (p.q_basis.reconstruct_centered_with(&residues, &mut digits) + extra(k)) / scale
     };
     let mut w: Vec<C64> = (0..slots)
         .map(|k| C64 {

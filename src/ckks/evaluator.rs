@@ -63,11 +63,56 @@ impl Evaluator {
 
     /// a + b, aligning levels and scales first (see [`Evaluator::align`]).
     pub fn add(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        if let Some(sum) = self.zip_aligned(a, b, |m, x, y| m.add(x, y), false) {
+            return sum;
+        }
         self.combine("add", a, b, RnsPoly::add_assign)
+    }
+
+    /// a ∘ b in one pass when the operands need no alignment (same level
+    /// and scale): `f` on common parts; parts only b has are copied
+    /// (negated for a difference).
+    fn zip_aligned(
+        &self,
+        a: &Ciphertext,
+        b: &Ciphertext,
+        f: impl Fn(&Modulus, u64, u64) -> u64 + Copy,
+        negate_tail: bool,
+    ) -> Option<Result<Ciphertext, CkksError>> {
+        if a.level != b.level || !same_scale(a.scale, b.scale) {
+            return None;
+        }
+        if let Err(e) = self.check(a).and_then(|()| self.check(b)) {
+            return Some(Err(e));
+        }
+        let m = self.params.q_moduli(a.level);
+        let mut parts: Vec<RnsPoly<Ntt>> = a
+            .parts
+            .iter()
+            .zip(&b.parts)
+            .map(|(x, y)| RnsPoly::zip_map(x, y, m, f))
+            .collect();
+        parts.extend(a.parts.iter().skip(b.parts.len()).cloned());
+        parts.extend(b.parts.iter().skip(a.parts.len()).map(|y| {
+            let mut y = y.clone();
+            if negate_tail {
+                y.neg_assign(m);
+            }
+            y
+        }));
+        Some(Ok(Ciphertext {
+            parts,
+            level: a.level,
+            scale: b.scale,
+            fingerprint: a.fingerprint,
+        }))
     }
 
     /// a − b, aligning levels and scales first.
     pub fn sub(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        if let Some(diff) = self.zip_aligned(a, b, |m, x, y| m.sub(x, y), true) {
+            return diff;
+        }
         self.combine("sub", a, b, RnsPoly::sub_assign)
     }
 

@@ -131,6 +131,31 @@ impl<R> RnsPoly<R> {
         }
     }
 
+    /// f(a, b) limb by limb into a new polynomial (one pass, no copy of a
+    /// first), over the common limbs.
+    pub fn zip_map(
+        a: &Self,
+        b: &Self,
+        moduli: &[Modulus],
+        f: impl Fn(&Modulus, u64, u64) -> u64,
+    ) -> Self {
+        let n = a.n;
+        let mut data = Vec::with_capacity(a.data.len().min(b.data.len()));
+        for ((x, y), m) in a
+            .data
+            .chunks_exact(n)
+            .zip(b.data.chunks_exact(n))
+            .zip(moduli)
+        {
+            data.extend(x.iter().zip(y).map(|(&x, &y)| f(m, x, y)));
+        }
+        RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        }
+    }
+
     fn zip_apply(
         &mut self,
         other: &Self,

@@ -68,8 +68,14 @@ impl RnsBasis {
     /// are their complements (q_i − 1 − d_i, plus 1 at the bottom), and the
     /// smaller of the two values is evaluated by Horner's rule.
     pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
-        let k = x.len().min(self.len());
-        let mut d = [0u64; MAX_LIMBS];
+        self.reconstruct_centered_with(x, &mut [0u64; MAX_LIMBS])
+    }
+
+    /// [`RnsBasis::reconstruct_centered`] with the caller's scratch for the
+    /// mixed-radix digits (at least x.len() entries), so a loop over N
+    /// coefficients does not clear a MAX_LIMBS-word array for each.
+    pub fn reconstruct_centered_with(&self, x: &[u64], d: &mut [u64]) -> f64 {
+        let k = x.len().min(self.len()).min(d.len());
         for i in 0..k {
             let m = &self.moduli[i];
             let mut t = x[i];
