@@ -3,7 +3,8 @@
 //! scalar oracle. The 64×64-bit high product that Shoup multiplication needs
 //! is emulated with four 32×32-bit multiplies (`_mm512_mul_epu32`).
 //!
-//! Every function here requires AVX-512 F and DQ; callers check
+//! The IFMA variants live in [`super::ifma`]. Every function here requires
+//! AVX-512 F and DQ; callers check
 //! [`super::avx512_available`] first. Each handles the first `n − n % 8`
 //! coefficients and returns that count; the caller finishes the tail with
 //! the scalar code.
@@ -16,7 +17,7 @@ pub(super) const LANES: usize = 8;
 
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn load(s: &[u64], i: usize) -> __m512i {
+pub(super) fn load(s: &[u64], i: usize) -> __m512i {
     assert!(i + LANES <= s.len());
     // SAFETY: the assert keeps the 8 lanes read inside `s`; unaligned load.
     unsafe { _mm512_loadu_si512(s.as_ptr().add(i).cast()) }
@@ -24,7 +25,7 @@ fn load(s: &[u64], i: usize) -> __m512i {
 
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn store(s: &mut [u64], i: usize, v: __m512i) {
+pub(super) fn store(s: &mut [u64], i: usize, v: __m512i) {
     assert!(i + LANES <= s.len());
     // SAFETY: the assert keeps the 8 lanes written inside `s`; unaligned store.
     unsafe { _mm512_storeu_si512(s.as_mut_ptr().add(i).cast(), v) }
@@ -32,7 +33,7 @@ fn store(s: &mut [u64], i: usize, v: __m512i) {
 
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn splat(x: u64) -> __m512i {
+pub(super) fn splat(x: u64) -> __m512i {
     _mm512_set1_epi64(x as i64)
 }
 
@@ -40,7 +41,7 @@ fn splat(x: u64) -> __m512i {
 /// 32×32-bit multiplies (no 64-bit multiply instruction).
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn mul_wide(a: __m512i, b: __m512i) -> (__m512i, __m512i) {
+pub(super) fn mul_wide(a: __m512i, b: __m512i) -> (__m512i, __m512i) {
     let lo32 = _mm512_set1_epi64(0xffff_ffff);
     // Swapping the 32-bit halves (rather than shifting) brings the high
     // halves down for `_mm512_mul_epu32`, which reads only the low halves;
@@ -70,44 +71,44 @@ fn mul_wide(a: __m512i, b: __m512i) -> (__m512i, __m512i) {
 /// The high 64 bits of the 128-bit products a·b, exactly.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn mulhi(a: __m512i, b: __m512i) -> __m512i {
+pub(super) fn mulhi(a: __m512i, b: __m512i) -> __m512i {
     mul_wide(a, b).1
 }
 
 /// r − p where that does not wrap, else r (for r < 2p < 2^63).
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn reduce_once(r: __m512i, p: __m512i) -> __m512i {
+pub(super) fn reduce_once(r: __m512i, p: __m512i) -> __m512i {
     _mm512_min_epu64(r, _mm512_sub_epi64(r, p))
 }
 
 /// (a + b) mod p for a, b < p.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn add_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
+pub(super) fn add_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
     reduce_once(_mm512_add_epi64(a, b), p)
 }
 
 /// (a − b) mod p for a, b < p.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
-fn sub_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
+pub(super) fn sub_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
     let d = _mm512_sub_epi64(a, b);
     _mm512_min_epu64(d, _mm512_add_epi64(d, p))
 }
 
 /// A Shoup constant broadcast to all lanes, with its modulus.
 #[derive(Clone, Copy)]
-struct VShoup {
+pub(super) struct VShoup {
     w: __m512i,
     w_shoup: __m512i,
-    p: __m512i,
+    pub(super) p: __m512i,
 }
 
 impl VShoup {
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
-    fn new(m: &Modulus, w: ShoupConst) -> Self {
+    pub(super) fn new(m: &Modulus, w: ShoupConst) -> Self {
         VShoup {
             w: splat(w.w),
             w_shoup: splat(w.w_shoup),
@@ -119,7 +120,7 @@ impl VShoup {
     /// by at most one, so x·w − q·p ∈ [0, 2p)).
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
-    fn mul(&self, x: __m512i) -> __m512i {
+    pub(super) fn mul(&self, x: __m512i) -> __m512i {
         let q = mulhi(x, self.w_shoup);
         let r = _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p));
         reduce_once(r, self.p)
@@ -129,7 +130,7 @@ impl VShoup {
     /// Shoup quotient; saves the multiplication by w).
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
-    fn reduce(&self, x: __m512i) -> __m512i {
+    pub(super) fn reduce(&self, x: __m512i) -> __m512i {
         let q = mulhi(x, self.w_shoup);
         reduce_once(_mm512_sub_epi64(x, _mm512_mullo_epi64(q, self.p)), self.p)
     }
@@ -258,7 +259,11 @@ pub(super) fn dot_sub(
 }
 
 /// The shortest of all slices.
-fn common_len<const T: usize>(out: &[&mut [u64]; T], a: &[&[u64]], b: &[&[&[u64]]; T]) -> usize {
+pub(super) fn common_len<const T: usize>(
+    out: &[&mut [u64]; T],
+    a: &[&[u64]],
+    b: &[&[&[u64]]; T],
+) -> usize {
     let len = out.iter().map(|o| o.len()).min().unwrap_or(0);
     a.iter()
         .chain(b.iter().flat_map(|bt| bt.iter()))
@@ -302,174 +307,6 @@ pub(super) fn dot_products<const T: usize>(
                 add_mod(two64.mul(acc_t[1]), one.reduce(acc_t[0]), one.p),
             );
         }
-    }
-    end
-}
-
-/// [`dot_products`] for p < 2^50 with AVX-512 IFMA: the 52-bit halves of
-/// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
-/// hi·2^52 + lo is reduced with two 52-bit Shoup multiplications.
-#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn dot_products_ifma<const T: usize>(
-    out: [&mut [u64]; T],
-    a: &[&[u64]],
-    b: [&[&[u64]]; T],
-    m: &Modulus,
-) -> usize {
-    let len = common_len(&out, a, &b);
-    let end = len - len % LANES;
-    let p = m.value();
-    let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
-    let c52 = (1u64 << 52) % p;
-    let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
-    let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
-    let mut out = out;
-    for c in (0..end).step_by(LANES) {
-        let mut acc = [[zero; 2]; T];
-        for (j, aj) in a.iter().enumerate() {
-            let x = load(aj, c);
-            for (t, acc_t) in acc.iter_mut().enumerate() {
-                let y = load(b[t][j], c);
-                acc_t[0] = _mm512_madd52lo_epu64(acc_t[0], x, y);
-                acc_t[1] = _mm512_madd52hi_epu64(acc_t[1], x, y);
-            }
-        }
-        for (o, [lo, hi]) in out.iter_mut().zip(acc) {
-            // value = t·2^52 + l with t < 2^52, l < 2^52.
-            let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
-            let l = _mm512_and_si512(lo, mask52);
-            let qt = _mm512_madd52hi_epu64(zero, t, vc52_s);
-            let rt = _mm512_sub_epi64(
-                _mm512_madd52lo_epu64(zero, t, vc52),
-                _mm512_madd52lo_epu64(zero, qt, vp),
-            );
-            let ql = _mm512_madd52hi_epu64(zero, l, vone_s);
-            let rl = _mm512_sub_epi64(l, _mm512_madd52lo_epu64(zero, ql, vp));
-            // Both remainders are in [0, 2p) modulo 2^52.
-            let s = _mm512_add_epi64(_mm512_and_si512(rt, mask52), _mm512_and_si512(rl, mask52));
-            store(
-                o,
-                c,
-                reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
-            );
-        }
-    }
-    end
-}
-
-/// A Shoup constant for p < 2^50 in 52-bit form (w' = floor(w·2^52/p)), for
-/// IFMA multiplication of values < 2^52.
-#[derive(Clone, Copy)]
-struct VShoup52 {
-    w: __m512i,
-    w_shoup: __m512i,
-    p: __m512i,
-}
-
-impl VShoup52 {
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-    fn new(m: &Modulus, w: u64) -> Self {
-        let p = m.value();
-        let w = w % p;
-        VShoup52 {
-            w: splat(w),
-            w_shoup: splat((((w as u128) << 52) / p as u128) as u64),
-            p: splat(p),
-        }
-    }
-
-    /// (x · w) mod p in [0, 2p) for x < 2^52: the quotient estimate is off
-    /// by at most one, so the remainder is exact modulo 2^52.
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-    fn mul_lazy(&self, x: __m512i) -> __m512i {
-        let zero = _mm512_setzero_si512();
-        let q = _mm512_madd52hi_epu64(zero, x, self.w_shoup);
-        let r = _mm512_sub_epi64(
-            _mm512_madd52lo_epu64(zero, x, self.w),
-            _mm512_madd52lo_epu64(zero, q, self.p),
-        );
-        _mm512_and_si512(r, splat((1 << 52) - 1))
-    }
-
-    /// (x · w) mod p for x < 2^52.
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-    fn mul(&self, x: __m512i) -> __m512i {
-        reduce_once(self.mul_lazy(x), self.p)
-    }
-}
-
-/// [`mul_shoup_assign`] for p < 2^50 and x < 2^52, with IFMA.
-#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn mul_shoup_assign_ifma(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let end = x.len() - x.len() % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(x, i, s.mul(load(x, i)));
-    }
-    end
-}
-
-/// [`add_mul_shoup_assign`] for p < 2^50 and y < 2^52, with IFMA.
-#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn add_mul_shoup_assign_ifma(
-    acc: &mut [u64],
-    y: &[u64],
-    m: &Modulus,
-    w: ShoupConst,
-) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let len = acc.len().min(y.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
-    }
-    end
-}
-
-/// [`combine_mul_shoup_assign`] for p < 2^50, with IFMA.
-#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
-    x: &mut [u64],
-    d: &[u64],
-    m: &Modulus,
-    w: ShoupConst,
-) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let len = x.len().min(d.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        let (a, b) = (load(x, i), load(d, i));
-        let t = if ADD {
-            add_mod(a, b, s.p)
-        } else {
-            sub_mod(a, b, s.p)
-        };
-        store(x, i, s.mul(t));
-    }
-    end
-}
-
-/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: x = x1·2^52 + x0
-/// reduces as x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
-#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
-    let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
-    let (half, qb, mask52) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 52) - 1));
-    let two_b = _mm512_slli_epi64::<1>(one.p);
-    let len = out.len().min(x.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        let xv = load(x, i);
-        let big = _mm512_cmpgt_epu64_mask(xv, half);
-        let s = _mm512_add_epi64(
-            top.mul_lazy(_mm512_srli_epi64::<52>(xv)),
-            one.mul_lazy(_mm512_and_si512(xv, mask52)),
-        );
-        let r = reduce_once(reduce_once(s, two_b), one.p);
-        store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), one.p));
     }
     end
 }

@@ -8,6 +8,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+#[cfg(target_arch = "x86_64")]
+mod ifma;
 #[cfg(test)]
 mod tests;
 
@@ -66,7 +68,7 @@ macro_rules! ifma_or_vector_prefix {
         #[cfg(target_arch = "x86_64")]
         let done = if $ok && ifma_available() {
             // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
-            unsafe { avx512::$fi $(::<$g>)? ($($arg),*) }
+            unsafe { ifma::$fi $(::<$g>)? ($($arg),*) }
         } else {
             vector_prefix!($f $(::<$g>)? ($($arg),*))
         };
@@ -199,9 +201,12 @@ fn dot_products_chunk<const T: usize>(
 ) {
     let mut out = out;
     #[cfg(target_arch = "x86_64")]
-    let done = if m.value() < 1 << 50 && ifma_available() {
+    let done = if m.value() < IFMA_MODULUS && ifma_available() {
         // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
-        unsafe { avx512::dot_products_ifma(out.each_mut().map(|o| &mut **o), a, b, m) }
+        unsafe { ifma::dot_products_ifma(out.each_mut().map(|o| &mut **o), a, b, m) }
+    } else if ifma_available() {
+        // SAFETY: as above.
+        unsafe { ifma::dot_products_ifma_wide(out.each_mut().map(|o| &mut **o), a, b, m) }
     } else {
         vector_prefix!(dot_products(out.each_mut().map(|o| &mut **o), a, b, m))
     };

@@ -139,3 +139,92 @@ proptest! {
         }
     }
 }
+
+/// The plain AVX-512 kernels, which the IFMA ones shadow on this machine
+/// for some moduli, called directly (CPUs without IFMA run them).
+#[cfg(target_arch = "x86_64")]
+mod without_ifma {
+    use super::super::avx512;
+    use super::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn plain_kernels_match_oracle(m in modulus(), q in modulus(), w in any::<u64>(), len in 0usize..40, seed in any::<u64>()) {
+            if !avx512_available() {
+                return Ok(());
+            }
+            let (p, ws) = (m.value(), m.shoup(w));
+            let x = values(p, len, seed);
+            let d = values(p, len, seed ^ 1);
+            let check = |got: Vec<u64>, done: usize, expect: Vec<u64>| {
+                prop_assert_eq!(&got[..done], &expect[..done]);
+                Ok(())
+            };
+
+            let mut got = x.clone();
+            // SAFETY (all calls below): AVX-512 F/DQ checked above.
+            let done = unsafe { avx512::mul_shoup_assign(&mut got, &m, ws) };
+            check(got, done, x.iter().map(|&v| mulmod(v, ws.w, p)).collect())?;
+
+            let mut got = x.clone();
+            let done = unsafe { avx512::add_mul_shoup_assign(&mut got, &d, &m, ws) };
+            check(got, done, x.iter().zip(&d).map(|(&a, &b)| m.add(a, mulmod(b, ws.w, p))).collect())?;
+
+            let mut got = x.clone();
+            let done = unsafe { avx512::combine_mul_shoup_assign::<false>(&mut got, &d, &m, ws) };
+            check(got, done, x.iter().zip(&d).map(|(&a, &b)| mulmod(m.sub(a, b), ws.w, p)).collect())?;
+
+            let xq = values(q.value(), len, seed ^ 2);
+            let mut got = vec![0u64; len];
+            let done = unsafe { avx512::lift_centered(&mut got, &xq, q.value(), &m) };
+            let expect = xq.iter().map(|&v| (q.center(v) as i128).rem_euclid(p as i128) as u64).collect();
+            check(got, done, expect)?;
+
+            let (b0, b1) = (values(p, len, seed ^ 3), values(p, len, seed ^ 4));
+            let (mut o0, mut o1) = (vec![0u64; len], vec![0u64; len]);
+            let done = unsafe { avx512::dot_products([&mut o0, &mut o1], &[&x, &d], [&[&b0, &b1], &[&b1, &b0]], &m) };
+            let e0: Vec<u64> = (0..len).map(|c| m.add(mulmod(x[c], b0[c], p), mulmod(d[c], b1[c], p))).collect();
+            let e1: Vec<u64> = (0..len).map(|c| m.add(mulmod(x[c], b1[c], p), mulmod(d[c], b0[c], p))).collect();
+            check(o0, done, e0)?;
+            check(o1, done, e1)?;
+        }
+    }
+}
+
+/// Long random inner products (16 and 17 terms, full-range values): rare
+/// carries in the wide accumulations do occur here.
+#[test]
+fn long_dot_products_match_u128() {
+    for p in [
+        (1u64 << 62) - 57,
+        (1u64 << 61) - 1,
+        (1u64 << 50) + 55,
+        (1u64 << 50) - 27,
+        998_244_353,
+    ] {
+        let m = Modulus::new(p).unwrap();
+        for terms in [16, 17] {
+            let len = 2048;
+            let a: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, 11 + j as u64)).collect();
+            let b: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, 97 + j as u64)).collect();
+            let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
+            let br: Vec<&[u64]> = b.iter().map(|v| v.as_slice()).collect();
+            let mut o = vec![0u64; len];
+            dot_products([&mut o], &ar, [&br], &m);
+            let expect: Vec<u64> = (0..len)
+                .map(|c| (0..terms).fold(0u64, |s, j| m.add(s, mulmod(a[j][c], b[j][c], p))))
+                .collect();
+            assert_eq!(o, expect, "p={p} terms={terms}");
+            #[cfg(target_arch = "x86_64")]
+            if avx512_available() && terms <= DOT_PRODUCT_CHUNK {
+                // The plain AVX-512 kernel (shadowed by IFMA here), directly.
+                let mut o = vec![0u64; len];
+                // SAFETY: AVX-512 F/DQ checked just above.
+                let done = unsafe { avx512::dot_products([&mut o], &ar, [&br], &m) };
+                assert_eq!(o[..done], expect[..done], "plain kernel, p={p}");
+            }
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! AVX-512 IFMA (52-bit multiply-add) versions of some kernels: Shoup
+//! multiplication in radix 2^52 for moduli below 2^50, and inner products
+//! accumulated in 52-bit limbs. Each requires AVX-512 F, DQ and IFMA, and
+//! like [`super::avx512`] returns how many leading coefficients it handled.
+
+use super::avx512::{LANES, VShoup, add_mod, common_len, load, reduce_once, splat, store, sub_mod};
+use crate::math::modular::{Modulus, ShoupConst};
+use core::arch::x86_64::*;
+
+/// [`dot_products`] for p < 2^50 with AVX-512 IFMA: the 52-bit halves of
+/// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
+/// hi·2^52 + lo is reduced with two 52-bit Shoup multiplications.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn dot_products_ifma<const T: usize>(
+    out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) -> usize {
+    let len = common_len(&out, a, &b);
+    let end = len - len % LANES;
+    let p = m.value();
+    let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
+    let c52 = (1u64 << 52) % p;
+    let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
+    let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
+    let mut out = out;
+    for c in (0..end).step_by(LANES) {
+        let mut acc = [[zero; 2]; T];
+        for (j, aj) in a.iter().enumerate() {
+            let x = load(aj, c);
+            for (t, acc_t) in acc.iter_mut().enumerate() {
+                let y = load(b[t][j], c);
+                acc_t[0] = _mm512_madd52lo_epu64(acc_t[0], x, y);
+                acc_t[1] = _mm512_madd52hi_epu64(acc_t[1], x, y);
+            }
+        }
+        for (o, [lo, hi]) in out.iter_mut().zip(acc) {
+            // value = t·2^52 + l with t < 2^52, l < 2^52.
+            let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
+            let l = _mm512_and_si512(lo, mask52);
+            let qt = _mm512_madd52hi_epu64(zero, t, vc52_s);
+            let rt = _mm512_sub_epi64(
+                _mm512_madd52lo_epu64(zero, t, vc52),
+                _mm512_madd52lo_epu64(zero, qt, vp),
+            );
+            let ql = _mm512_madd52hi_epu64(zero, l, vone_s);
+            let rl = _mm512_sub_epi64(l, _mm512_madd52lo_epu64(zero, ql, vp));
+            // Both remainders are in [0, 2p) modulo 2^52.
+            let s = _mm512_add_epi64(_mm512_and_si512(rt, mask52), _mm512_and_si512(rl, mask52));
+            store(
+                o,
+                c,
+                reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
+            );
+        }
+    }
+    end
+}
+
+/// A Shoup constant for p < 2^50 in 52-bit form (w' = floor(w·2^52/p)), for
+/// IFMA multiplication of values < 2^52.
+#[derive(Clone, Copy)]
+struct VShoup52 {
+    w: __m512i,
+    w_shoup: __m512i,
+    p: __m512i,
+}
+
+impl VShoup52 {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn new(m: &Modulus, w: u64) -> Self {
+        let p = m.value();
+        let w = w % p;
+        VShoup52 {
+            w: splat(w),
+            w_shoup: splat((((w as u128) << 52) / p as u128) as u64),
+            p: splat(p),
+        }
+    }
+
+    /// (x · w) mod p in [0, 2p) for x < 2^52: the quotient estimate is off
+    /// by at most one, so the remainder is exact modulo 2^52.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul_lazy(&self, x: __m512i) -> __m512i {
+        let zero = _mm512_setzero_si512();
+        let q = _mm512_madd52hi_epu64(zero, x, self.w_shoup);
+        let r = _mm512_sub_epi64(
+            _mm512_madd52lo_epu64(zero, x, self.w),
+            _mm512_madd52lo_epu64(zero, q, self.p),
+        );
+        _mm512_and_si512(r, splat((1 << 52) - 1))
+    }
+
+    /// (x · w) mod p for x < 2^52.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul(&self, x: __m512i) -> __m512i {
+        reduce_once(self.mul_lazy(x), self.p)
+    }
+}
+
+/// [`mul_shoup_assign`] for p < 2^50 and x < 2^52, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn mul_shoup_assign_ifma(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let end = x.len() - x.len() % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(x, i, s.mul(load(x, i)));
+    }
+    end
+}
+
+/// [`add_mul_shoup_assign`] for p < 2^50 and y < 2^52, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn add_mul_shoup_assign_ifma(
+    acc: &mut [u64],
+    y: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let len = acc.len().min(y.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
+    }
+    end
+}
+
+/// [`combine_mul_shoup_assign`] for p < 2^50, with IFMA.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
+    x: &mut [u64],
+    d: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let len = x.len().min(d.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let (a, b) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, b, s.p)
+        } else {
+            sub_mod(a, b, s.p)
+        };
+        store(x, i, s.mul(t));
+    }
+    end
+}
+
+/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: x = x1·2^52 + x0
+/// reduces as x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
+    let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
+    let (half, qb, mask52) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 52) - 1));
+    let two_b = _mm512_slli_epi64::<1>(one.p);
+    let len = out.len().min(x.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let xv = load(x, i);
+        let big = _mm512_cmpgt_epu64_mask(xv, half);
+        let s = _mm512_add_epi64(
+            top.mul_lazy(_mm512_srli_epi64::<52>(xv)),
+            one.mul_lazy(_mm512_and_si512(xv, mask52)),
+        );
+        let r = reduce_once(reduce_once(s, two_b), one.p);
+        store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), one.p));
+    }
+    end
+}
+
+/// [`dot_products`] for 2^50 ≤ p < 2^62 with IFMA: operands split as
+/// x = x1·2^52 + x0 (x1 < 2^10), each product accumulated in radix 2^52
+/// (A0 + A1·2^52 + A2·2^104) by seven multiply-adds instead of four 32-bit
+/// multiplies plus carry handling; the sum is then rebuilt as hi·2^64 + lo
+/// and reduced like the generic kernel.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn dot_products_ifma_wide<const T: usize>(
+    out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) -> usize {
+    let len = common_len(&out, a, &b);
+    let end = len - len % LANES;
+    let two64 = VShoup::new(m, m.shoup(((1u128 << 64) % m.value() as u128) as u64));
+    let one = VShoup::new(m, m.shoup(1));
+    let (mask52, zero) = (splat((1 << 52) - 1), _mm512_setzero_si512());
+    let split = |v: __m512i| (_mm512_and_si512(v, mask52), _mm512_srli_epi64::<52>(v));
+    let mut out = out;
+    for c in (0..end).step_by(LANES) {
+        let mut acc = [[zero; 3]; T];
+        for (j, aj) in a.iter().enumerate() {
+            let (x0, x1) = split(load(aj, c));
+            for (t, [a0, a1, a2]) in acc.iter_mut().enumerate() {
+                let (y0, y1) = split(load(b[t][j], c));
+                *a0 = _mm512_madd52lo_epu64(*a0, x0, y0);
+                *a1 = _mm512_madd52hi_epu64(*a1, x0, y0);
+                *a1 = _mm512_madd52lo_epu64(*a1, x0, y1);
+                *a1 = _mm512_madd52lo_epu64(*a1, x1, y0);
+                *a2 = _mm512_madd52hi_epu64(*a2, x0, y1);
+                *a2 = _mm512_madd52hi_epu64(*a2, x1, y0);
+                *a2 = _mm512_madd52lo_epu64(*a2, x1, y1);
+            }
+        }
+        for (o, [a0, a1, a2]) in out.iter_mut().zip(acc) {
+            // lo = (A0 + A1·2^52) mod 2^64 with its carry; hi = the rest
+            // (< 2^64 as the whole sum is < 2^128).
+            let lo = _mm512_add_epi64(a0, _mm512_slli_epi64::<52>(a1));
+            let carry = _mm512_cmplt_epu64_mask(lo, a0);
+            let hi = _mm512_add_epi64(_mm512_srli_epi64::<12>(a1), _mm512_slli_epi64::<40>(a2));
+            let hi = _mm512_mask_add_epi64(hi, carry, hi, splat(1));
+            store(o, c, add_mod(two64.mul(hi), one.reduce(lo), one.p));
+        }
+    }
+    end
+}
