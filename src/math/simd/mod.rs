@@ -73,7 +73,10 @@ macro_rules! ifma_or_vector_prefix {
             vector_prefix!($f $(::<$g>)? ($($arg),*))
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let done = 0usize;
+        let done = {
+            let _ = $ok;
+            0usize
+        };
         done
     }};
 }
@@ -199,6 +202,7 @@ fn dot_products_chunk<const T: usize>(
     b: [&[&[u64]]; T],
     m: &Modulus,
 ) {
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
     let mut out = out;
     #[cfg(target_arch = "x86_64")]
     let done = if m.value() < IFMA_MODULUS && ifma_available() {
