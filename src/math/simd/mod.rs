@@ -37,12 +37,6 @@ fn ifma_available() -> bool {
     *AVAILABLE.get_or_init(|| avx512_available() && std::is_x86_feature_detected!("avx512ifma"))
 }
 
-/// Whether the AVX-512 kernels may run: never off x86-64.
-#[cfg(not(target_arch = "x86_64"))]
-pub(crate) fn avx512_available() -> bool {
-    false
-}
-
 /// Runs the AVX-512 kernel `$f` when available (returning how many leading
 /// coefficients it handled), else 0.
 macro_rules! vector_prefix {
