@@ -1,9 +1,14 @@
 //! Criterion benchmarks of the CKKS core at Params::paper() (N = 2^14,
 //! q = 60, 40, 40 bits, one 60-bit special prime), single-threaded.
-//! Run: `cargo bench --bench ckks`.
+//! Run: `cargo bench --bench ckks` (`-- math/` for the ring kernels only).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flatcrypt::ckks::*;
+use flatcrypt::math::modular::Modulus;
+use flatcrypt::math::ntt::NttPlan;
+use flatcrypt::math::poly::{Ntt, RnsPoly};
+use flatcrypt::math::rns::BasisConverter;
+use flatcrypt::math::sampler::uniform_from_seed;
 use std::hint::black_box;
 use std::sync::Arc;
 
@@ -57,10 +62,59 @@ fn ckks(c: &mut Criterion) {
     g.finish();
 }
 
+/// The ring kernels under key switching, at the same primes: NTTs per
+/// prime size, the ModUp lift (one 60-bit prime to the rest), the fused
+/// ModDown+rescale conversion ({q_2, P} to {q_0, q_1}), the P·d lift, and
+/// seed expansion.
+fn math(c: &mut Criterion) {
+    let params = Params::paper();
+    let n = params.n();
+    let primes: Vec<u64> = params
+        .q()
+        .iter()
+        .chain(params.special_primes())
+        .copied()
+        .collect();
+    let moduli: Vec<Modulus> = primes.iter().map(|&p| Modulus::new(p).unwrap()).collect();
+    let q = &moduli[..params.q().len()];
+    let x = uniform_from_seed(&[5; 32], &moduli, n);
+    let mut g = c.benchmark_group("math");
+    g.sample_size(30);
+    for (label, p) in [("ntt_fwd_60", primes[0]), ("ntt_fwd_40", primes[1])] {
+        let plan = NttPlan::new(n, p).unwrap();
+        let mut a = x.limb(0).iter().map(|&v| v % p).collect::<Vec<_>>();
+        g.bench_function(label, |b| b.iter(|| plan.fwd(black_box(&mut a))));
+        let inv = label.replace("fwd", "inv");
+        g.bench_function(inv.as_str(), |b| b.iter(|| plan.inv(black_box(&mut a))));
+    }
+    let modup = BasisConverter::new(&moduli[..1], &moduli[1..]).unwrap();
+    let mut out = vec![0u64; (moduli.len() - 1) * n];
+    g.bench_function("modup_lift_1_to_3", |b| {
+        b.iter(|| modup.convert(black_box(x.limb(0)), &mut out))
+    });
+    let top = [moduli[2], moduli[3]];
+    let down = BasisConverter::new(&top, &moduli[..2]).unwrap();
+    let input: Vec<u64> = x.limb(2).iter().chain(x.limb(3)).copied().collect();
+    let mut out = vec![0u64; 2 * n];
+    g.bench_function("moddown_rescale_2_to_2", |b| {
+        b.iter(|| down.convert(black_box(&input), &mut out))
+    });
+    let consts: Vec<_> = q.iter().map(|m| m.shoup(primes[3])).collect();
+    let d = RnsPoly::<Ntt>::from_raw(n, x.data()[..q.len() * n].to_vec()).unwrap();
+    let mut acc = x.clone();
+    g.bench_function("add_scaled_3_limbs", |b| {
+        b.iter(|| acc.add_scaled_assign(black_box(&d), &consts, q))
+    });
+    g.bench_function("uniform_from_seed_3_limbs", |b| {
+        b.iter(|| uniform_from_seed(black_box(&[9; 32]), q, n))
+    });
+    g.finish();
+}
+
 // No plots: the machine has no system fonts for criterion's plotters backend.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = ckks
+    targets = ckks, math
 }
 criterion_main!(benches);
