@@ -184,15 +184,17 @@ impl BasisConverter {
         }
         // Pass 1: y_i = [x_i · (Q/q_i)^{-1}]_{q_i} and the overflow count
         // v = round(Σ y_i / q_i) ∈ 0..=k.
-        let mut y = Scratch::take(k * n);
-        y.copy_from_slice(&input[..k * n]);
-        for ((limb, m), &w) in y.chunks_exact_mut(n).zip(&self.from).zip(&self.qhat_inv) {
-            if w.w != 1 {
-                simd::mul_shoup_assign(limb, m, w);
-            }
-        }
-        let mut v = Scratch::take(n);
-        simd::overflow_counts(&y, n, &self.q_inv_f64, &mut v);
+        let (mut y, mut v) = (Scratch::take(k * n), Scratch::take(n));
+        let x = &input[..k * n];
+        simd::scale_and_count(
+            x,
+            n,
+            &self.from,
+            &self.qhat_inv,
+            &self.q_inv_f64,
+            &mut y,
+            &mut v,
+        );
         // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q, reduced term by term.
         for ((out, b), (row, vq)) in output
             .chunks_exact_mut(n)

@@ -215,13 +215,31 @@ pub(super) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> 
 }
 
 #[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64]) -> usize {
+pub(super) fn scale_and_count(
+    x: &[u64],
+    n: usize,
+    from: &[Modulus],
+    w: &[ShoupConst],
+    inv: &[f64],
+    y: &mut [u64],
+    v: &mut [u64],
+) -> usize {
     let end = n - n % LANES;
+    let k = from
+        .len()
+        .min(w.len())
+        .min(inv.len())
+        .min(super::MAX_DOT_TERMS);
+    let mut ws = [VShoup::new(&from[0], w[0]); super::MAX_DOT_TERMS];
+    for ((s, m), &wi) in ws.iter_mut().zip(from).zip(w) {
+        *s = VShoup::new(m, wi);
+    }
     for c in (0..end).step_by(LANES) {
         let mut f = _mm512_setzero_pd();
-        for (i, &qi) in inv.iter().enumerate() {
-            let yf = _mm512_cvtepu64_pd(load(y, i * n + c));
-            f = _mm512_add_pd(f, _mm512_mul_pd(yf, _mm512_set1_pd(qi)));
+        for (i, (s, &qi)) in ws[..k].iter().zip(inv).enumerate() {
+            let yv = s.mul(load(x, i * n + c));
+            store(y, i * n + c, yv);
+            f = _mm512_add_pd(f, _mm512_mul_pd(_mm512_cvtepu64_pd(yv), _mm512_set1_pd(qi)));
         }
         let r = _mm512_cvt_roundpd_epu64::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(f);
         store(v, c, r);

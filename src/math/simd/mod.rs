@@ -121,11 +121,25 @@ pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 
-/// v[c] ← round_ties_even(Σ_i y_i[c]·inv[i]) in f64 (the overflow count of
-/// a fast basis conversion), for the `inv.len()` limbs of n coefficients in y.
-pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64]) {
-    let done = vector_prefix!(overflow_counts(y, n, inv, v));
-    scalar::overflow_counts(y, n, inv, v, done);
+/// The first pass of a fast basis conversion, for the k = `from.len()`
+/// limbs of n coefficients in x (each below its modulus): y_i[c] ← x_i[c]·w[i]
+/// mod q_i, and the overflow count v[c] ← round_ties_even(Σ_i y_i[c]·inv[i])
+/// in f64. `from`, `w`, `inv`: k ≤ [`MAX_DOT_TERMS`] entries, y: k·n words.
+pub(crate) fn scale_and_count(
+    x: &[u64],
+    n: usize,
+    from: &[Modulus],
+    w: &[ShoupConst],
+    inv: &[f64],
+    y: &mut [u64],
+    v: &mut [u64],
+) {
+    let done = if from.is_empty() {
+        0
+    } else {
+        vector_prefix!(scale_and_count(x, n, from, w, inv, y, v))
+    };
+    scalar::scale_and_count(x, n, from, w, inv, y, v, done);
 }
 
 /// out[c] ← Σ_i y_i[c]·w[i] − vq[v[c]] mod b, for the `w.len()` ≤
@@ -266,11 +280,23 @@ pub(crate) mod scalar {
         }
     }
 
-    pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64], start: usize) {
+    #[allow(clippy::too_many_arguments)] // mirrors the vector kernel
+    pub(crate) fn scale_and_count(
+        x: &[u64],
+        n: usize,
+        from: &[Modulus],
+        w: &[ShoupConst],
+        inv: &[f64],
+        y: &mut [u64],
+        v: &mut [u64],
+        start: usize,
+    ) {
         for (c, vc) in v.iter_mut().enumerate().take(n).skip(start) {
             let mut f = 0.0f64;
-            for (i, &qi) in inv.iter().enumerate() {
-                f += y[i * n + c] as f64 * qi;
+            for (i, ((m, &wi), &qi)) in from.iter().zip(w).zip(inv).enumerate() {
+                let yc = m.mul_shoup(x[i * n + c], wi);
+                y[i * n + c] = yc;
+                f += yc as f64 * qi;
             }
             *vc = f.round_ties_even() as u64;
         }

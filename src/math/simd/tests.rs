@@ -92,12 +92,15 @@ proptest! {
         seed in any::<u64>(),
     ) {
         let k = qs.len();
-        let y: Vec<u64> = qs.iter().enumerate().flat_map(|(i, q)| values(q.value(), n, seed ^ i as u64)).collect();
+        let x: Vec<u64> = qs.iter().enumerate().flat_map(|(i, q)| values(q.value(), n, seed ^ i as u64)).collect();
         let inv: Vec<f64> = qs.iter().map(|q| 1.0 / q.value() as f64).collect();
-        let mut v = vec![0u64; n];
-        overflow_counts(&y, n, &inv, &mut v);
-        let mut expect = vec![0u64; n];
-        scalar::overflow_counts(&y, n, &inv, &mut expect, 0);
+        let scales: Vec<ShoupConst> = qs.iter().zip(values(u64::MAX, k, seed ^ 5)).map(|(q, s)| q.shoup(s)).collect();
+        let (mut y, mut v) = (vec![0u64; k * n], vec![0u64; n]);
+        scale_and_count(&x, n, &qs, &scales, &inv, &mut y, &mut v);
+        let expect_y: Vec<u64> = (0..k * n).map(|j| mulmod(x[j], scales[j / n].w, qs[j / n].value())).collect();
+        prop_assert_eq!(&y, &expect_y);
+        let (mut y2, mut expect) = (vec![0u64; k * n], vec![0u64; n]);
+        scalar::scale_and_count(&x, n, &qs, &scales, &inv, &mut y2, &mut expect, 0);
         prop_assert_eq!(&v, &expect);
         prop_assert!(v.iter().all(|&c| c <= k as u64));
 
