@@ -1,6 +1,10 @@
 //! Hybrid key switching (Han–Ki): decompose into digits of α limbs, ModUp
 //! each digit to Q_ℓ ∪ P by exact basis conversion, take the inner product
 //! with the key, ModDown by P (rounding division).
+//!
+//! All digits are brought up before the inner product, so each output limb
+//! is one pass summing every digit's product with a single reduction
+//! ([`simd::dot_products`]); temporaries come from [`Scratch`].
 
 use super::keys::KeySwitchKey;
 use super::params::Params;
