@@ -8,6 +8,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+#[cfg(target_arch = "x86_64")]
+mod ifma;
 #[cfg(test)]
 mod tests;
 
@@ -35,12 +37,6 @@ fn ifma_available() -> bool {
     *AVAILABLE.get_or_init(|| avx512_available() && std::is_x86_feature_detected!("avx512ifma"))
 }
 
-/// Whether the AVX-512 kernels may run: never off x86-64.
-#[cfg(not(target_arch = "x86_64"))]
-pub(crate) fn avx512_available() -> bool {
-    false
-}
-
 /// Runs the AVX-512 kernel `$f` when available (returning how many leading
 /// coefficients it handled), else 0.
 macro_rules! vector_prefix {
@@ -66,12 +62,15 @@ macro_rules! ifma_or_vector_prefix {
         #[cfg(target_arch = "x86_64")]
         let done = if $ok && ifma_available() {
             // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
-            unsafe { avx512::$fi $(::<$g>)? ($($arg),*) }
+            unsafe { ifma::$fi $(::<$g>)? ($($arg),*) }
         } else {
             vector_prefix!($f $(::<$g>)? ($($arg),*))
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let done = 0usize;
+        let done = {
+            let _ = $ok;
+            0usize
+        };
         done
     }};
 }
@@ -122,11 +121,25 @@ pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 
-/// v[c] ← round_ties_even(Σ_i y_i[c]·inv[i]) in f64 (the overflow count of
-/// a fast basis conversion), for the `inv.len()` limbs of n coefficients in y.
-pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64]) {
-    let done = vector_prefix!(overflow_counts(y, n, inv, v));
-    scalar::overflow_counts(y, n, inv, v, done);
+/// The first pass of a fast basis conversion, for the k = `from.len()`
+/// limbs of n coefficients in x (each below its modulus): y_i[c] ← x_i[c]·w[i]
+/// mod q_i, and the overflow count v[c] ← round_ties_even(Σ_i y_i[c]·inv[i])
+/// in f64. `from`, `w`, `inv`: k ≤ [`MAX_DOT_TERMS`] entries, y: k·n words.
+pub(crate) fn scale_and_count(
+    x: &[u64],
+    n: usize,
+    from: &[Modulus],
+    w: &[ShoupConst],
+    inv: &[f64],
+    y: &mut [u64],
+    v: &mut [u64],
+) {
+    let done = if from.is_empty() {
+        0
+    } else {
+        vector_prefix!(scale_and_count(x, n, from, w, inv, y, v))
+    };
+    scalar::scale_and_count(x, n, from, w, inv, y, v, done);
 }
 
 /// out[c] ← Σ_i y_i[c]·w[i] − vq[v[c]] mod b, for the `w.len()` ≤
@@ -197,11 +210,15 @@ fn dot_products_chunk<const T: usize>(
     b: [&[&[u64]]; T],
     m: &Modulus,
 ) {
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
     let mut out = out;
     #[cfg(target_arch = "x86_64")]
-    let done = if m.value() < 1 << 50 && ifma_available() {
+    let done = if m.value() < IFMA_MODULUS && ifma_available() {
         // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
-        unsafe { avx512::dot_products_ifma(out.each_mut().map(|o| &mut **o), a, b, m) }
+        unsafe { ifma::dot_products_ifma(out.each_mut().map(|o| &mut **o), a, b, m) }
+    } else if ifma_available() {
+        // SAFETY: as above.
+        unsafe { ifma::dot_products_ifma_wide(out.each_mut().map(|o| &mut **o), a, b, m) }
     } else {
         vector_prefix!(dot_products(out.each_mut().map(|o| &mut **o), a, b, m))
     };
@@ -263,11 +280,23 @@ pub(crate) mod scalar {
         }
     }
 
-    pub(crate) fn overflow_counts(y: &[u64], n: usize, inv: &[f64], v: &mut [u64], start: usize) {
+    #[allow(clippy::too_many_arguments)] // mirrors the vector kernel
+    pub(crate) fn scale_and_count(
+        x: &[u64],
+        n: usize,
+        from: &[Modulus],
+        w: &[ShoupConst],
+        inv: &[f64],
+        y: &mut [u64],
+        v: &mut [u64],
+        start: usize,
+    ) {
         for (c, vc) in v.iter_mut().enumerate().take(n).skip(start) {
             let mut f = 0.0f64;
-            for (i, &qi) in inv.iter().enumerate() {
-                f += y[i * n + c] as f64 * qi;
+            for (i, ((m, &wi), &qi)) in from.iter().zip(w).zip(inv).enumerate() {
+                let yc = m.mul_shoup(x[i * n + c], wi);
+                y[i * n + c] = yc;
+                f += yc as f64 * qi;
             }
             *vc = f.round_ties_even() as u64;
         }
