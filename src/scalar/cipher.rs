@@ -93,13 +93,14 @@ impl Cipher {
         Self::from_result(op, ctx, r)
     }
 
-    /// self ∘= rhs in place: the ciphertext is reused when this value holds
-    /// the only reference to it (the usual case in `a + &b`), else copied.
+    /// self ∘ rhs, in place when this value holds the only reference to its
+    /// ciphertext (the usual case in `a + &b`), else into a new one.
     fn assign(
         self,
         rhs: &Cipher,
         op: &'static str,
-        f: impl FnOnce(&Evaluator, &mut Ciphertext, &Ciphertext) -> Result<(), CkksError>,
+        in_place: impl FnOnce(&Evaluator, &mut Ciphertext, &Ciphertext) -> Result<(), CkksError>,
+        out_of_place: impl FnOnce(&Evaluator, &Ciphertext, &Ciphertext) -> Result<Ciphertext, CkksError>,
     ) -> Self {
         let (ctx, ct) = match self.0 {
             Inner::Ok { ctx, ct } => (ctx, ct),
@@ -109,8 +110,10 @@ impl Cipher {
             Inner::Ok { ct, .. } => ct,
             Inner::Failed(g) => return Cipher(Inner::Failed(g.clone())),
         };
-        let mut a = Arc::try_unwrap(ct).unwrap_or_else(|shared| (*shared).clone());
-        let r = f(&ctx, &mut a, b).map(|()| a);
+        let r = match Arc::try_unwrap(ct) {
+            Ok(mut a) => in_place(&ctx, &mut a, b).map(|()| a),
+            Err(shared) => out_of_place(&ctx, &shared, b),
+        };
         Self::from_result(op, ctx, r)
     }
 
@@ -228,7 +231,7 @@ impl Scalar for Cipher {
 }
 
 macro_rules! linear_ops {
-    ($($trait:ident $method:ident $eval:ident $name:literal;)*) => {$(
+    ($($trait:ident $method:ident $eval:ident $eval_new:ident $name:literal;)*) => {$(
         impl $trait for Cipher {
             type Output = Cipher;
             fn $method(self, rhs: Cipher) -> Cipher {
@@ -238,15 +241,15 @@ macro_rules! linear_ops {
         impl<'a> $trait<&'a Cipher> for Cipher {
             type Output = Cipher;
             fn $method(self, rhs: &'a Cipher) -> Cipher {
-                self.assign(rhs, $name, |ev, a, b| ev.$eval(a, b))
+                self.assign(rhs, $name, |ev, a, b| ev.$eval(a, b), |ev, a, b| ev.$eval_new(a, b))
             }
         }
     )*};
 }
 
 linear_ops! {
-    Add add add_assign "add";
-    Sub sub sub_assign "sub";
+    Add add add_assign add "add";
+    Sub sub sub_assign sub "sub";
 }
 
 impl Mul for Cipher {
