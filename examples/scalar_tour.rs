@@ -149,8 +149,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     let cipher = decode(&mut plant, &cipher_values)?;
     show("Cipher (CKKS)", &cipher);
     println!(
-        "  levels left {levels:?} of {}: T·L and T are encoded constants (one rescale);\n  \
-         K = (3, 4) are small integers, multiplied exactly at no level",
+        "  levels left {levels:?} of {}: T·L and T are encoded constants, their products\n  \
+         left pending at scale Δ² (rescaled only if multiplied again); K = (3, 4) are small\n  \
+         integers, multiplied exactly",
         params.max_level()
     );
 
@@ -177,10 +178,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     assert!(actual <= predicted, "the bound must hold");
 
     // 7. The scale policy, visible in the Bound: a constant is encoded at the
-    //    ciphertext's own scale s, so c·x lands at s²/q, exactly where a
-    //    ciphertext product x·y of two values at s lands. Every value at a
-    //    level then has one scale, and sums need no alignment. The Cipher's
-    //    recorded scale agrees with the prediction.
+    //    ciphertext's own scale s, so c·x lands at s², exactly where a
+    //    ciphertext product x·y of two values at s lands, and a value not
+    //    multiplied meets them by an exact integer lift. Each level keeps one
+    //    scale per kind. The Cipher's recorded scale agrees with the
+    //    prediction.
     let real_scale = cipher_values[0].ciphertext()?.scale();
     println!(
         "  scale of ẑ⁺₀: Cipher 2^{:.9}, Bound 2^{:.9}",
@@ -189,8 +191,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
 
     // 8. Encrypted gains (the paper's setting): the same step, with K and L
-    //    sent as ciphertexts. Products become ciphertext × ciphertext
-    //    (relinearize + rescale once per sum, through `dot`), still one level.
+    //    sent as ciphertexts. Products become ciphertext × ciphertext tensors,
+    //    still pending when the plant decrypts them: no relinearization.
     let secret_values = with_secret_gains(&mut plant, &step, &up)?;
     let secret = decode(&mut plant, &secret_values)?;
     let secret_bound = max_bound(&with_secret_gains(&mut dry, &step, &up)?)?;
@@ -200,8 +202,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         secret_values.iter().map(|c| c.level()).collect::<Vec<_>>()
     );
 
-    // 9. Faults instead of panics. The chain has two levels and the step
-    //    used one, so three more squarings cannot be computed. The value
+    // 9. Faults instead of panics. The chain has two levels; each squaring
+    //    settles the previous product (one level), so the third finds no
+    //    room for a product at scale Δ² in q₀. The value
     //    carries the fault (later operations pass it on), and decoding
     //    reports the operation that failed. This is why the plant refreshes
     //    ẑ every sample: without it the recursion would run out of levels.

@@ -50,9 +50,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     let quiet = Progress::new(0, "", true);
     let pairs = [("x", "x_ref"), ("y", "y_ref")];
 
-    // 1. Depth first: a `Bound` dry run of one sample on a generous chain.
-    //    The plant refreshes ẑ every sample, so this depth does not grow with
-    //    the horizon; the chain gets exactly that many 40-bit primes.
+    // 1. Depth first: a `Bound` dry run of one sample on a generous chain
+    //    gives the levels a sample needs (rescales, plus one for a product
+    //    still pending when it is decrypted). The plant refreshes ẑ every
+    //    sample, so this does not grow with the horizon; the chain gets
+    //    exactly that many 40-bit primes.
     let one = LoopConfig {
         horizon: paper.period,
         ..paper.clone()
@@ -61,7 +63,6 @@ fn main() -> Result<(), Box<dyn Error>> {
         &choose(ParamsChoice::Seed, 6, 40)?,
         FreshEncryption::SecretKey,
     )?;
-    let top = generous.top_level() as f64;
     let mut depth = 0.0f64;
     run(
         &system,
@@ -70,7 +71,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         "bound",
         &mut recording(&system)?,
         &quiet,
-        |d| depth = depth.max(worst(d, |b| b.level().ok().map(|l| top - l as f64))),
+        |d| depth = depth.max(worst(d, |b| b.levels_needed().ok().map(|l| l as f64))),
     )?;
     let params = choose(ParamsChoice::Seed, depth as usize, 40)?;
     println!(
