@@ -1,7 +1,8 @@
 //! One generic function — one observer/feedback sample on a chain — run with
 //! the four scalars: the fixed-point result stays within its analytic bound,
 //! the ciphertext within the noise bound, `Bound` reproduces the clear value,
-//! and `Bound` reports the depth each integrator consumes.
+//! and `Bound` reports the depth each integrator consumes; products stay
+//! unrelinearized, and a compact downlink keeps the value.
 
 use flatcrypt::ckks::Params;
 use flatcrypt::closed_loop::config::default_poles;
@@ -87,6 +88,26 @@ fn one_step_four_ways() {
     }
 }
 
+/// Lazy products: with encrypted gains every output of an Euler sample is
+/// a tensor the cloud never relinearized nor rescaled (degree 2, top
+/// level); a second product settles its factor once (one level).
+#[test]
+fn an_euler_sample_does_no_key_switch() {
+    let params = Params::insecure_test(); // INSECURE: speed only
+    let mut encrypted = Encrypted::from_seed_insecure(&params, [5; 32], 1, &[]).unwrap();
+    let out = sample(&mut encrypted, Integrator::Euler, true);
+    for c in &out {
+        let ct = c.ciphertext().unwrap();
+        assert_eq!((ct.degree(), ct.level()), (2, params.max_level()));
+    }
+    let vv = out[2].clone() * &out[2];
+    let ct = vv.ciphertext().unwrap();
+    assert_eq!((ct.degree(), ct.level()), (2, params.max_level() - 1));
+    let v = encrypted.decode(&out[2]).unwrap()[0];
+    let v2 = encrypted.decode(&vv).unwrap()[0];
+    assert!((v2 - v * v).abs() < 1e-5, "{v2} vs {}", v * v);
+}
+
 #[test]
 fn bound_reports_the_depth_of_each_integrator() {
     let params = Params::new(flatcrypt::closed_loop::params::literal(15, 8, 40)).unwrap();
@@ -108,4 +129,30 @@ fn bound_reports_the_depth_of_each_integrator() {
             assert!(out.iter().all(|b| b.fault().is_none()));
         }
     }
+}
+
+/// A downlink compacted to the dry run's magnitude carries fewer limbs and
+/// decrypts to the same value.
+#[test]
+fn a_compact_downlink_sends_fewer_bytes_for_the_same_value() {
+    let params = Params::insecure_test(); // INSECURE: speed only
+    let run = |compact: Option<f64>| {
+        let mut d = Encrypted::from_seed_insecure(&params, [6; 32], 1, &[]).unwrap();
+        let x = d.encode(&[0.75]).unwrap();
+        let y = d.encode(&[-1.5]).unwrap();
+        let xy = x * &y;
+        if let Some(m) = compact {
+            d.compact_downlink(m);
+        }
+        let before = d.traffic().down;
+        let got = d.decode(&xy).unwrap()[0];
+        (got, d.traffic().down - before)
+    };
+    let (full, full_bytes) = run(None);
+    let (compact, compact_bytes) = run(Some(2.0));
+    assert!((full + 1.125).abs() < 1e-6 && (compact + 1.125).abs() < 1e-6);
+    assert!(
+        compact_bytes < full_bytes,
+        "{compact_bytes} vs {full_bytes}"
+    );
 }
