@@ -76,11 +76,7 @@ impl Writer {
     /// [`poly_fits`] first; residues are masked, so a bad one cannot spill).
     pub fn poly(&mut self, poly: &RnsPoly<Ntt>, moduli: &[Modulus]) {
         for (limb, m) in poly.data.chunks_exact(poly.n.max(1)).zip(moduli) {
-            let bits = limb_bits(m);
-            let start = self.buf.len();
-            let len = limb_len(m, limb.len());
-            self.buf.resize(start + len, 0);
-            pack_limb(limb, bits, &mut self.buf[start..]);
+            pack_limb(limb, limb_bits(m), limb_len(m, limb.len()), &mut self.buf);
         }
     }
 
@@ -232,11 +228,11 @@ impl<'a> Reader<'a> {
         moduli: &[Modulus],
         n: usize,
     ) -> Result<RnsPoly<Ntt>, WireError> {
-        let mut out = RnsPoly::<Ntt>::zero(n, moduli.len());
-        for (limb, (dst, m)) in out.data.chunks_exact_mut(n.max(1)).zip(moduli).enumerate() {
+        let mut data = Vec::with_capacity(n * moduli.len());
+        for (limb, m) in moduli.iter().enumerate() {
             let start = self.pos;
             let src = self.take(poly, limb_len(m, n))?;
-            unpack_limb(src, m, dst).map_err(|e| match e {
+            unpack_limb(src, m, n, &mut data).map_err(|e| match e {
                 Unpack::TooLarge { index, value } => WireError::CoefficientOutOfRange {
                     offset: start + index * limb_bits(m) as usize / 8,
                     poly,
@@ -252,7 +248,12 @@ impl<'a> Reader<'a> {
                 },
             })?;
         }
-        Ok(out)
+        RnsPoly::from_raw(n.max(1), data).ok_or(WireError::Truncated {
+            offset: self.pos,
+            what: poly,
+            needed: 0,
+            available: 0,
+        })
     }
 
     /// Succeeds only if the whole buffer was consumed.
@@ -277,13 +278,15 @@ enum Unpack {
 
 /// Unpacks `dst.len()` residues of ⌈log2 q⌉ bits from `src` (exactly
 /// `limb_len` bytes), rejecting residues ≥ q and non-zero padding.
-fn unpack_limb(src: &[u8], m: &Modulus, dst: &mut [u64]) -> Result<(), Unpack> {
+/// Appends the `n` residues of one packed limb to `dst`, checking each is
+/// below its modulus and the padding bits are zero.
+fn unpack_limb(src: &[u8], m: &Modulus, n: usize, dst: &mut Vec<u64>) -> Result<(), Unpack> {
     let bits = limb_bits(m) as usize;
     let mask = (1u64 << bits) - 1;
-    if src.len() != (dst.len() * bits).div_ceil(8) {
+    if src.len() != (n * bits).div_ceil(8) {
         return Err(Unpack::Padding);
     }
-    for (index, d) in dst.iter_mut().enumerate() {
+    for index in 0..n {
         // Residue i occupies bits [i·bits, (i+1)·bits): at most 9 bytes
         // from byte i·bits/8 (bits ≤ 62), read as one little-endian u128.
         let bit = index * bits;
@@ -301,19 +304,19 @@ fn unpack_limb(src: &[u8], m: &Modulus, dst: &mut [u64]) -> Result<(), Unpack> {
         if value >= m.value() {
             return Err(Unpack::TooLarge { index, value });
         }
-        *d = value;
+        dst.push(value);
     }
     // The bits after the last residue, up to the byte boundary, must be 0.
-    let used = dst.len() * bits;
+    let used = n * bits;
     if !used.is_multiple_of(8) && src.last().is_some_and(|&b| b >> (used % 8) != 0) {
         return Err(Unpack::Padding);
     }
     Ok(())
 }
 
-/// Packs residues of `bits` bits LSB first into `out` (⌈n·bits/8⌉ zeroed
-/// bytes): each residue is OR-ed into the 64-bit words it spans.
-fn pack_limb(limb: &[u64], bits: u32, out: &mut [u8]) {
+/// Appends the residues packed in `bits` bits each, LSB first, as `len` =
+/// ⌈n·bits/8⌉ bytes: each residue is OR-ed into the 64-bit words it spans.
+fn pack_limb(limb: &[u64], bits: u32, len: usize, out: &mut Vec<u8>) {
     let bits = bits as usize;
     let mask = (1u64 << bits) - 1;
     let mut words = vec![0u64; (limb.len() * bits).div_ceil(64) + 1];
@@ -326,7 +329,9 @@ fn pack_limb(limb: &[u64], bits: u32, out: &mut [u8]) {
             words[w + 1] |= v >> (64 - s);
         }
     }
-    for (chunk, w) in out.chunks_mut(8).zip(&words) {
-        chunk.copy_from_slice(&w.to_le_bytes()[..chunk.len()]);
+    let whole = len / 8;
+    for w in &words[..whole] {
+        out.extend_from_slice(&w.to_le_bytes());
     }
+    out.extend_from_slice(&words[whole].to_le_bytes()[..len - 8 * whole]);
 }
