@@ -220,3 +220,56 @@ fn a_product_headed_for_decryption_drops_the_limbs_it_does_not_need() {
     // A magnitude the chain cannot hold keeps every limb.
     assert_eq!(k.ev.drop_to_fit(&t, 300.0).unwrap().level(), 3);
 }
+
+/// The alignment rules of lazy products, on real ciphertexts: a value and a
+/// product meet by an exact lift (no level), a product above a value comes
+/// down to the value's level first, a difference negates the parts only the
+/// product has, in-place and out-of-place additions agree, and `settle`
+/// relinearizes (and rescales only a product's scale).
+#[test]
+fn products_and_values_align_without_spending_levels() {
+    let mut k = kit().lock().unwrap();
+    let n = k.params.slots();
+    let (a, b) = (values(n, 11), values(n, 12));
+    let (ca, cb) = (k.encrypt(&a), k.encrypt(&b));
+    let top = ca.level();
+    let ab = k.ev.tensor(&ca, &cb).unwrap();
+    let want = |f: &dyn Fn(f64, f64) -> f64| -> Vec<f64> {
+        a.iter().zip(&b).map(|(&x, &y)| f(x, y)).collect()
+    };
+
+    // Same level: the fresh value is lifted to Δ², nothing is rescaled.
+    let sum = k.ev.add(&ca, &ab).unwrap();
+    assert_eq!((sum.level(), sum.degree()), (top, 2));
+    assert!(precision_bits(&k.decrypt(&sum), &want(&|x, y| x + x * y)) > 25.0);
+    let diff = k.ev.sub(&ca, &ab).unwrap();
+    assert!(precision_bits(&k.decrypt(&diff), &want(&|x, y| x - x * y)) > 25.0);
+    let mut in_place = ca.clone();
+    k.ev.add_assign(&mut in_place, &ab).unwrap();
+    assert_eq!(in_place, sum);
+
+    // A product at the top level and a settled value one level down: the
+    // product comes down to that level (at the square of its scale).
+    let settled = k.ev.settle(&ab).unwrap();
+    assert_eq!((settled.level(), settled.degree()), (top - 1, 1));
+    let mixed = k.ev.add(&ab, &settled).unwrap();
+    assert_eq!((mixed.level(), mixed.degree()), (top - 1, 2));
+    assert!(precision_bits(&k.decrypt(&mixed), &want(&|x, y| 2.0 * x * y)) > 24.0);
+
+    // A tensor rescaled but not relinearized is only relinearized — at
+    // scale ≈ Δ, where the key-switch noise weighs 2^40 times more than in
+    // the fused step at Δ² (which is why products settle fused).
+    let rescaled = k.ev.rescale(&ab).unwrap();
+    assert_eq!(rescaled.degree(), 2);
+    assert!(!k.ev.is_product_scale(rescaled.scale()));
+    let relin = k.ev.settle(&rescaled).unwrap();
+    assert_eq!((relin.level(), relin.degree()), (rescaled.level(), 1));
+    let (late, fused) = (
+        precision_bits(&k.decrypt(&relin), &want(&|x, y| x * y)),
+        precision_bits(&k.decrypt(&settled), &want(&|x, y| x * y)),
+    );
+    assert!(
+        late > 18.0 && fused > 25.0 && fused > late,
+        "{late} vs {fused}"
+    );
+}
