@@ -169,10 +169,10 @@ impl Evaluator {
         let mut acc: Option<Ciphertext> = None;
         for (x, y) in a.iter().zip(b) {
             let t = self.tensor(&*at(x)?, &*at(y)?)?;
-            acc = Some(match acc {
-                None => t,
-                Some(s) => self.add(&s, &t)?,
-            });
+            match &mut acc {
+                None => acc = Some(t),
+                Some(s) => self.add_assign(s, &t)?,
+            }
         }
         // a is non-empty, so the loop ran at least once.
         acc.ok_or(CkksError::DotLengths { a: 0, b: 0 })
@@ -219,10 +219,10 @@ impl Evaluator {
                 t.scale = scale;
                 t
             };
-            acc = Some(match acc {
-                None => t,
-                Some(s) => self.add(&s, &t)?,
-            });
+            match &mut acc {
+                None => acc = Some(t),
+                Some(s) => self.add_assign(s, &t)?,
+            }
         }
         // cts is non-empty, so the loop ran at least once.
         acc.ok_or(CkksError::DotLengths { a: 0, b: 0 })

@@ -117,11 +117,12 @@ impl Cipher {
         Self::from_result(op, ctx, r)
     }
 
-    /// The context and the factors of a slice (each settled, see
-    /// [`Evaluator::settle`]), or the first fault.
+    /// The context and the ciphertexts of a slice — each settled (see
+    /// [`Evaluator::settle`]) when `settle` — or the first fault.
     fn factors(
         op: &'static str,
         xs: &[&Cipher],
+        settle: bool,
     ) -> Result<(Arc<Evaluator>, Vec<Arc<Ciphertext>>), Fault> {
         let mut ctx = None;
         let mut cts = Vec::with_capacity(xs.len());
@@ -130,7 +131,7 @@ impl Cipher {
                 Inner::Ok { ctx: c, ct } => {
                     ctx.get_or_insert_with(|| c.clone());
                     // A settled value is shared, not copied.
-                    let settled = if c.needs_settling(ct) {
+                    let settled = if settle && c.needs_settling(ct) {
                         Arc::new(c.settle(ct).map_err(|e| fault(op, e))?)
                     } else {
                         Arc::clone(ct)
@@ -157,7 +158,7 @@ impl Cipher {
 
     /// Σ aᵢ·bᵢ as one pending tensor.
     fn products(op: &'static str, a: &[&Cipher], b: &[&Cipher]) -> Self {
-        match (Self::factors(op, a), Self::factors(op, b)) {
+        match (Self::factors(op, a, true), Self::factors(op, b, true)) {
             (Ok((ctx, a)), Ok((_, b))) => {
                 let a: Vec<&Ciphertext> = a.iter().map(|c| c.as_ref()).collect();
                 let b: Vec<&Ciphertext> = b.iter().map(|c| c.as_ref()).collect();
@@ -172,16 +173,7 @@ impl Cipher {
     /// constants are encoded at the factors' scales (a pending result).
     fn const_products(op: &'static str, c: &[f64], b: &[&Cipher]) -> Self {
         let exact = c.iter().all(|&k| crate::ckks::is_exact_integer(k));
-        if exact {
-            return match Self::gather_raw(b) {
-                Ok((ctx, cts)) => {
-                    let r = ctx.dot_const_unrescaled(&cts, c);
-                    Self::from_result(op, ctx, r)
-                }
-                Err(f) => Self::from_fault(f),
-            };
-        }
-        match Self::factors(op, b) {
+        match Self::factors(op, b, !exact) {
             Ok((ctx, b)) => {
                 let b: Vec<&Ciphertext> = b.iter().map(|c| c.as_ref()).collect();
                 let r = ctx.dot_const_unrescaled(&b, c);
@@ -189,23 +181,6 @@ impl Cipher {
             }
             Err(f) => Self::from_fault(f),
         }
-    }
-
-    /// The context and ciphertexts as they are, or the first fault.
-    fn gather_raw<'a>(xs: &[&'a Cipher]) -> Result<(Arc<Evaluator>, Vec<&'a Ciphertext>), Fault> {
-        let mut ctx = None;
-        let mut cts = Vec::with_capacity(xs.len());
-        for x in xs {
-            match &x.0 {
-                Inner::Ok { ctx: c, ct, .. } => {
-                    ctx.get_or_insert_with(|| c.clone());
-                    cts.push(ct.as_ref());
-                }
-                Inner::Failed(f) => return Err(f.clone()),
-            }
-        }
-        ctx.map(|c| (c, cts))
-            .ok_or_else(|| Fault::new("dot_const", "an empty sum has no evaluation context"))
     }
 }
 

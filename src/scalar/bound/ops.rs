@@ -97,33 +97,22 @@ fn align(op: &'static str, a: &Live, b: &Live) -> Result<(Live, Live), Fault> {
     let same = (a.scale - b.scale).abs() <= tolerance * a.scale.max(b.scale);
     Ok(if a.level == b.level && same {
         (a.clone(), b.clone())
-    } else if liftable(a.scale, b.scale) && {
-        let (big, small) = if a.scale > b.scale { (a, b) } else { (b, a) };
-        big.level > small.level
-    } {
-        let (big, small) = if a.scale > b.scale { (a, b) } else { (b, a) };
-        let big = bring_to(op, big, small.level, small.scale * small.scale.round())?;
+    } else if liftable(a.scale, b.scale) {
+        // A product above the value's level first comes down to it, at the
+        // square of the value's scale; then the value is lifted.
+        let a_big = a.scale > b.scale;
+        let (big, small) = if a_big { (a, b) } else { (b, a) };
+        let big = if big.level > small.level {
+            bring_to(op, big, small.level, small.scale * small.scale.round())?
+        } else {
+            big.clone()
+        };
         let small = Live {
+            level: big.level,
             scale: small.scale * (big.scale / small.scale).round(),
             ..small.clone()
         };
-        if a.scale > b.scale {
-            (big, small)
-        } else {
-            (small, big)
-        }
-    } else if liftable(a.scale, b.scale) {
-        let level = a.level.min(b.level);
-        let lift = |x: &Live, to: f64| Live {
-            level,
-            scale: x.scale * (to / x.scale).round(),
-            ..x.clone()
-        };
-        if a.scale < b.scale {
-            (lift(a, b.scale), lift(b, b.scale))
-        } else {
-            (lift(a, a.scale), lift(b, a.scale))
-        }
+        if a_big { (big, small) } else { (small, big) }
     } else if a.scale.max(b.scale) >= 2.0 * a.scale.min(b.scale) {
         // A product against a value, too close to lift: the engine rescales
         // the product first.
