@@ -48,18 +48,17 @@ impl Decryptor {
         check_fingerprint(&self.params, ct.fingerprint)?;
         let plans = self.params.q_plans(ct.level);
         // Horner in s: m = (c2·s + c1)·s + c0.
-        let mut parts = ct.parts.iter().rev();
-        let mut m = parts
-            .next()
-            .ok_or(CkksError::Degree {
-                op: "decrypt",
-                degree: 0,
-            })?
-            .clone();
-        for p in parts {
-            m = RnsPoly::mul(&m, &self.sk.ntt, plans);
-            m.add_assign(p, self.params.q_moduli(ct.level));
+        let (top, rest) = ct.parts.split_last().ok_or(CkksError::Degree {
+            op: "decrypt",
+            degree: 0,
+        })?;
+        let mut m: Option<RnsPoly<_>> = None;
+        for p in rest.iter().rev() {
+            let mut next = RnsPoly::mul(m.as_ref().unwrap_or(top), &self.sk.ntt, plans);
+            next.add_assign(p, self.params.q_moduli(ct.level));
+            m = Some(next);
         }
+        let m = m.unwrap_or_else(|| top.clone());
         Ok(Plaintext {
             poly: m,
             level: ct.level,

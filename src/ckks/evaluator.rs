@@ -348,10 +348,12 @@ impl Evaluator {
         let plans = self.params.q_plans(level);
         // Degree 1 (checked above): exactly two parts each.
         let (a0, a1, b0, b1) = (&a.parts[0], &a.parts[1], &b.parts[0], &b.parts[1]);
-        let mut d1 = RnsPoly::mul(a0, b1, plans);
-        d1.mul_acc(a1, b0, plans);
         Ok(Ciphertext {
-            parts: vec![RnsPoly::mul(a0, b0, plans), d1, RnsPoly::mul(a1, b1, plans)],
+            parts: vec![
+                RnsPoly::mul(a0, b0, plans),
+                RnsPoly::dot(&[(a0, b1), (a1, b0)], plans),
+                RnsPoly::mul(a1, b1, plans),
+            ],
             level,
             scale,
             fingerprint: a.fingerprint,

@@ -232,25 +232,41 @@ impl RnsPoly<Ntt> {
         self.relabel()
     }
 
-    /// self += a·b (pointwise, over the common limbs).
-    pub fn mul_acc(&mut self, a: &Self, b: &Self, plans: &[NttPlan]) {
-        let n = self.n;
-        for (((c, x), y), plan) in self
-            .data
-            .chunks_exact_mut(n)
-            .zip(a.data.chunks_exact(n))
-            .zip(b.data.chunks_exact(n))
-            .zip(plans)
-        {
-            plan.mul_acc(c, x, y);
-        }
-    }
-
     /// The pointwise product a·b (limbs: the fewest of a, b, plans).
     pub fn mul(a: &Self, b: &Self, plans: &[NttPlan]) -> Self {
         let limbs = a.limb_count().min(b.limb_count()).min(plans.len());
         let mut c = RnsPoly::zero(a.n, limbs);
-        c.mul_acc(a, b, plans);
+        for (k, plan) in plans.iter().enumerate().take(limbs) {
+            plan.mul_acc(c.limb_mut(k), a.limb(k), b.limb(k));
+        }
+        c
+    }
+
+    /// The pointwise Σ aⱼ·bⱼ of two or more products with one modular
+    /// reduction per coefficient (limbs: the fewest of the operands and
+    /// plans); the middle part of a ciphertext tensor is such a sum.
+    pub fn dot(terms: &[(&Self, &Self)], plans: &[NttPlan]) -> Self {
+        if let [(a, b)] = terms {
+            // One product: the NTT library's kernel is faster than ours.
+            return Self::mul(a, b, plans);
+        }
+        let n = terms.first().map_or(1, |(a, _)| a.n);
+        let limbs = terms
+            .iter()
+            .map(|(a, b)| a.limb_count().min(b.limb_count()))
+            .fold(plans.len(), usize::min);
+        let mut c = RnsPoly::zero(n, limbs);
+        let mut xs = Vec::with_capacity(terms.len());
+        let mut ys = Vec::with_capacity(terms.len());
+        for (k, plan) in plans.iter().enumerate().take(limbs) {
+            xs.clear();
+            ys.clear();
+            for (a, b) in terms {
+                xs.push(a.limb(k));
+                ys.push(b.limb(k));
+            }
+            simd::dot_products([c.limb_mut(k)], &xs, [&ys], plan.modulus());
+        }
         c
     }
 }

@@ -231,3 +231,50 @@ fn long_dot_products_match_u128() {
         }
     }
 }
+
+#[test]
+#[ignore]
+fn microbench_products() {
+    use crate::math::ntt::NttPlan;
+    use crate::math::primes::ntt_primes;
+    use std::time::Instant;
+    let n = 1 << 14;
+    for bits in [40u32, 60] {
+        let p = ntt_primes(bits, n, 1, &[]).unwrap()[0];
+        let plan = NttPlan::new(n, p).unwrap();
+        let m = plan.modulus();
+        let a = values(p, n, 1);
+        let b = values(p, n, 2);
+        let c = values(p, n, 3);
+        let d = values(p, n, 4);
+        let mut out = vec![0u64; n];
+        let reps = 2000;
+        let t = Instant::now();
+        for _ in 0..reps {
+            out.fill(0);
+            plan.mul_acc(&mut out, &a, &b);
+        }
+        let tfhe = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let t = Instant::now();
+        for _ in 0..reps {
+            dot_products([&mut out], &[&a], [&[&b]], m);
+        }
+        let dot1 = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let t = Instant::now();
+        for _ in 0..reps {
+            dot_products([&mut out], &[&a, &c], [&[&b, &d]], m);
+        }
+        let dot2 = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let t = Instant::now();
+        for _ in 0..reps {
+            plan.fwd(&mut out);
+        }
+        let fwd = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let t = Instant::now();
+        for _ in 0..reps {
+            plan.inv(&mut out);
+        }
+        let inv = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        eprintln!("{bits}-bit: tfhe mul_acc(+fill) {tfhe:.1} µs, dot1 {dot1:.1}, dot2 {dot2:.1}, fwd {fwd:.1}, inv {inv:.1}");
+    }
+}
