@@ -164,14 +164,10 @@ pub(crate) fn decode_coeffs(
 ) -> Vec<f64> {
     let p = &params.0;
     let (n, slots, limbs) = (p.n, params.slots(), m.limb_count());
-    let mut residues = vec![0u64; limbs];
-    let mut digits = vec![0u64; limbs];
-    let mut coeff = |k: usize| {
-        for (i, r) in residues.iter_mut().enumerate() {
-            *r = m.data[i * n + k];
-        }
-        (p.q_basis.reconstruct_centered_with(&residues, &mut digits) + extra(k)) / scale
-    };
+    let mut x = vec![0.0; n];
+    p.q_basis
+        .reconstruct_centered_into(&m.data[..limbs * n], n, &mut x);
+    let mut coeff = |k: usize| (x[k] + extra(k)) / scale;
     let mut w: Vec<C64> = (0..slots)
         .map(|k| C64 {
             re: coeff(k),

@@ -5,7 +5,7 @@ use super::modular::{Modulus, ShoupConst};
 use super::scratch::Scratch;
 use super::simd;
 
-/// Most limbs a basis may have (stack buffers in reconstruction).
+/// Most limbs a basis may have (the wire format stores a level in a byte).
 pub const MAX_LIMBS: usize = 64;
 
 /// A basis q_0, …, q_{k−1} of distinct primes with the Garner constants for
@@ -62,37 +62,52 @@ impl RnsBasis {
             .sum()
     }
 
-    /// The integer x in (−Q/2, Q/2] with residues `x[i]` modulo q_0..q_{k−1}
-    /// (k = x.len() ≤ len()), as the nearest f64. Exact up to f64 rounding:
-    /// the mixed-radix digits d_i of x are computed exactly; those of Q − x
-    /// are their complements (q_i − 1 − d_i, plus 1 at the bottom), and the
-    /// smaller of the two values is evaluated by Horner's rule.
-    pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
-        self.reconstruct_centered_with(x, &mut [0u64; MAX_LIMBS])
+    /// Every coefficient of a polynomial at once: `data` holds k limbs of n
+    /// residues (limb-major, modulo q_0..q_{k−1}), `out[c]` receives the
+    /// integer x_c in (−Q/2, Q/2] as the nearest f64 — the same values as
+    /// [`RnsBasis::reconstruct_centered`], limb-major so every step is a
+    /// vector pass. Garner's recursion runs on balanced digits (centered
+    /// residues): their mixed-radix value is already the centered
+    /// representative, and Horner's rule from the top digit loses at most a
+    /// few ulps of |x|.
+    pub fn reconstruct_centered_into(&self, data: &[u64], n: usize, out: &mut [f64]) {
+        let k = (data.len() / n.max(1)).min(self.len());
+        let mut digits = Scratch::take(k * n);
+        digits.copy_from_slice(&data[..k * n]);
+        let mut lifted = Scratch::take(n);
+        for i in 1..k {
+            let (lower, rest) = digits.split_at_mut(i * n);
+            let t = &mut rest[..n];
+            let mi = &self.moduli[i];
+            for (j, (dj, mj)) in lower.chunks_exact(n).zip(&self.moduli).enumerate() {
+                // t ← (t − d_j)·q_j^{-1} mod q_i, d_j the centered digit.
+                simd::lift_centered(&mut lifted, dj, mj.value(), mi);
+                simd::combine_mul_shoup_assign::<false>(t, &lifted, mi, self.garner[i][j]);
+            }
+        }
+        let out = &mut out[..n];
+        out.fill(0.0);
+        for (d, m) in digits.chunks_exact(n).zip(&self.moduli[..k]).rev() {
+            let q = m.value();
+            let (qf, half) = (q as f64, q / 2);
+            for (o, &u) in out.iter_mut().zip(d) {
+                let centered = if u > half {
+                    -((q - u) as f64)
+                } else {
+                    u as f64
+                };
+                *o = *o * qf + centered;
+            }
+        }
     }
 
-    /// [`RnsBasis::reconstruct_centered`] with the caller's scratch for the
-    /// mixed-radix digits (at least x.len() entries), so a loop over N
-    /// coefficients does not clear a MAX_LIMBS-word array for each.
-    pub fn reconstruct_centered_with(&self, x: &[u64], d: &mut [u64]) -> f64 {
-        let k = x.len().min(self.len()).min(d.len());
-        for i in 0..k {
-            let m = &self.moduli[i];
-            let mut t = x[i];
-            for (&dj, &g) in d[..i].iter().zip(&self.garner[i]) {
-                t = m.mul_shoup(m.sub(t, m.reduce(dj)), g);
-            }
-            d[i] = t;
-        }
-        let (mut pos, mut neg) = (0.0f64, 0.0f64);
-        for i in (0..k).rev() {
-            let q = self.moduli[i].value();
-            pos = pos * q as f64 + d[i] as f64;
-            neg = neg * q as f64 + (q - 1 - d[i]) as f64;
-        }
-        // x = 0 has complement Q; pos = 0 wins then.
-        let neg = neg + 1.0;
-        if neg < pos { -neg } else { pos }
+    /// The integer x in (−Q/2, Q/2] with residues `x[i]` modulo q_0..q_{k−1}
+    /// (k = x.len() ≤ len()), as the nearest f64 (one coefficient of
+    /// [`RnsBasis::reconstruct_centered_into`]).
+    pub fn reconstruct_centered(&self, x: &[u64]) -> f64 {
+        let mut out = [0.0];
+        self.reconstruct_centered_into(x, 1, &mut out);
+        out[0]
     }
 }
 
@@ -243,6 +258,35 @@ mod tests {
             let res: Vec<u64> = q.iter().map(|&p| x.rem_euclid(p as i128) as u64).collect();
             let got = b.reconstruct_centered(&res);
             prop_assert!((got - x as f64).abs() <= (x as f64).abs() * 1e-15 + 0.5);
+        }
+
+        #[test]
+        fn polynomial_reconstruction_is_centered_and_exact(
+            xs in proptest::collection::vec(any::<i128>(), 1..40),
+        ) {
+            // A 50-, 40-, 30-bit basis (Q ≈ 2^120: every x fits an i128),
+            // wider primes first as in CKKS chains, so digits are lifted down.
+            let q: Vec<u64> = [50, 40, 30]
+                .iter()
+                .map(|&bits| ntt_primes(bits, 16, 1, &[]).unwrap()[0])
+                .collect();
+            let b = RnsBasis::new(&q).unwrap();
+            let big_q: i128 = q.iter().map(|&p| p as i128).product();
+            let half = (big_q - 1) / 2;
+            // x folded into [−(Q−1)/2, (Q−1)/2], the edges included.
+            let mut xs: Vec<i128> = xs.iter().map(|x| x.rem_euclid(big_q) - half).collect();
+            xs.extend([half, -half, 0, 1, -1]);
+            let n = xs.len();
+            let data: Vec<u64> = q
+                .iter()
+                .flat_map(|&p| xs.iter().map(move |x| x.rem_euclid(p as i128) as u64))
+                .collect();
+            let mut got = vec![0.0; n];
+            b.reconstruct_centered_into(&data, n, &mut got);
+            for (g, x) in got.iter().zip(&xs) {
+                let x = *x as f64;
+                prop_assert!((g - x).abs() <= x.abs() * 1e-15, "{} vs {}", g, x);
+            }
         }
 
         #[test]

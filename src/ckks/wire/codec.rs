@@ -276,35 +276,40 @@ enum Unpack {
     Padding,
 }
 
-/// Unpacks `dst.len()` residues of ⌈log2 q⌉ bits from `src` (exactly
-/// `limb_len` bytes), rejecting residues ≥ q and non-zero padding.
-/// Appends the `n` residues of one packed limb to `dst`, checking each is
-/// below its modulus and the padding bits are zero.
+/// Appends the `n` residues of one packed limb (exactly [`limb_len`]
+/// bytes) to `dst`, checking each is below its modulus and the padding bits
+/// are zero. Residue j is read as one unaligned 16-byte window at byte
+/// ⌊j·b/8⌋ (every read independent, so the loop pipelines); the last few,
+/// whose window would pass the end, from a zero-padded copy of the tail.
 fn unpack_limb(src: &[u8], m: &Modulus, n: usize, dst: &mut Vec<u64>) -> Result<(), Unpack> {
     let bits = limb_bits(m) as usize;
     let mask = (1u64 << bits) - 1;
     if src.len() != (n * bits).div_ceil(8) {
         return Err(Unpack::Padding);
     }
-    for index in 0..n {
-        // Residue i occupies bits [i·bits, (i+1)·bits): at most 9 bytes
-        // from byte i·bits/8 (bits ≤ 62), read as one little-endian u128.
-        let bit = index * bits;
-        let (byte, shift) = (bit / 8, bit % 8);
-        let word = match src.get(byte..byte + 16) {
-            Some(w) => u128::from_le_bytes(w.try_into().unwrap_or([0; 16])), // 16 bytes by construction
-            None => {
-                let mut w = [0u8; 16];
-                let tail = &src[byte.min(src.len())..];
-                w[..tail.len()].copy_from_slice(tail);
-                u128::from_le_bytes(w)
-            }
-        };
-        let value = (word >> shift) as u64 & mask;
-        if value >= m.value() {
-            return Err(Unpack::TooLarge { index, value });
-        }
-        dst.push(value);
+    let window = |bytes: &[u8], bit: usize| {
+        let b = bit / 8;
+        let w: [u8; 16] = bytes[b..b + 16].try_into().unwrap_or([0; 16]); // 16 bytes by construction
+        (u128::from_le_bytes(w) >> (bit % 8)) as u64 & mask
+    };
+    // Residues whose window lies inside src: ⌊j·b/8⌋ + 16 ≤ len.
+    let inside = if src.len() >= 16 {
+        ((src.len() - 16) * 8 / bits + 1).min(n)
+    } else {
+        0
+    };
+    let start = dst.len();
+    dst.extend((0..inside).map(|j| window(src, j * bits)));
+    // The tail, from a copy with 16 zero bytes after it.
+    let from = inside * bits / 8;
+    let mut tail = vec![0u8; src.len() - from + 16];
+    tail[..src.len() - from].copy_from_slice(&src[from..]);
+    dst.extend((inside..n).map(|j| window(&tail, j * bits - from * 8)));
+    if let Some(index) = dst[start..].iter().position(|&v| v >= m.value()) {
+        return Err(Unpack::TooLarge {
+            index,
+            value: dst[start + index],
+        });
     }
     // The bits after the last residue, up to the byte boundary, must be 0.
     let used = n * bits;
@@ -315,23 +320,88 @@ fn unpack_limb(src: &[u8], m: &Modulus, n: usize, dst: &mut Vec<u64>) -> Result<
 }
 
 /// Appends the residues packed in `bits` bits each, LSB first, as `len` =
-/// ⌈n·bits/8⌉ bytes: each residue is OR-ed into the 64-bit words it spans.
+/// ⌈n·bits/8⌉ bytes.
+///
+/// 64 residues fill exactly `bits` words, so the limb splits into blocks
+/// that start on word boundaries. Each block streams through a 128-bit
+/// window whose low word is stored at every step and kept (the cursor
+/// advanced) once full — no branch — and [`INTERLEAVE`] blocks advance
+/// side by side, sharing the cursor arithmetic, so their shift chains overlap.
 fn pack_limb(limb: &[u64], bits: u32, len: usize, out: &mut Vec<u8>) {
-    let bits = bits as usize;
+    const INTERLEAVE: usize = 4;
+    const BLOCK: usize = 64;
     let mask = (1u64 << bits) - 1;
-    let mut words = vec![0u64; (limb.len() * bits).div_ceil(64) + 1];
-    for (i, &v) in limb.iter().enumerate() {
-        let v = v & mask;
-        let bit = i * bits;
-        let (w, s) = (bit / 64, bit % 64);
-        words[w] |= v << s;
-        if s + bits > 64 {
-            words[w + 1] |= v >> (64 - s);
+    let start = out.len();
+    out.resize(start + len + 8, 0);
+    let buf = &mut out[start..];
+    let block_bytes = 8 * bits as usize;
+    let interleaved = limb.len() / (BLOCK * INTERLEAVE) * INTERLEAVE;
+    for (g, values) in limb[..interleaved * BLOCK]
+        .chunks_exact(BLOCK * INTERLEAVE)
+        .enumerate()
+    {
+        let base = g * INTERLEAVE * block_bytes;
+        let (mut windows, mut filled, mut pos) = ([0u128; INTERLEAVE], 0u32, 0usize);
+        for j in 0..BLOCK {
+            for (b, w) in windows.iter_mut().enumerate() {
+                *w |= ((values[b * BLOCK + j] & mask) as u128) << filled;
+                let at = base + b * block_bytes + pos;
+                buf[at..at + 8].copy_from_slice(&(*w as u64).to_le_bytes());
+            }
+            filled += bits;
+            let full = (filled >= 64) as u32;
+            pos += 8 * full as usize;
+            filled -= 64 * full;
+            windows.iter_mut().for_each(|w| *w >>= 64 * full);
         }
     }
-    let whole = len / 8;
-    for w in &words[..whole] {
-        out.extend_from_slice(&w.to_le_bytes());
+    // The remaining residues, as one stream from the next word boundary.
+    let (mut window, mut filled, mut pos) = (0u128, 0u32, interleaved * block_bytes);
+    for &v in &limb[interleaved * BLOCK..] {
+        window |= ((v & mask) as u128) << filled;
+        filled += bits;
+        // pos ≤ len − 8 + 8 while values remain: the store is in bounds.
+        buf[pos..pos + 8].copy_from_slice(&(window as u64).to_le_bytes());
+        let full = (filled >= 64) as u32;
+        pos += 8 * full as usize;
+        window >>= 64 * full;
+        filled -= 64 * full;
     }
-    out.extend_from_slice(&words[whole].to_le_bytes()[..len - 8 * whole]);
+    buf[pos..pos + 8].copy_from_slice(&(window as u64).to_le_bytes());
+    out.truncate(start + len);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Residue j occupies bits [j·b, (j+1)·b) of the limb, LSB first, and
+        /// unpacking gives the residues back.
+        #[test]
+        fn limbs_pack_bit_by_bit_and_round_trip(
+            bits in 2u32..=62,
+            raw in proptest::collection::vec(any::<u64>(), 0..700),
+        ) {
+            let q = Modulus::new((1u64 << bits) - 1).unwrap();
+            let limb: Vec<u64> = raw.iter().map(|v| v % q.value()).collect();
+            let len = limb_len(&q, limb.len());
+            let mut out = vec![0xAB];
+            pack_limb(&limb, bits, len, &mut out);
+            prop_assert_eq!(out.len(), 1 + len);
+            let bit = |k: usize| out[1 + k / 8] >> (k % 8) & 1;
+            for (j, &v) in limb.iter().enumerate() {
+                for i in 0..bits as usize {
+                    prop_assert_eq!(bit(j * bits as usize + i) as u64, v >> i & 1);
+                }
+            }
+            for k in limb.len() * bits as usize..len * 8 {
+                prop_assert_eq!(bit(k), 0);
+            }
+            let mut back = Vec::new();
+            prop_assert!(unpack_limb(&out[1..], &q, limb.len(), &mut back).is_ok());
+            prop_assert_eq!(back, limb);
+        }
+    }
 }
