@@ -3,6 +3,7 @@
 
 use super::modular::Modulus;
 use super::poly::{Ntt, RnsPoly};
+use super::simd;
 use rand::{Rng, SeedableRng};
 use rand_chacha::{ChaCha12Rng, ChaCha20Rng};
 
@@ -165,9 +166,10 @@ fn uniform_from_rng(rng: &mut impl Rng, m: &Modulus, out: &mut [u64]) {
     let lemire = Lemire::new(m.value());
     let bytes = lemire.bytes();
     let mask = u64::MAX >> (64 - lemire.bits);
-    // 8 spare bytes so every candidate is read as one 8-byte word (the mask
-    // drops the bytes beyond its own).
-    let mut buf = [0u8; BUF + 8];
+    // 16 spare bytes so every candidate is read as one 8-byte word (the mask
+    // drops the bytes beyond its own), and the vector kernel's 64-byte loads
+    // stay inside.
+    let mut buf = [0u8; BUF + 16];
     let mut k = 0;
     while k < out.len() {
         // Candidates for the rest with some slack for rejections (rare: at
@@ -175,13 +177,19 @@ fn uniform_from_rng(rng: &mut impl Rng, m: &Modulus, out: &mut [u64]) {
         let rest = out.len() - k;
         let count = (rest + rest / 4 + 8).min(BUF / bytes);
         rng.fill_bytes(&mut buf[..count * bytes]);
-        for c in 0..count {
+        let mut first = 0;
+        if bytes == 6 {
+            let (used, made) =
+                simd::lemire48(&buf, count, lemire.p, lemire.threshold, &mut out[k..]);
+            (first, k) = (used, k + made);
+        }
+        for c in first..count {
             if k == out.len() {
                 return;
             }
             let word: [u8; 8] = buf[c * bytes..c * bytes + 8]
                 .try_into()
-                .expect("8 bytes: c·bytes + 8 ≤ BUF + 8");
+                .expect("8 bytes: c·bytes + 8 ≤ BUF + 16");
             let (r, keep) = lemire.map(u64::from_le_bytes(word) & mask);
             out[k] = r;
             k += keep as usize;
@@ -232,6 +240,36 @@ mod tests {
         s.uniform_into(&m, &mut u);
         assert!(u.iter().all(|&x| x < 97));
         assert!((u.iter().sum::<u64>() as f64 / 10_000.0 - 48.0).abs() < 2.0);
+    }
+
+    #[test]
+    fn vector_lemire_keeps_what_the_scalar_map_keeps() {
+        // Primes of 35 to 42 bits take 48-bit candidates; thresholds from
+        // the real map, and a large one so that many candidates are rejected.
+        let mut s = Sampler::from_seed_insecure([9; 32]);
+        for p in [(1u64 << 34) + 25, 1099511922689, (1 << 42) - 11] {
+            let mut l = Lemire::new(p);
+            assert_eq!(l.bytes(), 6);
+            for threshold in [l.threshold, 1 << 47] {
+                l.threshold = threshold;
+                let mut bytes = vec![0u8; 6 * 1000 + 16];
+                s.rng.fill_bytes(&mut bytes);
+                let mut out = vec![0u64; 900];
+                let (used, made) = simd::lemire48(&bytes, 1000, l.p, l.threshold, &mut out);
+                let expected: Vec<u64> = (0..used)
+                    .filter_map(|c| {
+                        let w = u64::from_le_bytes(bytes[6 * c..6 * c + 8].try_into().unwrap());
+                        let (r, keep) = l.map(w & ((1 << 48) - 1));
+                        keep.then_some(r)
+                    })
+                    .collect();
+                assert_eq!(&out[..made], &expected[..]);
+                #[cfg(target_arch = "x86_64")]
+                if simd::avx512_available() && std::is_x86_feature_detected!("avx512ifma") {
+                    assert!(used > 0);
+                }
+            }
+        }
     }
 
     #[test]

@@ -221,3 +221,42 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
     }
     end
 }
+
+/// Lemire's exact map (see `sampler`) on 48-bit candidates, p < 2^42:
+/// eight candidates — 48 consecutive bytes, spread into lanes by one byte
+/// permute — per step, x·p split by `madd52lo`/`madd52hi`, and the kept
+/// residues compressed into `out` in order. Reads at most 16 bytes past
+/// the `candidates`·6 it maps; stops early when `out` has fewer than eight
+/// free slots. Returns (candidates consumed, residues written).
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma,avx512bw,avx512vbmi")]
+pub(super) fn lemire48_ifma(
+    bytes: &[u8],
+    candidates: usize,
+    p: u64,
+    threshold: u64,
+    out: &mut [u64],
+) -> (usize, usize) {
+    // Byte j < 6 of lane i comes from byte 6i + j; bytes 6 and 7 are zeroed.
+    let index: [u8; 64] = std::array::from_fn(|b| (6 * (b / 8) + b % 8) as u8);
+    // SAFETY: an unaligned 64-byte read of a local array.
+    let index = unsafe { _mm512_loadu_si512(index.as_ptr().cast()) };
+    let (vp, vt, zero) = (splat(p), splat(threshold), _mm512_setzero_si512());
+    let mask48 = splat((1 << 48) - 1);
+    let (mut c, mut k) = (0, 0);
+    while c + LANES <= candidates && 6 * c + 64 <= bytes.len() && k + LANES <= out.len() {
+        // SAFETY: the loop condition keeps the 64 bytes read inside `bytes`.
+        let raw = unsafe { _mm512_loadu_si512(bytes.as_ptr().add(6 * c).cast()) };
+        let x = _mm512_maskz_permutexvar_epi8(0x3F3F_3F3F_3F3F_3F3F, index, raw);
+        // x·p = hi·2^52 + lo: the residue is x·p >> 48, kept if the low 48
+        // bits reach the threshold.
+        let lo = _mm512_madd52lo_epu64(zero, x, vp);
+        let hi = _mm512_madd52hi_epu64(zero, x, vp);
+        let r = _mm512_or_si512(_mm512_slli_epi64::<4>(hi), _mm512_srli_epi64::<48>(lo));
+        let keep = _mm512_cmpge_epu64_mask(_mm512_and_si512(lo, mask48), vt);
+        // SAFETY: k + 8 ≤ out.len() (loop condition); at most 8 lanes written.
+        unsafe { _mm512_mask_compressstoreu_epi64(out.as_mut_ptr().add(k).cast(), keep, r) };
+        k += keep.count_ones() as usize;
+        c += LANES;
+    }
+    (c, k)
+}

@@ -121,6 +121,37 @@ pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 
+/// Lemire's exact map on 48-bit candidates (byte-packed, 6 bytes each, for
+/// p < 2^42): as many of the first `candidates` as the vector kernel takes,
+/// kept residues appended to `out` in order. `bytes` must extend 16 bytes
+/// past the candidates. Returns (candidates consumed, residues written); the
+/// caller maps the rest.
+pub(crate) fn lemire48(
+    bytes: &[u8],
+    candidates: usize,
+    p: u64,
+    threshold: u64,
+    out: &mut [u64],
+) -> (usize, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if p < 1 << 42 && ifma_available() && vbmi_available() {
+        // SAFETY: the kernel needs AVX-512 F/DQ/IFMA/BW/VBMI, detected here.
+        return unsafe { ifma::lemire48_ifma(bytes, candidates, p, threshold, out) };
+    }
+    let _ = (bytes, candidates, p, threshold, out);
+    (0, 0)
+}
+
+/// Whether the byte-permute (VBMI) kernels may run; detected once.
+#[cfg(target_arch = "x86_64")]
+fn vbmi_available() -> bool {
+    use std::sync::OnceLock;
+    static AVAILABLE: OnceLock<bool> = OnceLock::new();
+    *AVAILABLE.get_or_init(|| {
+        std::is_x86_feature_detected!("avx512bw") && std::is_x86_feature_detected!("avx512vbmi")
+    })
+}
+
 /// The first pass of a fast basis conversion, for the k = `from.len()`
 /// limbs of n coefficients in x (each below its modulus): y_i[c] ← x_i[c]·w[i]
 /// mod q_i, and the overflow count v[c] ← round_ties_even(Σ_i y_i[c]·inv[i])
