@@ -249,13 +249,12 @@ impl Evaluator {
     /// a · k for an integer k given as an integral f64 of any size: exact,
     /// no level consumed, scale unchanged.
     fn mul_integer(&self, a: &Ciphertext, k: f64) -> Ciphertext {
-        let mut x = a.clone();
-        let moduli = self.params.q_moduli(x.level);
+        let moduli = self.params.q_moduli(a.level);
         let ks: Vec<_> = moduli.iter().map(|m| m.shoup(m.reduce_f64(k))).collect();
-        x.parts
-            .iter_mut()
-            .for_each(|p| p.mul_scalar_assign(&ks, moduli));
-        x
+        Ciphertext {
+            parts: a.parts.iter().map(|p| p.mul_scalar(&ks, moduli)).collect(),
+            ..*a
+        }
     }
 
     /// a · c. An integer |c| ≤ 2^20 multiplies exactly without consuming a

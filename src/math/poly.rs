@@ -116,6 +116,24 @@ impl<R> RnsPoly<R> {
         }
     }
 
+    /// The product of limb i by the constant `c[i]`, limb by limb (each limb
+    /// copied and multiplied while it is in cache, rather than a whole
+    /// clone and a second pass).
+    pub fn mul_scalar(&self, c: &[ShoupConst], moduli: &[Modulus]) -> Self {
+        let n = self.n;
+        let mut data = Vec::with_capacity(self.data.len());
+        for ((limb, m), &w) in self.data.chunks_exact(n).zip(moduli).zip(c) {
+            let at = data.len();
+            data.extend_from_slice(limb);
+            simd::mul_shoup_assign(&mut data[at..], m, w);
+        }
+        RnsPoly {
+            n,
+            data,
+            _repr: PhantomData,
+        }
+    }
+
     /// self += c[i]·other on limb i, over the common limbs (e.g. lifting a
     /// Q polynomial to P·x before a fused ModDown).
     pub fn add_scaled_assign(&mut self, other: &Self, c: &[ShoupConst], moduli: &[Modulus]) {

@@ -323,52 +323,31 @@ fn unpack_limb(src: &[u8], m: &Modulus, n: usize, dst: &mut Vec<u64>) -> Result<
 /// ⌈n·bits/8⌉ bytes.
 ///
 /// 64 residues fill exactly `bits` words, so the limb splits into blocks
-/// that start on word boundaries. Each block streams through a 128-bit
-/// window whose low word is stored at every step and kept (the cursor
-/// advanced) once full — no branch — and [`INTERLEAVE`] blocks advance
-/// side by side, sharing the cursor arithmetic, so their shift chains overlap.
+/// that start on word boundaries, each OR-ed together in a small local
+/// buffer (residue j at bit j·bits: its low part into word ⌊j·bits/64⌋, the
+/// rest into the next) — no loop-carried shift chain.
 fn pack_limb(limb: &[u64], bits: u32, len: usize, out: &mut Vec<u8>) {
-    const INTERLEAVE: usize = 4;
     const BLOCK: usize = 64;
     let mask = (1u64 << bits) - 1;
-    let start = out.len();
-    out.resize(start + len + 8, 0);
-    let buf = &mut out[start..];
-    let block_bytes = 8 * bits as usize;
-    let interleaved = limb.len() / (BLOCK * INTERLEAVE) * INTERLEAVE;
-    for (g, values) in limb[..interleaved * BLOCK]
-        .chunks_exact(BLOCK * INTERLEAVE)
-        .enumerate()
-    {
-        let base = g * INTERLEAVE * block_bytes;
-        let (mut windows, mut filled, mut pos) = ([0u128; INTERLEAVE], 0u32, 0usize);
-        for j in 0..BLOCK {
-            for (b, w) in windows.iter_mut().enumerate() {
-                *w |= ((values[b * BLOCK + j] & mask) as u128) << filled;
-                let at = base + b * block_bytes + pos;
-                buf[at..at + 8].copy_from_slice(&(*w as u64).to_le_bytes());
-            }
-            filled += bits;
-            let full = (filled >= 64) as u32;
-            pos += 8 * full as usize;
-            filled -= 64 * full;
-            windows.iter_mut().for_each(|w| *w >>= 64 * full);
+    let bits = bits as usize;
+    // Exactly `len` bytes: a writer sized to its object never reallocates.
+    out.reserve(len);
+    let mut words = [0u64; BLOCK + 1];
+    for block in limb.chunks(BLOCK) {
+        words.fill(0);
+        for (j, &v) in block.iter().enumerate() {
+            let (w, s) = (j * bits / 64, (j * bits % 64) as u32);
+            let v = v & mask;
+            words[w] |= v << s;
+            // v >> (64 − s), written so that s = 0 gives 0 (v < 2^63).
+            words[w + 1] |= (v >> 1) >> (63 - s);
+        }
+        let bytes = (block.len() * bits).div_ceil(8);
+        for (i, w) in words[..bytes.div_ceil(8)].iter().enumerate() {
+            out.extend_from_slice(&w.to_le_bytes()[..(bytes - 8 * i).min(8)]);
         }
     }
-    // The remaining residues, as one stream from the next word boundary.
-    let (mut window, mut filled, mut pos) = (0u128, 0u32, interleaved * block_bytes);
-    for &v in &limb[interleaved * BLOCK..] {
-        window |= ((v & mask) as u128) << filled;
-        filled += bits;
-        // pos ≤ len − 8 + 8 while values remain: the store is in bounds.
-        buf[pos..pos + 8].copy_from_slice(&(window as u64).to_le_bytes());
-        let full = (filled >= 64) as u32;
-        pos += 8 * full as usize;
-        window >>= 64 * full;
-        filled -= 64 * full;
-    }
-    buf[pos..pos + 8].copy_from_slice(&(window as u64).to_le_bytes());
-    out.truncate(start + len);
+    debug_assert_eq!(len, (limb.len() * bits).div_ceil(8));
 }
 
 #[cfg(test)]
