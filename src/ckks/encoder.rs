@@ -4,7 +4,6 @@
 
 use super::ciphertext::{Plaintext, check_fingerprint, check_level, check_scale};
 use super::error::CkksError;
-use super::fft::C64;
 use super::params::Params;
 use crate::math::poly::{Coeff, Ntt, RnsPoly};
 
@@ -103,18 +102,16 @@ impl Encoder {
         self.check_values(values, level, scale)?;
         let p = &self.params.0;
         let slots = self.params.slots();
-        let mut w = vec![C64::default(); slots];
-        for (wi, &v) in w.iter_mut().zip(values) {
-            wi.re = v;
-        }
-        p.fft.inverse(&mut w);
-        let mut coeffs = vec![0i64; p.n];
-        for (k, wk) in w.iter().enumerate() {
-            // |w_k| ≤ max|value| < limit ≤ 2^62/scale, so both casts are in range.
-            coeffs[k] = (wk.re * scale).round() as i64;
-            coeffs[k + slots] = (wk.im * scale).round() as i64;
-        }
-        Ok(coeffs)
+        let (mut re, mut im) = (vec![0.0; slots], vec![0.0; slots]);
+        re[..values.len()].copy_from_slice(values);
+        p.fft.inverse(&mut re, &mut im);
+        // Coefficient k is w_k.re, coefficient k + N/2 is w_k.im; |w_k| ≤
+        // max|value| < limit ≤ 2^62/scale, so every cast is in range.
+        Ok(re
+            .iter()
+            .chain(&im)
+            .map(|w| (w * scale).round() as i64)
+            .collect())
     }
 
     /// Encodes `value` in every slot: the constant polynomial round(value·scale),
@@ -172,15 +169,10 @@ pub(crate) fn decode_coeffs(
         }
         (p.q_basis.reconstruct_centered_with(&residues, &mut digits) + extra(k)) / scale
     };
-    let mut w: Vec<C64> = (0..slots)
-        .map(|k| C64 {
-            re: coeff(k),
-            im: 0.0,
-        })
-        .collect();
-    for (k, wk) in w.iter_mut().enumerate() {
-        wk.im = coeff(k + slots);
-    }
-    p.fft.forward(&mut w);
-    w.into_iter().map(|z| z.re).collect()
+    // w_k = coeff(k) + i·coeff(k + N/2), built in this order (`extra` may
+    // draw randomness).
+    let mut re: Vec<f64> = (0..slots).map(&mut coeff).collect();
+    let mut im: Vec<f64> = (slots..n).map(&mut coeff).collect();
+    p.fft.forward(&mut re, &mut im);
+    re
 }

@@ -2,168 +2,371 @@
 //! the primitive 2N-th roots ζ^(5^j), j < N/2 (the orbit of the rotation
 //! group), in O(N log N) — the canonical embedding restricted to one
 //! representative of each conjugate pair.
+//!
+//! Speed comes from memory layout, not intrinsics: values are separate real
+//! and imaginary slices, every stage reads its twiddles from a contiguous
+//! table, and stages are fused in pairs (radix 4) to halve the passes over
+//! memory, so each butterfly loop is a plain streaming loop that
+//! auto-vectorizes. After the bit-reversal permutation a stage of
+//! half-length h pairs elements h apart, too close for vectors when h is
+//! small; those first stages instead run before the permutation, where the
+//! same butterflies pair long contiguous runs size/2h apart.
 
-/// A complex number (re, im); the encoder needs only +, −, ×.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct C64 {
-    /// Real part.
-    pub re: f64,
-    /// Imaginary part.
-    pub im: f64,
-}
+use crate::math::ntt::bitrev;
 
-impl C64 {
-    #[inline]
-    fn add(self, o: C64) -> C64 {
-        C64 {
-            re: self.re + o.re,
-            im: self.im + o.im,
-        }
-    }
-    #[inline]
-    fn sub(self, o: C64) -> C64 {
-        C64 {
-            re: self.re - o.re,
-            im: self.im - o.im,
-        }
-    }
-    #[inline]
-    fn mul(self, o: C64) -> C64 {
-        C64 {
-            re: self.re * o.re - self.im * o.im,
-            im: self.re * o.im + self.im * o.re,
-        }
-    }
-}
+/// Stages with half-length below this run before the bit reversal (their
+/// runs are long there), the others after it.
+const SPLIT: usize = 16;
 
-/// Precomputed tables for N (slots n = N/2).
+type C = (f64, f64);
+
+/// Precomputed twiddles for N (slots n = N/2).
 #[derive(Clone, Debug)]
 pub(crate) struct SpecialFft {
     slots: usize,
-    /// 2N.
-    m: usize,
-    /// 5^j mod 2N.
-    rot_group: Vec<usize>,
-    /// ζ^k = e^(2πik/2N), k = 0..=2N.
-    ksi: Vec<C64>,
-}
-
-fn bit_reverse_in_place(v: &mut [C64]) {
-    let n = v.len();
-    let bits = n.trailing_zeros();
-    for i in 0..n {
-        let j = crate::math::ntt::bitrev(i, bits);
-        if i < j {
-            v.swap(i, j);
-        }
-    }
+    /// ζ_{8h}^(5^j mod 8h) for j < h at entries h−1 .. 2h−1, for every stage
+    /// half-length h < slots: the order in which a stage consumes them. They
+    /// depend on h only, so one table serves every transform size.
+    tw_re: Vec<f64>,
+    tw_im: Vec<f64>,
 }
 
 impl SpecialFft {
     pub fn new(n: usize) -> Self {
         let slots = n / 2;
         let m = 2 * n;
-        let mut rot_group = Vec::with_capacity(slots);
-        let mut g = 1usize;
-        for _ in 0..slots {
-            rot_group.push(g);
-            g = (g * 5) % m;
+        let (mut tw_re, mut tw_im) = (Vec::with_capacity(slots), Vec::with_capacity(slots));
+        let mut h = 1;
+        while h < slots {
+            let lenq = 8 * h;
+            let mut g = 1usize;
+            for _ in 0..h {
+                // The angle as 2πk/2N, k = (5^j mod 8h)·2N/8h: the same
+                // rounding as the powers of ζ of the plain embedding.
+                let a = 2.0 * std::f64::consts::PI * (g * (m / lenq)) as f64 / m as f64;
+                tw_re.push(a.cos());
+                tw_im.push(a.sin());
+                g = (g * 5) & (lenq - 1);
+            }
+            h *= 2;
         }
-        let ksi = (0..=m)
-            .map(|k| {
-                let a = 2.0 * std::f64::consts::PI * k as f64 / m as f64;
-                C64 {
-                    re: a.cos(),
-                    im: a.sin(),
-                }
-            })
-            .collect();
         SpecialFft {
             slots,
-            m,
-            rot_group,
-            ksi,
+            tw_re,
+            tw_im,
         }
     }
 
-    /// Coefficients w (n complex) → slots z_j = Σ_k w_k ζ^(k·5^j) (decoding).
-    pub fn forward(&self, vals: &mut [C64]) {
-        let size = vals.len().min(self.slots);
-        let vals = &mut vals[..size];
-        bit_reverse_in_place(vals);
-        let mut len = 2;
-        while len <= size {
-            let (lenh, lenq) = (len / 2, len * 4);
-            let shift = (self.m / lenq).trailing_zeros();
-            for i in (0..size).step_by(len) {
-                for j in 0..lenh {
-                    // lenq and m are powers of two: mask and shift, no division.
-                    let idx = (self.rot_group[j] & (lenq - 1)) << shift;
-                    let u = vals[i + j];
-                    let v = vals[i + j + lenh].mul(self.ksi[idx]);
-                    vals[i + j] = u.add(v);
-                    vals[i + j + lenh] = u.sub(v);
-                }
-            }
-            len *= 2;
+    /// Twiddle j of the stage with half-length h.
+    #[inline(always)]
+    fn tw(&self, h: usize, j: usize) -> C {
+        (self.tw_re[h - 1 + j], self.tw_im[h - 1 + j])
+    }
+
+    /// Coefficients w (n complex, as real and imaginary parts) → slots
+    /// z_j = Σ_k w_k ζ^(k·5^j) (decoding), in place. Transforms the first
+    /// `size = len.min(slots)` entries (a power of two), which equals the
+    /// full transform for N = 2·size.
+    pub fn forward(&self, re: &mut [f64], im: &mut [f64]) {
+        let size = re.len().min(im.len()).min(self.slots);
+        debug_assert!(size.is_power_of_two());
+        let (re, im) = (&mut re[..size], &mut im[..size]);
+        let split = size.min(SPLIT);
+        let mut h = 1;
+        while h < split {
+            let r4 = 4 * h <= split;
+            self.spread_stage(re, im, h, r4, Pass::Dit);
+            h *= if r4 { 4 } else { 2 };
+        }
+        bit_reverse(re, im);
+        while h < size {
+            let r4 = 4 * h <= size;
+            self.local_stage(re, im, h, r4, Pass::Dit);
+            h *= if r4 { 4 } else { 2 };
         }
     }
 
-    /// Slots → coefficients (encoding); the exact inverse of `forward`.
-    pub fn inverse(&self, vals: &mut [C64]) {
-        let size = vals.len().min(self.slots);
-        let vals = &mut vals[..size];
-        let mut len = size;
-        while len >= 2 {
-            let (lenh, lenq) = (len / 2, len * 4);
-            let shift = (self.m / lenq).trailing_zeros();
-            for i in (0..size).step_by(len) {
-                for j in 0..lenh {
-                    let idx = (lenq - (self.rot_group[j] & (lenq - 1))) << shift;
-                    let u = vals[i + j].add(vals[i + j + lenh]);
-                    let v = vals[i + j].sub(vals[i + j + lenh]).mul(self.ksi[idx]);
-                    vals[i + j] = u;
-                    vals[i + j + lenh] = v;
+    /// Slots → coefficients (encoding), in place: the exact inverse of
+    /// `forward` for the same length; the 1/size is folded into the last stage.
+    pub fn inverse(&self, re: &mut [f64], im: &mut [f64]) {
+        let size = re.len().min(im.len()).min(self.slots);
+        debug_assert!(size.is_power_of_two());
+        let (re, im) = (&mut re[..size], &mut im[..size]);
+        let split = size.min(SPLIT);
+        // The half-length of the next stage to undo.
+        let mut top = size / 2;
+        while top >= split {
+            let r4 = top / 2 >= split;
+            let h = if r4 { top / 2 } else { top };
+            self.local_stage(re, im, h, r4, Pass::Dif(1.0));
+            top = h / 2;
+        }
+        bit_reverse(re, im);
+        while top >= 1 {
+            let r4 = top >= 2;
+            let h = if r4 { top / 2 } else { top };
+            let s = if h == 1 { 1.0 / size as f64 } else { 1.0 };
+            self.spread_stage(re, im, h, r4, Pass::Dif(s));
+            top = h / 2;
+        }
+    }
+
+    /// Stage h (and 2h if `r4`) after the bit reversal: in each block of 4h
+    /// (2h), runs x0..x3 (x0, x1) of length h, and butterfly j takes entry j
+    /// of each stage table, in order. Stage 2h's second twiddle is its first
+    /// times −i (5^h ≡ 1 + 12h mod 16h for h ≥ 2), which saves a table read.
+    fn local_stage(&self, re: &mut [f64], im: &mut [f64], h: usize, r4: bool, pass: Pass) {
+        debug_assert!(h >= 2);
+        let (t1r, t1i) = (&self.tw_re[h - 1..][..h], &self.tw_im[h - 1..][..h]);
+        if r4 {
+            let (t2r, t2i) = (&self.tw_re[2 * h - 1..][..h], &self.tw_im[2 * h - 1..][..h]);
+            let w = |j: usize| [(t1r[j], t1i[j]), (t2r[j], t2i[j]), (t2i[j], -t2r[j])];
+            for (re, im) in re.chunks_exact_mut(4 * h).zip(im.chunks_exact_mut(4 * h)) {
+                let ([x0r, x1r, x2r, x3r], [x0i, x1i, x2i, x3i]) = (quarters(re), quarters(im));
+                radix4(x0r, x0i, x1r, x1i, x2r, x2i, x3r, x3i, w, pass);
+            }
+        } else {
+            for (re, im) in re.chunks_exact_mut(2 * h).zip(im.chunks_exact_mut(2 * h)) {
+                let ((x0r, x1r), (x0i, x1i)) = (re.split_at_mut(h), im.split_at_mut(h));
+                radix2(x0r, x0i, x1r, x1i, |j| (t1r[j], t1i[j]), pass);
+            }
+        }
+    }
+
+    /// The same stages before the bit reversal: block t of length size/h
+    /// pairs elements size/2h apart, with the constant twiddles of entry
+    /// bitrev(t) (entries bitrev(2t), bitrev(2t + 1) for stage 2h).
+    fn spread_stage(&self, re: &mut [f64], im: &mut [f64], h: usize, r4: bool, pass: Pass) {
+        let len = re.len() / h;
+        let bits = h.trailing_zeros();
+        let blocks = re.chunks_exact_mut(len).zip(im.chunks_exact_mut(len));
+        for (t, (re, im)) in blocks.enumerate() {
+            let w1 = self.tw(h, bitrev(t, bits));
+            if r4 {
+                let u = |k| self.tw(2 * h, bitrev(k, bits + 1));
+                let w = [w1, u(2 * t), u(2 * t + 1)];
+                // Stage h pairs quarters 0, 2 and 1, 3 here.
+                let ([x0r, x2r, x1r, x3r], [x0i, x2i, x1i, x3i]) = (quarters(re), quarters(im));
+                radix4(x0r, x0i, x1r, x1i, x2r, x2i, x3r, x3i, |_| w, pass);
+            } else {
+                let ((x0r, x1r), (x0i, x1i)) = (re.split_at_mut(len / 2), im.split_at_mut(len / 2));
+                radix2(x0r, x0i, x1r, x1i, |_| w1, pass);
+            }
+        }
+    }
+}
+
+/// Which butterflies a stage runs: decimation in time (forward), or in
+/// frequency (inverse) with its outputs scaled by s.
+#[derive(Clone, Copy)]
+enum Pass {
+    Dit,
+    Dif(f64),
+}
+
+fn quarters(v: &mut [f64]) -> [&mut [f64]; 4] {
+    let q = v.len() / 4;
+    let (a, rest) = v.split_at_mut(q);
+    let (b, rest) = rest.split_at_mut(q);
+    let (c, d) = rest.split_at_mut(q);
+    [a, b, c, d]
+}
+
+/// x·y, with fused multiply-adds.
+#[inline(always)]
+fn mul(x: C, y: C) -> C {
+    (x.0.mul_add(y.0, -x.1 * y.1), x.0.mul_add(y.1, x.1 * y.0))
+}
+
+#[inline(always)]
+fn add(x: C, y: C) -> C {
+    (x.0 + y.0, x.1 + y.1)
+}
+
+#[inline(always)]
+fn sub(x: C, y: C) -> C {
+    (x.0 - y.0, x.1 - y.1)
+}
+
+/// DIT (a, b) ← (a + w·b, a − w·b), or DIF (a, b) ← (s·(a + b), s·w̄·(a − b)),
+/// for every j. Runs are separate arguments so the compiler knows they do
+/// not overlap and vectorizes without run-time alias checks.
+#[inline(always)]
+fn radix2(
+    ar: &mut [f64],
+    ai: &mut [f64],
+    br: &mut [f64],
+    bi: &mut [f64],
+    w: impl Fn(usize) -> C,
+    pass: Pass,
+) {
+    let n = ar.len();
+    let (ai, br, bi) = (&mut ai[..n], &mut br[..n], &mut bi[..n]);
+    for j in 0..n {
+        let (a, b, w) = ((ar[j], ai[j]), (br[j], bi[j]), w(j));
+        let (a, b) = match pass {
+            Pass::Dit => (add(a, mul(b, w)), sub(a, mul(b, w))),
+            Pass::Dif(s) => (
+                mul(add(a, b), (s, 0.0)),
+                mul(sub(a, b), (w.0 * s, -w.1 * s)),
+            ),
+        };
+        (ar[j], ai[j], br[j], bi[j]) = (a.0, a.1, b.0, b.1);
+    }
+}
+
+/// Two radix-2 stages in one pass: the first pairs (x0, x1) and (x2, x3)
+/// with w[0], the second (x0, x2) with w[1] and (x1, x3) with w[2] (DIT);
+/// DIF undoes them in reverse order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn radix4(
+    x0r: &mut [f64],
+    x0i: &mut [f64],
+    x1r: &mut [f64],
+    x1i: &mut [f64],
+    x2r: &mut [f64],
+    x2i: &mut [f64],
+    x3r: &mut [f64],
+    x3i: &mut [f64],
+    w: impl Fn(usize) -> [C; 3],
+    pass: Pass,
+) {
+    let n = x0r.len();
+    let (x0i, x1r, x1i) = (&mut x0i[..n], &mut x1r[..n], &mut x1i[..n]);
+    let (x2r, x2i, x3r, x3i) = (&mut x2r[..n], &mut x2i[..n], &mut x3r[..n], &mut x3i[..n]);
+    for j in 0..n {
+        let [w1, w2, w3] = w(j);
+        let (x0, x1, x2, x3) = (
+            (x0r[j], x0i[j]),
+            (x1r[j], x1i[j]),
+            (x2r[j], x2i[j]),
+            (x3r[j], x3i[j]),
+        );
+        let (y0, y1, y2, y3) = match pass {
+            Pass::Dit => {
+                let (v1, v3) = (mul(x1, w1), mul(x3, w1));
+                let (z0, z1, z2, z3) = (add(x0, v1), sub(x0, v1), add(x2, v3), sub(x2, v3));
+                let (v2, v3) = (mul(z2, w2), mul(z3, w3));
+                (add(z0, v2), add(z1, v3), sub(z0, v2), sub(z1, v3))
+            }
+            Pass::Dif(s) => {
+                let conj = |w: C| (w.0, -w.1);
+                let (z0, z2) = (add(x0, x2), mul(sub(x0, x2), conj(w2)));
+                let (z1, z3) = (add(x1, x3), mul(sub(x1, x3), conj(w3)));
+                let (ws, s) = ((w1.0 * s, -w1.1 * s), (s, 0.0));
+                (
+                    mul(add(z0, z1), s),
+                    mul(sub(z0, z1), ws),
+                    mul(add(z2, z3), s),
+                    mul(sub(z2, z3), ws),
+                )
+            }
+        };
+        (x0r[j], x0i[j], x1r[j], x1i[j]) = (y0.0, y0.1, y1.0, y1.1);
+        (x2r[j], x2i[j], x3r[j], x3i[j]) = (y2.0, y2.1, y3.0, y3.1);
+    }
+}
+
+/// The bit-reversal permutation of both slices (length a power of two),
+/// through a copy, in tiles: i = (a, b, c) with a, c of 3 bits goes to
+/// (rev c, rev b, rev a), so a tile reads 8 whole cache lines and writes 8,
+/// instead of touching a new line per element.
+fn bit_reverse(re: &mut [f64], im: &mut [f64]) {
+    const REV3: [usize; 8] = [0, 4, 2, 6, 1, 5, 3, 7];
+    let n = re.len();
+    let bits = n.trailing_zeros();
+    for v in [re, im] {
+        let src = v.to_vec();
+        if bits < 6 {
+            (0..n).for_each(|i| v[bitrev(i, bits)] = src[i]);
+            continue;
+        }
+        let (mid, hi) = (bits - 6, bits - 3);
+        for b in 0..1 << mid {
+            let rows: [&[f64]; 8] = std::array::from_fn(|a| &src[(a << hi) | (b << 3)..][..8]);
+            let rb = bitrev(b, mid) << 3;
+            for (c, rc) in REV3.iter().enumerate() {
+                let row = &mut v[(rc << hi) | rb..][..8];
+                for (k, ra) in REV3.iter().enumerate() {
+                    row[k] = rows[*ra][c];
                 }
             }
-            len /= 2;
         }
-        bit_reverse_in_place(vals);
-        let inv = 1.0 / size as f64;
-        vals.iter_mut().for_each(|v| {
-            v.re *= inv;
-            v.im *= inv;
-        });
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+    }
+
+    /// z_j = Σ_k w_k ζ^(k·5^j), ζ = e^(2πi/4·size): the O(size²) definition.
+    fn direct(w_re: &[f64], w_im: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (size, m) = (w_re.len(), 4 * w_re.len());
+        let mut g = 1usize;
+        let (mut z_re, mut z_im) = (vec![0.0; size], vec![0.0; size]);
+        for j in 0..size {
+            for k in 0..size {
+                let a = 2.0 * std::f64::consts::PI * ((k * g) % m) as f64 / m as f64;
+                let (c, s) = (a.cos(), a.sin());
+                z_re[j] += w_re[k] * c - w_im[k] * s;
+                z_im[j] += w_re[k] * s + w_im[k] * c;
+            }
+            g = g * 5 % m;
+        }
+        (z_re, z_im)
+    }
 
     #[test]
     fn forward_is_evaluation_at_the_rotation_orbit_and_inverse_inverts() {
-        let n = 32;
-        let fft = SpecialFft::new(n);
-        let w: Vec<C64> = (0..n / 2)
-            .map(|k| C64 {
-                re: (k as f64).sin(),
-                im: (k as f64 * 0.3).cos(),
-            })
-            .collect();
-        let mut z = w.clone();
-        fft.forward(&mut z);
-        for (j, zj) in z.iter().enumerate() {
-            let g = fft.rot_group[j];
-            let mut acc = C64::default();
-            for (k, wk) in w.iter().enumerate() {
-                acc = acc.add(wk.mul(fft.ksi[(k * g) % (2 * n)]));
-            }
-            assert!((acc.re - zj.re).abs() < 1e-12 && (acc.im - zj.im).abs() < 1e-12);
+        // Full-size transforms, and shorter inputs to a larger table (which
+        // must equal the full transform for N = 2·size).
+        for (n, size) in [
+            (2, 1),
+            (4, 2),
+            (16, 8),
+            (32, 16),
+            (64, 32),
+            (512, 256),
+            (512, 16),
+        ] {
+            let fft = SpecialFft::new(n);
+            let w_re: Vec<f64> = (0..size).map(|k| (k as f64).sin()).collect();
+            let w_im: Vec<f64> = (0..size).map(|k| (k as f64 * 0.3).cos()).collect();
+            let (mut re, mut im) = (w_re.clone(), w_im.clone());
+            fft.forward(&mut re, &mut im);
+            let (z_re, z_im) = direct(&w_re, &w_im);
+            let tol = 1e-13 * size as f64;
+            assert!(
+                close(&re, &z_re, tol) && close(&im, &z_im, tol),
+                "n={n} size={size}"
+            );
+            fft.inverse(&mut re, &mut im);
+            assert!(
+                close(&re, &w_re, 1e-13) && close(&im, &w_im, 1e-13),
+                "n={n} size={size}"
+            );
         }
-        fft.inverse(&mut z);
-        for (a, b) in z.iter().zip(&w) {
-            assert!((a.re - b.re).abs() < 1e-12 && (a.im - b.im).abs() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn inverse_then_forward_is_the_identity(
+            log_size in 0u32..12,
+            seed in proptest::collection::vec(-1e3f64..1e3, 2 * 2048),
+        ) {
+            let size = 1usize << log_size;
+            let fft = SpecialFft::new(2 * 2048);
+            let (w_re, w_im) = (&seed[..size], &seed[2048..2048 + size]);
+            let (mut re, mut im) = (w_re.to_vec(), w_im.to_vec());
+            fft.inverse(&mut re, &mut im);
+            fft.forward(&mut re, &mut im);
+            prop_assert!(close(&re, w_re, 1e-9) && close(&im, w_im, 1e-9));
         }
     }
 }

@@ -275,6 +275,8 @@ fn microbench_products() {
             plan.inv(&mut out);
         }
         let inv = t.elapsed().as_secs_f64() * 1e6 / reps as f64;
-        eprintln!("{bits}-bit: tfhe mul_acc(+fill) {tfhe:.1} µs, dot1 {dot1:.1}, dot2 {dot2:.1}, fwd {fwd:.1}, inv {inv:.1}");
+        eprintln!(
+            "{bits}-bit: tfhe mul_acc(+fill) {tfhe:.1} µs, dot1 {dot1:.1}, dot2 {dot2:.1}, fwd {fwd:.1}, inv {inv:.1}"
+        );
     }
 }
