@@ -18,13 +18,37 @@ use crate::math::ntt::bitrev;
 /// runs are long there), the others after it.
 const SPLIT: usize = 16;
 
+/// Stages that stay inside blocks of this many elements (16 KiB of real
+/// and imaginary parts) run block by block, so their passes hit L1.
+const BLOCK: usize = 1024;
+
 type C = (f64, f64);
+
+/// Where the table of stage h starts: after those of the smaller stages,
+/// each followed by a cache line of padding, so that tables read together
+/// do not start a multiple of 4 KiB apart (the same L1 set).
+fn offset(h: usize) -> usize {
+    h - 1 + 8 * h.trailing_zeros() as usize
+}
+
+/// The passes over stages lo ≤ h < hi (powers of two), in order: a stage
+/// pair (h, 2h) in one radix-4 pass where both fit, else stage h alone.
+fn passes(lo: usize, hi: usize) -> Vec<(usize, bool)> {
+    let mut out = Vec::new();
+    let mut h = lo;
+    while h < hi {
+        let r4 = 2 * h < hi;
+        out.push((h, r4));
+        h *= if r4 { 4 } else { 2 };
+    }
+    out
+}
 
 /// Precomputed twiddles for N (slots n = N/2).
 #[derive(Clone, Debug)]
 pub(crate) struct SpecialFft {
     slots: usize,
-    /// ζ_{8h}^(5^j mod 8h) for j < h at entries h−1 .. 2h−1, for every stage
+    /// ζ_{8h}^(5^j mod 8h) for j < h from entry `offset(h)`, for every stage
     /// half-length h < slots: the order in which a stage consumes them. They
     /// depend on h only, so one table serves every transform size.
     tw_re: Vec<f64>,
@@ -32,12 +56,15 @@ pub(crate) struct SpecialFft {
 }
 
 impl SpecialFft {
+    /// The tables for ring degree `n` (a power of two).
     pub fn new(n: usize) -> Self {
         let slots = n / 2;
         let m = 2 * n;
         let (mut tw_re, mut tw_im) = (Vec::with_capacity(slots), Vec::with_capacity(slots));
         let mut h = 1;
         while h < slots {
+            tw_re.resize(offset(h), 0.0);
+            tw_im.resize(offset(h), 0.0);
             let lenq = 8 * h;
             let mut g = 1usize;
             for _ in 0..h {
@@ -57,10 +84,16 @@ impl SpecialFft {
         }
     }
 
+    /// The first `len` twiddles of the stage with half-length h.
+    fn table(&self, h: usize, len: usize) -> (&[f64], &[f64]) {
+        let at = offset(h);
+        (&self.tw_re[at..][..len], &self.tw_im[at..][..len])
+    }
+
     /// Twiddle j of the stage with half-length h.
     #[inline(always)]
     fn tw(&self, h: usize, j: usize) -> C {
-        (self.tw_re[h - 1 + j], self.tw_im[h - 1 + j])
+        (self.tw_re[offset(h) + j], self.tw_im[offset(h) + j])
     }
 
     /// Coefficients w (n complex, as real and imaginary parts) → slots
@@ -71,43 +104,41 @@ impl SpecialFft {
         let size = re.len().min(im.len()).min(self.slots);
         debug_assert!(size.is_power_of_two());
         let (re, im) = (&mut re[..size], &mut im[..size]);
-        let split = size.min(SPLIT);
-        let mut h = 1;
-        while h < split {
-            let r4 = 4 * h <= split;
+        let (split, block) = (size.min(SPLIT), size.min(BLOCK));
+        for (h, r4) in passes(1, split) {
             self.spread_stage(re, im, h, r4, Pass::Dit);
-            h *= if r4 { 4 } else { 2 };
         }
         bit_reverse(re, im);
-        while h < size {
-            let r4 = 4 * h <= size;
+        for (re, im) in re.chunks_exact_mut(block).zip(im.chunks_exact_mut(block)) {
+            for (h, r4) in passes(split, block) {
+                self.local_stage(re, im, h, r4, Pass::Dit);
+            }
+        }
+        for (h, r4) in passes(block, size) {
             self.local_stage(re, im, h, r4, Pass::Dit);
-            h *= if r4 { 4 } else { 2 };
         }
     }
 
     /// Slots → coefficients (encoding), in place: the exact inverse of
-    /// `forward` for the same length; the 1/size is folded into the last stage.
+    /// `forward` for the same length, its passes in reverse order; the
+    /// 1/size is folded into the last one.
     pub fn inverse(&self, re: &mut [f64], im: &mut [f64]) {
         let size = re.len().min(im.len()).min(self.slots);
         debug_assert!(size.is_power_of_two());
         let (re, im) = (&mut re[..size], &mut im[..size]);
-        let split = size.min(SPLIT);
-        // The half-length of the next stage to undo.
-        let mut top = size / 2;
-        while top >= split {
-            let r4 = top / 2 >= split;
-            let h = if r4 { top / 2 } else { top };
+        let (split, block) = (size.min(SPLIT), size.min(BLOCK));
+        for (h, r4) in passes(block, size).into_iter().rev() {
             self.local_stage(re, im, h, r4, Pass::Dif(1.0));
-            top = h / 2;
+        }
+        for (re, im) in re.chunks_exact_mut(block).zip(im.chunks_exact_mut(block)) {
+            for (h, r4) in passes(split, block).into_iter().rev() {
+                self.local_stage(re, im, h, r4, Pass::Dif(1.0));
+            }
         }
         bit_reverse(re, im);
-        while top >= 1 {
-            let r4 = top >= 2;
-            let h = if r4 { top / 2 } else { top };
+        for (h, r4) in passes(1, split).into_iter().rev() {
             let s = if h == 1 { 1.0 / size as f64 } else { 1.0 };
             self.spread_stage(re, im, h, r4, Pass::Dif(s));
-            top = h / 2;
         }
     }
 
@@ -117,9 +148,9 @@ impl SpecialFft {
     /// times −i (5^h ≡ 1 + 12h mod 16h for h ≥ 2), which saves a table read.
     fn local_stage(&self, re: &mut [f64], im: &mut [f64], h: usize, r4: bool, pass: Pass) {
         debug_assert!(h >= 2);
-        let (t1r, t1i) = (&self.tw_re[h - 1..][..h], &self.tw_im[h - 1..][..h]);
+        let (t1r, t1i) = self.table(h, h);
         if r4 {
-            let (t2r, t2i) = (&self.tw_re[2 * h - 1..][..h], &self.tw_im[2 * h - 1..][..h]);
+            let (t2r, t2i) = self.table(2 * h, h);
             let w = |j: usize| [(t1r[j], t1i[j]), (t2r[j], t2i[j]), (t2i[j], -t2r[j])];
             for (re, im) in re.chunks_exact_mut(4 * h).zip(im.chunks_exact_mut(4 * h)) {
                 let ([x0r, x1r, x2r, x3r], [x0i, x1i, x2i, x3i]) = (quarters(re), quarters(im));
@@ -268,28 +299,40 @@ fn radix4(
     }
 }
 
-/// The bit-reversal permutation of both slices (length a power of two),
-/// through a copy, in tiles: i = (a, b, c) with a, c of 3 bits goes to
-/// (rev c, rev b, rev a), so a tile reads 8 whole cache lines and writes 8,
-/// instead of touching a new line per element.
+/// The bit-reversal permutation of both slices (length a power of two), in
+/// place and in tiles: with i = (a, b, c), a and c of 3 bits, tile b (all
+/// a, c) and tile rev b swap, transposed, as i goes to (rev c, rev b, rev a).
+/// A tile is 8 whole cache lines, where a plain loop touches a new line per
+/// element (and branches on `i < rev i` unpredictably).
 fn bit_reverse(re: &mut [f64], im: &mut [f64]) {
     const REV3: [usize; 8] = [0, 4, 2, 6, 1, 5, 3, 7];
-    let n = re.len();
-    let bits = n.trailing_zeros();
+    let bits = re.len().trailing_zeros();
     for v in [re, im] {
-        let src = v.to_vec();
         if bits < 6 {
-            (0..n).for_each(|i| v[bitrev(i, bits)] = src[i]);
+            let src = v.to_vec();
+            v.iter_mut()
+                .enumerate()
+                .for_each(|(i, d)| *d = src[bitrev(i, bits)]);
             continue;
         }
         let (mid, hi) = (bits - 6, bits - 3);
         for b in 0..1 << mid {
-            let rows: [&[f64]; 8] = std::array::from_fn(|a| &src[(a << hi) | (b << 3)..][..8]);
-            let rb = bitrev(b, mid) << 3;
+            let rb = bitrev(b, mid);
+            if b > rb {
+                continue;
+            }
+            // Rows a of tile b, then of tile rev b.
+            let mut t = [[0.0; 8]; 16];
+            for a in 0..8 {
+                t[a].copy_from_slice(&v[(a << hi) | (b << 3)..][..8]);
+                t[8 + a].copy_from_slice(&v[(a << hi) | (rb << 3)..][..8]);
+            }
             for (c, rc) in REV3.iter().enumerate() {
-                let row = &mut v[(rc << hi) | rb..][..8];
-                for (k, ra) in REV3.iter().enumerate() {
-                    row[k] = rows[*ra][c];
+                for (to, from) in [(rb, 0), (b, 8)] {
+                    let row = &mut v[(rc << hi) | (to << 3)..][..8];
+                    for (d, ra) in row.iter_mut().zip(REV3) {
+                        *d = t[from + ra][c];
+                    }
                 }
             }
         }
@@ -301,8 +344,9 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
-        a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+    fn close(re: &[f64], im: &[f64], want_re: &[f64], want_im: &[f64], tol: f64) -> bool {
+        let near = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol);
+        near(re, want_re) && near(im, want_im)
     }
 
     /// z_j = Σ_k w_k ζ^(k·5^j), ζ = e^(2πi/4·size): the O(size²) definition.
@@ -324,33 +368,21 @@ mod tests {
 
     #[test]
     fn forward_is_evaluation_at_the_rotation_orbit_and_inverse_inverts() {
-        // Full-size transforms, and shorter inputs to a larger table (which
-        // must equal the full transform for N = 2·size).
-        for (n, size) in [
-            (2, 1),
-            (4, 2),
-            (16, 8),
-            (32, 16),
-            (64, 32),
-            (512, 256),
-            (512, 16),
-        ] {
-            let fft = SpecialFft::new(n);
-            let w_re: Vec<f64> = (0..size).map(|k| (k as f64).sin()).collect();
-            let w_im: Vec<f64> = (0..size).map(|k| (k as f64 * 0.3).cos()).collect();
-            let (mut re, mut im) = (w_re.clone(), w_im.clone());
-            fft.forward(&mut re, &mut im);
-            let (z_re, z_im) = direct(&w_re, &w_im);
-            let tol = 1e-13 * size as f64;
-            assert!(
-                close(&re, &z_re, tol) && close(&im, &z_im, tol),
-                "n={n} size={size}"
-            );
-            fft.inverse(&mut re, &mut im);
-            assert!(
-                close(&re, &w_re, 1e-13) && close(&im, &w_im, 1e-13),
-                "n={n} size={size}"
-            );
+        // Sizes on both sides of SPLIT and BLOCK; a short input must give
+        // the full transform for N = 2·size from the same table.
+        for log_n in 1..=12 {
+            let fft = SpecialFft::new(1 << log_n);
+            for size in [1 << (log_n - 1), 8.min(1 << (log_n - 1))] {
+                let w_re: Vec<f64> = (0..size).map(|k| (k as f64).sin()).collect();
+                let w_im: Vec<f64> = (0..size).map(|k| (k as f64 * 0.3).cos()).collect();
+                let (mut re, mut im) = (w_re.clone(), w_im.clone());
+                fft.forward(&mut re, &mut im);
+                let (z_re, z_im) = direct(&w_re, &w_im);
+                let tol = 1e-13 * size as f64;
+                assert!(close(&re, &im, &z_re, &z_im, tol), "{log_n} {size}");
+                fft.inverse(&mut re, &mut im);
+                assert!(close(&re, &im, &w_re, &w_im, 1e-13), "{log_n} {size}");
+            }
         }
     }
 
@@ -358,15 +390,15 @@ mod tests {
         #[test]
         fn inverse_then_forward_is_the_identity(
             log_size in 0u32..12,
-            seed in proptest::collection::vec(-1e3f64..1e3, 2 * 2048),
+            values in proptest::collection::vec(-1e3f64..1e3, 2 * 2048),
         ) {
             let size = 1usize << log_size;
             let fft = SpecialFft::new(2 * 2048);
-            let (w_re, w_im) = (&seed[..size], &seed[2048..2048 + size]);
+            let (w_re, w_im) = (&values[..size], &values[2048..2048 + size]);
             let (mut re, mut im) = (w_re.to_vec(), w_im.to_vec());
             fft.inverse(&mut re, &mut im);
             fft.forward(&mut re, &mut im);
-            prop_assert!(close(&re, w_re, 1e-9) && close(&im, w_im, 1e-9));
+            prop_assert!(close(&re, &im, w_re, w_im, 1e-9));
         }
     }
 }
