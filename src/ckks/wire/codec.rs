@@ -323,31 +323,56 @@ fn unpack_limb(src: &[u8], m: &Modulus, n: usize, dst: &mut Vec<u64>) -> Result<
 /// ⌈n·bits/8⌉ bytes.
 ///
 /// 64 residues fill exactly `bits` words, so the limb splits into blocks
-/// that start on word boundaries, each OR-ed together in a small local
-/// buffer (residue j at bit j·bits: its low part into word ⌊j·bits/64⌋, the
-/// rest into the next) — no loop-carried shift chain.
+/// that start on word boundaries and share one schedule: output word k of a
+/// block starts inside residue j_k at bit r_k and takes its bits from
+/// residues j_k, j_k + 1, … (three at most once bits ≥ 32). Every word is then computed from
+/// independent loads (OR-ing residues into shared words instead chains
+/// store-to-load forwarding through memory, three times slower).
 fn pack_limb(limb: &[u64], bits: u32, len: usize, out: &mut Vec<u8>) {
     const BLOCK: usize = 64;
     let mask = (1u64 << bits) - 1;
     let bits = bits as usize;
-    // Exactly `len` bytes: a writer sized to its object never reallocates.
-    out.reserve(len);
-    let mut words = [0u64; BLOCK + 1];
-    for block in limb.chunks(BLOCK) {
-        words.fill(0);
-        for (j, &v) in block.iter().enumerate() {
-            let (w, s) = (j * bits / 64, (j * bits % 64) as u32);
-            let v = v & mask;
-            words[w] |= v << s;
-            // v >> (64 − s), written so that s = 0 gives 0 (v < 2^63).
-            words[w + 1] |= (v >> 1) >> (63 - s);
+    debug_assert_eq!(len, (limb.len() * bits).div_ceil(8));
+    // (j_k, r_k) for the `bits` words of a block.
+    let schedule: Vec<(usize, u32)> = (0..bits)
+        .map(|k| (64 * k / bits, (64 * k % bits) as u32))
+        .collect();
+    // Exactly `len` bytes (a writer sized to its object never reallocates),
+    // filled by fixed-size 8-byte stores.
+    let start = out.len();
+    out.resize(start + len, 0);
+    let dst = &mut out[start..];
+    // Zero residues past the block for the last words' lookahead (at most
+    // 64/bits + 1 of them).
+    let mut vals = [0u64; BLOCK + 33];
+    for (b, block) in limb.chunks(BLOCK).enumerate() {
+        if block.len() < BLOCK {
+            vals.fill(0);
         }
+        vals.iter_mut().zip(block).for_each(|(d, &v)| *d = v & mask);
         let bytes = (block.len() * bits).div_ceil(8);
-        for (i, w) in words[..bytes.div_ceil(8)].iter().enumerate() {
-            out.extend_from_slice(&w.to_le_bytes()[..(bytes - 8 * i).min(8)]);
+        let block_dst = &mut dst[b * 8 * bits..][..bytes];
+        let word = |&(j, r): &(usize, u32)| {
+            // Residues j + 1, j + 2, … while they start inside the word
+            // (one or two of them once bits ≥ 32).
+            let (mut w, mut shift, mut t) = (vals[j] >> r, bits as u32 - r, j + 1);
+            while shift < 64 {
+                w |= vals[t] << shift;
+                shift += bits as u32;
+                t += 1;
+            }
+            w
+        };
+        let mut chunks = block_dst.chunks_exact_mut(8);
+        for (c, at) in (&mut chunks).zip(&schedule) {
+            c.copy_from_slice(&word(at).to_le_bytes());
+        }
+        let tail = chunks.into_remainder();
+        if !tail.is_empty() {
+            let last = word(&schedule[bytes / 8]).to_le_bytes();
+            tail.copy_from_slice(&last[..tail.len()]);
         }
     }
-    debug_assert_eq!(len, (limb.len() * bits).div_ceil(8));
 }
 
 #[cfg(test)]
