@@ -7,6 +7,7 @@ use super::error::CkksError;
 use super::keys::{GaloisKey, GaloisKeys, RelinKey, permute};
 use super::keyswitch::{self, key_switch, key_switch_ext, mod_down_rescale};
 use super::params::Params;
+use std::borrow::Cow;
 use crate::math::modular::Modulus;
 use crate::math::poly::{Ntt, RnsPoly};
 
@@ -63,68 +64,23 @@ impl Evaluator {
 
     /// a + b, aligning levels and scales first (see [`Evaluator::align`]).
     pub fn add(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        if let Some(sum) = self.zip_aligned(a, b, |m, x, y| m.add(x, y), false) {
-            return sum;
-        }
-        self.combine("add", a, b, RnsPoly::add_assign)
-    }
-
-    /// a ∘ b in one pass when the operands need no alignment (same level
-    /// and scale): `f` on common parts; parts only b has are copied
-    /// (negated for a difference).
-    fn zip_aligned(
-        &self,
-        a: &Ciphertext,
-        b: &Ciphertext,
-        f: impl Fn(&Modulus, u64, u64) -> u64 + Copy,
-        negate_tail: bool,
-    ) -> Option<Result<Ciphertext, CkksError>> {
-        if a.level != b.level || !same_scale(a.scale, b.scale) {
-            return None;
-        }
-        if let Err(e) = self.check(a).and_then(|()| self.check(b)) {
-            return Some(Err(e));
-        }
-        let m = self.params.q_moduli(a.level);
-        let mut parts: Vec<RnsPoly<Ntt>> = a
-            .parts
-            .iter()
-            .zip(&b.parts)
-            .map(|(x, y)| RnsPoly::zip_map(x, y, m, f))
-            .collect();
-        parts.extend(a.parts.iter().skip(b.parts.len()).cloned());
-        parts.extend(b.parts.iter().skip(a.parts.len()).map(|y| {
-            let mut y = y.clone();
-            if negate_tail {
-                y.neg_assign(m);
-            }
-            y
-        }));
-        Some(Ok(Ciphertext {
-            parts,
-            level: a.level,
-            scale: b.scale,
-            fingerprint: a.fingerprint,
-        }))
+        self.combine("add", a, b, Sum::Add)
     }
 
     /// a − b, aligning levels and scales first.
     pub fn sub(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        if let Some(diff) = self.zip_aligned(a, b, |m, x, y| m.sub(x, y), true) {
-            return diff;
-        }
-        self.combine("sub", a, b, RnsPoly::sub_assign)
+        self.combine("sub", a, b, Sum::Sub)
     }
 
     /// a += b in place when no alignment is needed (same level and scale),
     /// else as [`Evaluator::add`].
     pub fn add_assign(&self, a: &mut Ciphertext, b: &Ciphertext) -> Result<(), CkksError> {
-        self.combine_assign("add", a, b, RnsPoly::add_assign)
+        self.combine_assign("add", a, b, Sum::Add)
     }
 
     /// a −= b in place when no alignment is needed, else as [`Evaluator::sub`].
     pub fn sub_assign(&self, a: &mut Ciphertext, b: &Ciphertext) -> Result<(), CkksError> {
-        self.combine_assign("sub", a, b, RnsPoly::sub_assign)
+        self.combine_assign("sub", a, b, Sum::Sub)
     }
 
     fn combine_assign(
@@ -132,47 +88,69 @@ impl Evaluator {
         op: &'static str,
         a: &mut Ciphertext,
         b: &Ciphertext,
-        f: fn(&mut RnsPoly<Ntt>, &RnsPoly<Ntt>, &[Modulus]),
+        sum: Sum,
     ) -> Result<(), CkksError> {
         self.check(a)?;
         self.check(b)?;
         if a.level == b.level && same_scale(a.scale, b.scale) && a.parts.len() >= b.parts.len() {
             let m = self.params.q_moduli(a.level);
             for (xp, yp) in a.parts.iter_mut().zip(&b.parts) {
-                f(xp, yp, m);
+                sum.assign(xp, yp, m);
             }
             a.scale = b.scale;
             return Ok(());
         }
-        *a = self.combine(op, a, b, f)?;
+        *a = self.combine(op, a, b, sum)?;
         Ok(())
     }
 
-    /// a ∘ b part by part after alignment; the lower-degree operand is
-    /// padded with zero parts.
+    /// a ∘ b part by part after alignment, in one pass over each part: in
+    /// place into an operand the alignment produced, else into new parts.
+    /// Parts only one operand has count as 0 in the other.
     fn combine(
         &self,
         op: &'static str,
         a: &Ciphertext,
         b: &Ciphertext,
-        f: fn(&mut RnsPoly<Ntt>, &RnsPoly<Ntt>, &[Modulus]),
+        sum: Sum,
     ) -> Result<Ciphertext, CkksError> {
         let (x, y) = self.align(op, a, b)?;
-        let mut x = x.into_owned();
         let m = self.params.q_moduli(x.level);
-        for (xp, yp) in x.parts.iter_mut().zip(&y.parts) {
-            f(xp, yp, m);
-        }
+        let mut parts = match x {
+            Cow::Owned(x) => {
+                let mut parts = x.parts;
+                for (xp, yp) in parts.iter_mut().zip(&y.parts) {
+                    sum.assign(xp, yp, m);
+                }
+                parts
+            }
+            Cow::Borrowed(x) => {
+                let mut parts: Vec<_> = x
+                    .parts
+                    .iter()
+                    .zip(&y.parts)
+                    .map(|(xp, yp)| sum.map(xp, yp, m))
+                    .collect();
+                parts.extend(x.parts.iter().skip(y.parts.len()).cloned());
+                parts
+            }
+        };
         // Parts only y has: 0 ∘ y.
-        for yp in &y.parts[x.parts.len().min(y.parts.len())..] {
-            let mut p = RnsPoly::zero(self.params.n(), x.level + 1);
-            f(&mut p, yp, m);
-            x.parts.push(p);
+        for yp in &y.parts[parts.len().min(y.parts.len())..] {
+            let mut p = yp.clone();
+            if let Sum::Sub = sum {
+                p.neg_assign(m);
+            }
+            parts.push(p);
         }
         // Operands at scales within the tolerance: the result is read at the
         // target scale (b's, or the lower operand's; see `align`).
-        x.scale = y.scale;
-        Ok(x)
+        Ok(Ciphertext {
+            parts,
+            level: y.level,
+            scale: y.scale,
+            fingerprint: y.fingerprint,
+        })
     }
 
     /// −a.
@@ -514,16 +492,21 @@ impl Evaluator {
     /// scale·2^bits): what a ciphertext headed for decryption needs, with
     /// fewer limbs to send and to decrypt. The caller vouches for the
     /// magnitude (e.g. from a `Bound` dry run); a value beyond it would wrap.
-    pub fn drop_to_fit(
+    /// `a` itself (no copy) when no level can go.
+    pub fn drop_to_fit<'a>(
         &self,
-        a: &Ciphertext,
+        a: &'a Ciphertext,
         magnitude_bits: f64,
-    ) -> Result<Ciphertext, CkksError> {
+    ) -> Result<Cow<'a, Ciphertext>, CkksError> {
         let need = a.scale.log2() + magnitude_bits + 1.0;
         let level = (0..=a.level)
             .find(|&l| self.params.log_q_at(l) >= need)
             .unwrap_or(a.level);
-        self.drop_level(a, level)
+        if level == a.level {
+            self.check(a)?;
+            return Ok(Cow::Borrowed(a));
+        }
+        self.drop_level(a, level).map(Cow::Owned)
     }
 
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);
@@ -588,4 +571,27 @@ pub const SCALE_TOLERANCE: f64 = 2.3283064365386963e-10; // 2^-32
 /// Whether two scales are equal up to [`SCALE_TOLERANCE`].
 pub fn same_scale(a: f64, b: f64) -> bool {
     (a - b).abs() <= SCALE_TOLERANCE * a.abs().max(b.abs())
+}
+
+/// Which of the two linear combinations of parts [`Evaluator::combine`] forms.
+#[derive(Clone, Copy)]
+enum Sum {
+    Add,
+    Sub,
+}
+
+impl Sum {
+    fn assign(self, x: &mut RnsPoly<Ntt>, y: &RnsPoly<Ntt>, m: &[Modulus]) {
+        match self {
+            Sum::Add => x.add_assign(y, m),
+            Sum::Sub => x.sub_assign(y, m),
+        }
+    }
+
+    fn map(self, x: &RnsPoly<Ntt>, y: &RnsPoly<Ntt>, m: &[Modulus]) -> RnsPoly<Ntt> {
+        match self {
+            Sum::Add => RnsPoly::zip_map(x, y, m, |m, a, b| m.add(a, b)),
+            Sum::Sub => RnsPoly::zip_map(x, y, m, |m, a, b| m.sub(a, b)),
+        }
+    }
 }

@@ -343,13 +343,9 @@ impl Domain for Encrypted {
 
     fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
         let ct = value.ciphertext()?;
-        let compact;
         let ct = match self.downlink_bits {
-            Some(bits) => {
-                compact = self.cloud.drop_to_fit(ct, bits)?;
-                &compact
-            }
-            None => ct,
+            Some(bits) => self.cloud.drop_to_fit(ct, bits)?,
+            None => std::borrow::Cow::Borrowed(ct),
         };
         let bytes = ct.to_bytes(&self.params);
         self.traffic.down += bytes.len();
