@@ -231,7 +231,31 @@ fn a_tensor_travels_unrelinearized_and_decrypts() {
         .zip(&want)
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     assert!(err < 1e-6, "{err}");
-    for bad in [0u8, 3, 255] {
+    // A degree-3 tensor (the product times a fresh ciphertext) travels and
+    // decrypts to x³ as well.
+    let t3 = ev.tensor(&t, &f.ct).unwrap();
+    assert_eq!(t3.degree(), 3);
+    let bytes3 = t3.to_bytes(p);
+    assert_eq!(bytes3[16 + 9], 3);
+    let back3 = Ciphertext::from_bytes(p, &bytes3).unwrap();
+    assert_eq!(back3, t3);
+    let err3 = f
+        .decrypt(&back3)
+        .iter()
+        .zip(&f.values)
+        .fold(0.0f64, |m, (a, x)| m.max((a - x * x * x).abs()));
+    assert!(err3 < 1e-6, "{err3}");
+    // It is only ever decrypted: relinearizing it is refused.
+    assert!(matches!(
+        ev.relinearize(&t3),
+        Err(CkksError::Degree { degree: 3, .. })
+    ));
+    // Degree 4 does not exist: neither as a product nor on the wire.
+    assert!(matches!(
+        ev.tensor(&t3, &f.ct),
+        Err(CkksError::Degree { degree: 4, .. })
+    ));
+    for bad in [0u8, 4, 255] {
         let mut b = bytes.clone();
         b[16 + 9] = bad;
         assert_eq!(
@@ -240,7 +264,7 @@ fn a_tensor_travels_unrelinearized_and_decrypts() {
                 offset: 25,
                 what: "degree",
                 found: bad,
-                allowed: "1 or 2"
+                allowed: "1 to 3"
             })
         );
     }

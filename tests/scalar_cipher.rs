@@ -41,23 +41,40 @@ fn paper() -> &'static Setup {
 /// (actual error, predicted bound, levels left by the ciphertext and by the
 /// bound) for one circuit, or None when the bound predicts a failure.
 fn run(s: &Setup, c: &Circuit, xs: &[f64]) -> Option<(f64, f64, usize, usize)> {
+    run_then(s, c, xs, None)
+}
+
+/// As [`run`], the circuit's result then multiplied by a fresh `y` with
+/// `mul_output` (a product the cloud returns as formed) when `y` is given.
+fn run_then(
+    s: &Setup,
+    c: &Circuit,
+    xs: &[f64],
+    y: Option<f64>,
+) -> Option<(f64, f64, usize, usize)> {
     let clear: Vec<f64> = xs
         .iter()
         .map(|&x| Clear::default().encode(&[x]).unwrap())
         .collect();
-    let expected = c.eval(&clear);
+    let expected = c.eval(&clear) * y.unwrap_or(1.0);
     let mut predicted = s.predicted.clone();
     let bounds: Vec<Bound> = xs
         .iter()
         .map(|&x| predicted.encode(&[x]).unwrap())
         .collect();
-    let bound = c.eval(&bounds);
+    let mut bound = c.eval(&bounds);
+    if let Some(y) = y {
+        bound = bound.mul_output(&predicted.encode(&[y]).unwrap());
+    }
     if bound.fault().is_some() {
         return None;
     }
     let mut enc = s.enc.lock().unwrap();
     let cts: Vec<Cipher> = xs.iter().map(|&x| enc.encode(&[x]).unwrap()).collect();
-    let result = c.eval(&cts);
+    let mut result = c.eval(&cts);
+    if let Some(y) = y {
+        result = result.mul_output(&enc.encode(&[y]).unwrap());
+    }
     let got = enc
         .decode(&result)
         .unwrap_or_else(|e| panic!("the bound predicted success but the ciphertext failed: {e}"));
@@ -75,6 +92,25 @@ proptest! {
     #[test]
     fn ciphertexts_stay_within_the_predicted_bound(c in circuit(4), xs in inputs()) {
         if let Some((actual, predicted, level, predicted_level)) = run(small(), &c, &xs) {
+            prop_assert!(actual <= predicted, "actual {actual:e} > predicted {predicted:e}");
+            prop_assert_eq!(level, predicted_level);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// A product returned as formed (degree 3 when the circuit's result is
+    /// a pending product, else whatever `*` gives) stays within its bound,
+    /// and `Bound` takes the same path (same level).
+    #[test]
+    fn output_products_stay_within_the_predicted_bound(
+        c in circuit(3),
+        xs in inputs(),
+        y in -2.0f64..2.0,
+    ) {
+        if let Some((actual, predicted, level, predicted_level)) = run_then(small(), &c, &xs, Some(y)) {
             prop_assert!(actual <= predicted, "actual {actual:e} > predicted {predicted:e}");
             prop_assert_eq!(level, predicted_level);
         }

@@ -23,7 +23,7 @@ pub struct Plaintext {
 /// is by far the most expensive operation, and decryption needs none.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ciphertext {
-    /// c0, c1 (and c2): `MIN_PARTS..=MAX_PARTS` polynomials over q_0..q_ℓ.
+    /// c0, c1 (c2, c3): `MIN_PARTS..=MAX_PARTS` polynomials over q_0..q_ℓ.
     pub(crate) parts: Vec<RnsPoly<Ntt>>,
     pub(crate) level: usize,
     pub(crate) scale: f64,
@@ -32,8 +32,11 @@ pub struct Ciphertext {
 
 /// Parts of a relinearized ciphertext.
 pub const MIN_PARTS: usize = 2;
-/// Parts of a tensor product before relinearization.
-pub const MAX_PARTS: usize = 3;
+/// Most parts a ciphertext has: c0..c3. A tensor of two relinearized
+/// ciphertexts has three; a tensor of such a product and a relinearized
+/// ciphertext four — only ever decrypted (the decryptor evaluates any
+/// degree in s), never relinearized.
+pub const MAX_PARTS: usize = 4;
 
 /// A symmetric ciphertext sent as (c0, seed): c1 is expanded from the
 /// 32-byte seed, halving the size on the wire.

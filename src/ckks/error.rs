@@ -94,9 +94,13 @@ pub enum CkksError {
     /// More values than slots.
     #[error("{given} values do not fit in {slots} slots")]
     TooManyValues { given: usize, slots: usize },
-    /// An operation that needs a relinearized (degree-1) ciphertext, or a
-    /// ciphertext with no parts.
-    #[error("{op}: needs a ciphertext of degree 1 (relinearize first), got degree {degree}")]
+    /// A ciphertext degree the operation does not take (key switching needs
+    /// degree 1, relinearization at most 2, a product's degree is at most 3),
+    /// or a ciphertext with no parts.
+    #[error(
+        "{op}: unsupported ciphertext degree {degree} (rotations need 1, relinearization at \
+         most 2, a product at most 3)"
+    )]
     Degree { op: &'static str, degree: usize },
     /// A level above the top of the chain.
     #[error("level {level} does not exist (top level is {max})")]

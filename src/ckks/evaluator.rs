@@ -1,15 +1,15 @@
 //! Homomorphic operations on NTT-form ciphertexts with exact scale tracking
 //! (see the module documentation of [`crate::ckks`] for the semantics).
 
-use super::ciphertext::{Ciphertext, Plaintext, check_fingerprint, check_scale};
+use super::ciphertext::{Ciphertext, MAX_PARTS, Plaintext, check_fingerprint, check_scale};
 use super::encoder::Encoder;
 use super::error::CkksError;
 use super::keys::{GaloisKey, GaloisKeys, RelinKey, permute};
 use super::keyswitch::{self, key_switch, key_switch_ext, mod_down_rescale};
 use super::params::Params;
-use std::borrow::Cow;
 use crate::math::modular::Modulus;
 use crate::math::poly::{Ntt, RnsPoly};
+use std::borrow::Cow;
 
 /// Largest |c| for which [`Evaluator::mul_const`] multiplies by the exact
 /// integer c without consuming a level.
@@ -291,19 +291,17 @@ impl Evaluator {
         })
     }
 
-    /// The degree-2 product (a0b0, a0b1 + a1b0, a1b1) of two degree-1
-    /// ciphertexts; the operand at the higher level is first aligned to the
+    /// The tensor product of a and b: part k = Σ_{i+j=k} a_i·b_j, of degree
+    /// deg a + deg b ≤ 3 (two relinearized ciphertexts give degree 2; a
+    /// pending product times a relinearized one degree 3, for decryption
+    /// only). The operand at the higher level is first aligned to the
     /// other's level and scale (see [`Evaluator::align`]). Scale = a.scale · b.scale.
     pub fn tensor(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(a)?;
         self.check(b)?;
-        for x in [a, b] {
-            if x.degree() != 1 {
-                return Err(CkksError::Degree {
-                    op: "mul",
-                    degree: x.degree(),
-                });
-            }
+        let degree = a.degree() + b.degree();
+        if degree >= MAX_PARTS {
+            return Err(CkksError::Degree { op: "mul", degree });
         }
         // The higher operand is brought to the lower one's level *and scale*
         // (as additions do), so the products at one level share one scale.
@@ -323,14 +321,16 @@ impl Evaluator {
         let scale = a.scale * b.scale;
         check_scale(&self.params, "mul", scale, level)?;
         let plans = self.params.q_plans(level);
-        // Degree 1 (checked above): exactly two parts each.
-        let (a0, a1, b0, b1) = (&a.parts[0], &a.parts[1], &b.parts[0], &b.parts[1]);
+        let parts = (0..=degree)
+            .map(|k| {
+                let terms: Vec<_> = (0..=k)
+                    .filter_map(|i| Some((a.parts.get(i)?, b.parts.get(k - i)?)))
+                    .collect();
+                RnsPoly::dot(&terms, plans)
+            })
+            .collect();
         Ok(Ciphertext {
-            parts: vec![
-                RnsPoly::mul(a0, b0, plans),
-                RnsPoly::dot(&[(a0, b1), (a1, b0)], plans),
-                RnsPoly::mul(a1, b1, plans),
-            ],
+            parts,
             level,
             scale,
             fingerprint: a.fingerprint,
@@ -341,8 +341,15 @@ impl Evaluator {
     /// (degree 1 is returned as is).
     pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(t)?;
-        let [d0, d1, d2] = &t.parts[..] else {
-            return Ok(t.clone());
+        let (d0, d1, d2) = match &t.parts[..] {
+            [_, _] => return Ok(t.clone()),
+            [d0, d1, d2] => (d0, d1, d2),
+            _ => {
+                return Err(CkksError::Degree {
+                    op: "relinearize",
+                    degree: t.degree(),
+                });
+            }
         };
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
@@ -385,8 +392,15 @@ impl Evaluator {
     /// A degree-1 ciphertext is only rescaled. Level − 1, scale / q_ℓ.
     pub fn relin_rescale(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(t)?;
-        let [d0, d1, d2] = &t.parts[..] else {
-            return self.rescale(t);
+        let (d0, d1, d2) = match &t.parts[..] {
+            [_, _] => return self.rescale(t),
+            [d0, d1, d2] => (d0, d1, d2),
+            _ => {
+                return Err(CkksError::Degree {
+                    op: "relinearize",
+                    degree: t.degree(),
+                });
+            }
         };
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let l = t.level;
@@ -418,14 +432,14 @@ impl Evaluator {
 
     /// Whether [`Evaluator::settle`] would change `a`.
     pub fn needs_settling(&self, a: &Ciphertext) -> bool {
-        a.degree() == 2 || self.is_product_scale(a.scale)
+        a.degree() >= 2 || self.is_product_scale(a.scale)
     }
 
     /// `a` ready to be a factor of a product: a degree-2 tensor is
     /// relinearized, a value at a product's scale rescaled (both at once
     /// when both hold: the fused step). What lazy products defer.
     pub fn settle(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        match (a.degree() == 2, self.is_product_scale(a.scale)) {
+        match (a.degree() >= 2, self.is_product_scale(a.scale)) {
             (_, true) => self.relin_rescale(a),
             (true, false) => self.relinearize(a),
             (false, false) => {

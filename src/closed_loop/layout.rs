@@ -19,7 +19,7 @@
 use super::cloud::{self, CloudError, Downlink, Uplink};
 use crate::control::{CloudGains, ControlError, Gain, StepGains, chain_sample};
 use crate::flat::{FlatError, FlatSystem};
-use crate::scalar::{Domain, DomainError};
+use crate::scalar::{Domain, DomainError, Scalar};
 
 /// Why a sample's exchange failed.
 #[derive(Debug)]
@@ -244,8 +244,10 @@ impl<D: Domain, G: Gain<D::Value>> Layout<D> for Packed<G> {
         // Cloud: every chain at once, then the lane-wise product R ⊙ v.
         let (next, v) = chain_sample(&self.gains, &z_hat, &y, &z_ref, &v_ref)
             .map_err(ExchangeError::Control)?;
+        // R ⊙ v is not multiplied again: it leaves as it is formed (for
+        // ciphertexts a degree-3 tensor, no key switch on the cloud).
         let down = Downlink {
-            input: vec![rows * &v],
+            input: vec![rows.mul_output(&v)],
             z_hat: next,
         };
         inspect(&down);

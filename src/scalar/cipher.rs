@@ -199,6 +199,19 @@ impl Scalar for Cipher {
         Self::products("dot", a, b)
     }
 
+    /// The tensor of the factors as they are when the engine can form it
+    /// (same level, degree ≤ 3, scale below Q_ℓ); otherwise the product
+    /// `*` forms. `Bound::mul_output` decides the same way.
+    fn mul_output(&self, rhs: &Self) -> Self {
+        if let (Inner::Ok { ctx, ct: a }, Inner::Ok { ct: b, .. }) = (&self.0, &rhs.0)
+            && a.level() == b.level()
+            && let Ok(t) = ctx.tensor(a, b)
+        {
+            return Cipher::new(ctx.clone(), t);
+        }
+        self.clone() * rhs
+    }
+
     /// All constants encoded at once, left pending.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
         Self::const_products("dot_const", c, b)

@@ -100,6 +100,15 @@ pub trait Scalar:
             .fold(first, |acc, (x, y)| acc + (*x).clone() * *y)
     }
 
+    /// a·b for a value the cloud returns without multiplying it again. A
+    /// ciphertext then leaves both factors as they are — a pending product
+    /// times a fresh value is a degree-3 ciphertext, which the plant decrypts
+    /// as is: no relinearization, no rescale on the cloud. Every other
+    /// scalar simply multiplies.
+    fn mul_output(&self, rhs: &Self) -> Self {
+        self.clone() * rhs
+    }
+
     /// The linear combination Σ cᵢ·bᵢ with plain constants (gains known in
     /// the clear). Same length rules as [`Scalar::dot`].
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {

@@ -43,7 +43,7 @@ impl WireObject for Ciphertext {
         let m = params.q_moduli(self.level);
         w.u8(self.level as u8); // level ≤ max_level < MAX_LIMBS = 64 (checked in fits)
         w.f64(self.scale);
-        w.u8(self.degree() as u8); // 1 or 2 (checked in fits)
+        w.u8(self.degree() as u8); // 1 to 3 (checked in fits)
         for p in &self.parts {
             w.poly(p, m);
         }
@@ -58,11 +58,11 @@ impl WireObject for Ciphertext {
                 offset,
                 what: "degree",
                 found: degree,
-                allowed: "1 or 2",
+                allowed: "1 to 3",
             });
         }
         let (m, n) = (params.q_moduli(level), params.n());
-        const NAMES: [&str; MAX_PARTS] = ["c0", "c1", "c2"];
+        const NAMES: [&str; MAX_PARTS] = ["c0", "c1", "c2", "c3"];
         let parts = NAMES[..=degree as usize]
             .iter()
             .map(|name| r.poly(name, m, n))

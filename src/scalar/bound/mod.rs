@@ -145,12 +145,13 @@ impl Bound {
     }
 
     /// Levels the value needs below the top: those its rescales consumed,
-    /// plus one if it is a pending product (its scale s² needs a prime
-    /// above q_0 to decrypt).
+    /// plus one per factor of Δ its scale carries beyond the first (a
+    /// pending product at Δ² needs a prime above q_0 to decrypt, a
+    /// degree-3 output at Δ³ two).
     pub fn levels_needed(&self) -> Result<usize, Fault> {
         self.get(|l| {
-            l.model.top_level().saturating_sub(l.level)
-                + usize::from(l.model.is_product_scale(l.scale))
+            let powers = (l.scale.log2() / l.model.fresh_scale().log2()).round();
+            l.model.top_level().saturating_sub(l.level) + (powers as usize).saturating_sub(1)
         })
     }
 
@@ -183,6 +184,15 @@ impl Scalar for Bound {
     /// again, as the ciphertext does.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
         Bound(ops::dot("dot", a, b))
+    }
+
+    /// The factors' tensor as they are, when the engine forms it (see
+    /// `Cipher::mul_output`), else as `*`.
+    fn mul_output(&self, rhs: &Self) -> Self {
+        match ops::output_product("mul", self, rhs) {
+            Some(product) => Bound(product),
+            None => self.clone() * rhs,
+        }
     }
 
     /// Constants encoded at the operands' scale, the rescale deferred

@@ -287,6 +287,39 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
     settle(op, sum_all(op, products)?)
 }
 
+/// a·b with neither factor settled, when the engine's `Cipher::mul_output`
+/// forms it that way — a lazy (CKKS) model, both at one level, degree
+/// ≤ 3, scale below Q_ℓ — with the error of Lemma 1; `None` otherwise (the
+/// caller multiplies as usual).
+pub(super) fn output_product(
+    op: &'static str,
+    a: &Bound,
+    b: &Bound,
+) -> Option<Result<Live, Fault>> {
+    let (x, y) = match live(op, &[a, b]) {
+        Ok(l) => (l[0], l[1]),
+        Err(f) => return Some(Err(f)),
+    };
+    let scale = x.scale * y.scale;
+    let formed = x.model.lazy_rescale()
+        && x.level == y.level
+        && x.degree + y.degree <= 3
+        && scale.log2() < x.model.capacity_log2(x.level) + 1.0;
+    formed.then(|| {
+        Live {
+            nominal: x.nominal.zip(&y.nominal, |a, b| a * b),
+            magnitude: x.magnitude * y.magnitude,
+            error: x.magnitude * y.error + y.magnitude * x.error + x.error * y.error,
+            level: x.level,
+            depth: x.depth.max(y.depth) + 1,
+            scale,
+            degree: x.degree + y.degree,
+            model: Arc::clone(&x.model),
+        }
+        .checked(op)
+    })
+}
+
 /// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ,
 /// nothing settled. Otherwise each factor is settled and cᵢ encoded at its
 /// scale s (rounding e_c), the term at s² and pending:
