@@ -118,8 +118,9 @@ fn seeded_and_full_symmetric_encryption_agree() {
         .encode(&a, k.params.max_level(), k.params.default_scale())
         .unwrap();
     let seeded = k.ske.encrypt_seeded(&pt).unwrap();
+    let level = seeded.level();
     let full = seeded.expand(&k.params).unwrap();
-    assert_eq!(full.level(), seeded.level());
+    assert_eq!(full.level(), level);
     assert!(precision_bits(&k.decrypt(&full), &a) > 30.0);
     let other = k.ske.encrypt(&pt).unwrap();
     assert_ne!(other, full); // fresh seed and noise every time

@@ -113,7 +113,7 @@ fn seeded_ciphertext_round_trip_expands_to_the_same_ciphertext() {
     let back = SeededCiphertext::from_bytes(&f.params, &bytes).unwrap();
     assert_eq!(back, f.seeded);
     let full = back.expand(&f.params).unwrap();
-    assert_eq!(full, f.seeded.expand(&f.params).unwrap());
+    assert_eq!(full, f.seeded.clone().expand(&f.params).unwrap());
     assert!(max_err(&f.decrypt(&full), &f.values) < 1e-6);
 }
 
@@ -588,7 +588,7 @@ fn paper_parameter_sizes() {
         .unwrap()
         .encrypt_seeded(&pt)
         .unwrap();
-    let ct = seeded.expand(&p).unwrap();
+    let ct = seeded.clone().expand(&p).unwrap();
     assert_eq!(ct.serialized_len(&p), 16 + 10 + 2 * q_poly);
     assert_eq!(ct.to_bytes(&p).len(), 16 + 10 + 2 * q_poly);
     assert_eq!(seeded.serialized_len(&p), 16 + 9 + 32 + q_poly);

@@ -79,8 +79,9 @@ impl Ciphertext {
 meta!(SeededCiphertext);
 
 impl SeededCiphertext {
-    /// Expands the seed into the full ciphertext (c0, a(seed)).
-    pub fn expand(&self, params: &Params) -> Result<Ciphertext, CkksError> {
+    /// Expands the seed into the full ciphertext (c0, a(seed)), keeping c0's
+    /// storage.
+    pub fn expand(self, params: &Params) -> Result<Ciphertext, CkksError> {
         check_fingerprint(params, self.fingerprint)?;
         let c1 = crate::math::sampler::uniform_from_seed(
             &self.seed,
@@ -88,7 +89,7 @@ impl SeededCiphertext {
             params.n(),
         );
         Ok(Ciphertext {
-            parts: vec![self.c0.clone(), c1],
+            parts: vec![self.c0, c1],
             level: self.level,
             scale: self.scale,
             fingerprint: self.fingerprint,

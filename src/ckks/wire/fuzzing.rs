@@ -65,7 +65,7 @@ pub fn check_all_decoders(params: &Params, bytes: &[u8]) -> Result<usize, RoundT
     }
     try_type!(Ciphertext, |_: &Ciphertext| ());
     try_type!(SeededCiphertext, |x: &SeededCiphertext| {
-        let _ = x.expand(params);
+        let _ = x.clone().expand(params);
     });
     try_type!(Plaintext, |_: &Plaintext| ());
     try_type!(PublicKey, |_: &PublicKey| ());
