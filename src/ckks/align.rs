@@ -1,9 +1,10 @@
 //! Automatic level and scale alignment for additions, and sums of products
 //! (`dot`, `dot_const`) that relinearize and rescale once per sum.
 
-use super::ciphertext::{Ciphertext, check_scale};
+use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
 use super::error::CkksError;
 use super::evaluator::{Evaluator, is_exact_integer, same_scale};
+use crate::math::poly::RnsPoly;
 use std::borrow::Cow;
 
 impl Evaluator {
@@ -166,9 +167,56 @@ impl Evaluator {
                 self.bring_to("dot", c, level, target).map(Cow::Owned)
             }
         };
+        let pairs = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| Ok((at(x)?, at(y)?)))
+            .collect::<Result<Vec<_>, CkksError>>()?;
+        // Products at one scale (the usual case) are summed inside the
+        // tensor: part k = Σ over pairs of Σ_{i+j=k} x_i·y_j, one reduction
+        // per coefficient and no intermediate tensors. Scales within the
+        // tolerance are read at the largest, as `Bound` charges them.
+        let scale = pairs
+            .iter()
+            .map(|(x, y)| x.scale * y.scale)
+            .fold(0.0, f64::max);
+        let degree = pairs
+            .iter()
+            .map(|(x, y)| x.degree() + y.degree())
+            .max()
+            .unwrap_or(2);
+        if pairs
+            .iter()
+            .all(|(x, y)| same_scale(x.scale * y.scale, scale))
+            && degree < MAX_PARTS
+        {
+            for (x, y) in &pairs {
+                self.check(x)?;
+                self.check(y)?;
+            }
+            check_scale(&self.params, "dot", scale, level)?;
+            let plans = self.params.q_plans(level);
+            let parts = (0..=degree)
+                .map(|k| {
+                    let terms: Vec<_> = pairs
+                        .iter()
+                        .flat_map(|(x, y)| {
+                            (0..=k).filter_map(|i| Some((x.parts.get(i)?, y.parts.get(k - i)?)))
+                        })
+                        .collect();
+                    RnsPoly::dot(&terms, plans)
+                })
+                .collect();
+            return Ok(Ciphertext {
+                parts,
+                level,
+                scale,
+                fingerprint: pairs[0].0.fingerprint,
+            });
+        }
         let mut acc: Option<Ciphertext> = None;
-        for (x, y) in a.iter().zip(b) {
-            let t = self.tensor(&*at(x)?, &*at(y)?)?;
+        for (x, y) in &pairs {
+            let t = self.tensor(x, y)?;
             match &mut acc {
                 None => acc = Some(t),
                 Some(s) => self.add_assign(s, &t)?,
