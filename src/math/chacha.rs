@@ -1,0 +1,412 @@
+//! The ChaCha keystream behind the samplers, sixteen blocks per call: one
+//! AVX-512 register per state word (lane i = block i) when the CPU has it,
+//! a portable kernel otherwise.
+//!
+//! The stream is bit-identical to rand_chacha's `ChaCha{8,12,20}Rng` from
+//! the same seed (key = seed, 64-bit block counter from 0 in words 12–13,
+//! stream id 0 in words 14–15), and every call consumes whole 32-bit words
+//! as rand's `BlockRng` does. That is what lets a plant and a cloud on
+//! different CPUs or builds expand a seed to the same polynomial.
+
+use zeroize::Zeroize;
+
+/// Blocks per kernel call.
+const BLOCKS: usize = 16;
+/// Bytes per kernel call.
+const BUF: usize = 64 * BLOCKS;
+/// 32-bit words per kernel call.
+const WORDS: usize = BUF / 4;
+/// "expand 32-byte k".
+const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
+
+/// ChaCha with `ROUNDS` rounds (8, 12 or 20) as a random byte stream.
+///
+/// Output is the keystream read as little-endian 32-bit words, in order:
+/// `fill_bytes` takes ⌈len/4⌉ words (the unused bytes of a last partial word
+/// are dropped), `next_u32` one, `next_u64` two (low word first) — exactly
+/// rand_chacha's consumption, so any mix of calls matches it byte for byte.
+pub struct ChaChaRng<const ROUNDS: usize> {
+    core: Core<ROUNDS>,
+    /// The last kernel output; words from `word` on are unread.
+    buf: [u8; BUF],
+    word: usize,
+}
+
+/// Key and position: what the kernel needs.
+struct Core<const ROUNDS: usize> {
+    key: [u32; 8],
+    /// Counter of the first block the next kernel call produces.
+    block: u64,
+    /// Whether the AVX-512 kernel runs (detected, or forced off).
+    simd: bool,
+}
+
+/// ChaCha12: the seed expansion of uniform ciphertext parts.
+pub type ChaCha12 = ChaChaRng<12>;
+/// ChaCha20: secrets, errors and fresh seeds.
+pub type ChaCha20 = ChaChaRng<20>;
+
+impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
+    /// The stream keyed by `seed`, on the fastest kernel this CPU runs.
+    pub fn from_seed(seed: [u8; 32]) -> Self {
+        Self::with_kernel(seed, avx512_available())
+    }
+
+    /// The same stream on the portable kernel whatever the CPU: for tests
+    /// that compare the two kernels, and for benchmarks.
+    pub fn from_seed_portable(seed: [u8; 32]) -> Self {
+        Self::with_kernel(seed, false)
+    }
+
+    fn with_kernel(seed: [u8; 32], simd: bool) -> Self {
+        const { assert!(ROUNDS > 0 && ROUNDS % 2 == 0, "ChaCha runs double rounds") };
+        let mut key = [0u32; 8];
+        for (k, b) in key.iter_mut().zip(seed.chunks_exact(4)) {
+            *k = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        }
+        ChaChaRng {
+            core: Core {
+                key,
+                block: 0,
+                simd,
+            },
+            buf: [0; BUF],
+            word: WORDS,
+        }
+    }
+
+    /// Fills `dest` with the next ⌈len/4⌉ words of keystream; whole
+    /// kilobytes go straight from the kernel into `dest`.
+    pub fn fill_bytes(&mut self, dest: &mut [u8]) {
+        let start = 4 * self.word;
+        let avail = BUF - start;
+        if dest.len() <= avail {
+            dest.copy_from_slice(&self.buf[start..start + dest.len()]);
+            self.word += dest.len().div_ceil(4);
+            return;
+        }
+        let (head, rest) = dest.split_at_mut(avail);
+        head.copy_from_slice(&self.buf[start..]);
+        let mut chunks = rest.chunks_exact_mut(BUF);
+        for chunk in &mut chunks {
+            let chunk: &mut [u8; BUF] = chunk.try_into().expect("chunks_exact yields BUF bytes");
+            self.core.generate(chunk);
+        }
+        let tail = chunks.into_remainder();
+        self.word = WORDS;
+        if !tail.is_empty() {
+            self.refill();
+            tail.copy_from_slice(&self.buf[..tail.len()]);
+            self.word = tail.len().div_ceil(4);
+        }
+    }
+
+    /// The next keystream word.
+    pub fn next_u32(&mut self) -> u32 {
+        if self.word == WORDS {
+            self.refill();
+        }
+        let i = 4 * self.word;
+        self.word += 1;
+        u32::from_le_bytes([
+            self.buf[i],
+            self.buf[i + 1],
+            self.buf[i + 2],
+            self.buf[i + 3],
+        ])
+    }
+
+    /// The next two keystream words, the first as the low half.
+    pub fn next_u64(&mut self) -> u64 {
+        let lo = self.next_u32() as u64;
+        lo | (self.next_u32() as u64) << 32
+    }
+
+    fn refill(&mut self) {
+        self.core.generate(&mut self.buf);
+        self.word = 0;
+    }
+
+    /// The stream positioned at block `block` (tests of the counter carry).
+    #[cfg(test)]
+    fn at_block(seed: [u8; 32], block: u64, simd: bool) -> Self {
+        let mut rng = Self::with_kernel(seed, simd);
+        rng.core.block = block;
+        rng
+    }
+}
+
+impl<const ROUNDS: usize> Core<ROUNDS> {
+    /// The next sixteen blocks into `out`.
+    fn generate(&mut self, out: &mut [u8; BUF]) {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `simd` is true only when AVX-512 F was detected on
+            // this CPU (`from_seed`), the one feature the kernel enables.
+            unsafe { avx512::blocks::<ROUNDS>(&self.key, self.block, out) };
+            self.block = self.block.wrapping_add(BLOCKS as u64);
+            return;
+        }
+        portable_blocks::<ROUNDS>(&self.key, self.block, out);
+        self.block = self.block.wrapping_add(BLOCKS as u64);
+    }
+}
+
+/// The generator state decides every later secret and error: wipe it.
+impl<const ROUNDS: usize> Drop for ChaChaRng<ROUNDS> {
+    fn drop(&mut self) {
+        self.core.key.zeroize();
+        self.buf.zeroize();
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn avx512_available() -> bool {
+    super::simd::avx512_available()
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn avx512_available() -> bool {
+    false
+}
+
+/// The initial state of the sixteen blocks from `block` on, word-major:
+/// `s[j][i]` is word j of block `block + i`.
+fn initial_state(key: &[u32; 8], block: u64) -> [[u32; BLOCKS]; 16] {
+    let mut s = [[0u32; BLOCKS]; 16];
+    for (j, &w) in SIGMA.iter().chain(key).enumerate() {
+        s[j] = [w; BLOCKS];
+    }
+    for i in 0..BLOCKS {
+        let counter = block.wrapping_add(i as u64);
+        (s[12][i], s[13][i]) = (counter as u32, (counter >> 32) as u32);
+    }
+    s
+}
+
+/// One quarter round on words a, b, c, d of every block.
+#[inline(always)]
+fn quarter(x: &mut [[u32; BLOCKS]; 16], a: usize, b: usize, c: usize, d: usize) {
+    for (p, q, s, r) in [(a, b, d, 16), (c, d, b, 12), (a, b, d, 8), (c, d, b, 7)] {
+        for i in 0..BLOCKS {
+            x[p][i] = x[p][i].wrapping_add(x[q][i]);
+            x[s][i] = (x[s][i] ^ x[p][i]).rotate_left(r);
+        }
+    }
+}
+
+/// The reference kernel: sixteen blocks in word-major order (the loops over
+/// blocks auto-vectorize to whatever the build targets).
+fn portable_blocks<const ROUNDS: usize>(key: &[u32; 8], block: u64, out: &mut [u8; BUF]) {
+    let init = initial_state(key, block);
+    let mut x = init;
+    for _ in 0..ROUNDS / 2 {
+        quarter(&mut x, 0, 4, 8, 12);
+        quarter(&mut x, 1, 5, 9, 13);
+        quarter(&mut x, 2, 6, 10, 14);
+        quarter(&mut x, 3, 7, 11, 15);
+        quarter(&mut x, 0, 5, 10, 15);
+        quarter(&mut x, 1, 6, 11, 12);
+        quarter(&mut x, 2, 7, 8, 13);
+        quarter(&mut x, 3, 4, 9, 14);
+    }
+    for (i, out_block) in out.chunks_exact_mut(64).enumerate() {
+        for (j, o) in out_block.chunks_exact_mut(4).enumerate() {
+            o.copy_from_slice(&x[j][i].wrapping_add(init[j][i]).to_le_bytes());
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! Sixteen blocks at once: zmm j holds word j of the sixteen blocks, a
+    //! 16×16 transpose at the end puts each block's words together.
+
+    use super::{BLOCKS, BUF, SIGMA};
+    use core::arch::x86_64::*;
+
+    macro_rules! quarter {
+        ($x:ident, $a:literal, $b:literal, $c:literal, $d:literal) => {
+            $x[$a] = _mm512_add_epi32($x[$a], $x[$b]);
+            $x[$d] = _mm512_rol_epi32::<16>(_mm512_xor_si512($x[$d], $x[$a]));
+            $x[$c] = _mm512_add_epi32($x[$c], $x[$d]);
+            $x[$b] = _mm512_rol_epi32::<12>(_mm512_xor_si512($x[$b], $x[$c]));
+            $x[$a] = _mm512_add_epi32($x[$a], $x[$b]);
+            $x[$d] = _mm512_rol_epi32::<8>(_mm512_xor_si512($x[$d], $x[$a]));
+            $x[$c] = _mm512_add_epi32($x[$c], $x[$d]);
+            $x[$b] = _mm512_rol_epi32::<7>(_mm512_xor_si512($x[$b], $x[$c]));
+        };
+    }
+
+    /// Same output as [`super::portable_blocks`].
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn blocks<const ROUNDS: usize>(key: &[u32; 8], block: u64, out: &mut [u8; BUF]) {
+        let splat = |w: u32| _mm512_set1_epi32(w as i32);
+        let lanes = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        // 64-bit counters block + i: the low words wrap where they fall
+        // below i, and those lanes carry into the high word.
+        let lo = _mm512_add_epi32(splat(block as u32), lanes);
+        let carry = _mm512_cmplt_epu32_mask(lo, lanes);
+        let hi = splat((block >> 32) as u32);
+        let hi = _mm512_mask_add_epi32(hi, carry, hi, splat(1));
+        let zero = _mm512_setzero_si512();
+        let init = [
+            splat(SIGMA[0]),
+            splat(SIGMA[1]),
+            splat(SIGMA[2]),
+            splat(SIGMA[3]),
+            splat(key[0]),
+            splat(key[1]),
+            splat(key[2]),
+            splat(key[3]),
+            splat(key[4]),
+            splat(key[5]),
+            splat(key[6]),
+            splat(key[7]),
+            lo,
+            hi,
+            zero,
+            zero,
+        ];
+        let mut x = init;
+        for _ in 0..ROUNDS / 2 {
+            quarter!(x, 0, 4, 8, 12);
+            quarter!(x, 1, 5, 9, 13);
+            quarter!(x, 2, 6, 10, 14);
+            quarter!(x, 3, 7, 11, 15);
+            quarter!(x, 0, 5, 10, 15);
+            quarter!(x, 1, 6, 11, 12);
+            quarter!(x, 2, 7, 8, 13);
+            quarter!(x, 3, 4, 9, 14);
+        }
+        for j in 0..16 {
+            x[j] = _mm512_add_epi32(x[j], init[j]);
+        }
+        // Interleave words within 128-bit lanes: u[g][r], lane l, holds
+        // words 4g..4g+4 of block 4l + r.
+        let mut u = [[zero; 4]; 4];
+        for g in 0..4 {
+            let [a, b, c, d] = [x[4 * g], x[4 * g + 1], x[4 * g + 2], x[4 * g + 3]];
+            let (ab_lo, ab_hi) = (_mm512_unpacklo_epi32(a, b), _mm512_unpackhi_epi32(a, b));
+            let (cd_lo, cd_hi) = (_mm512_unpacklo_epi32(c, d), _mm512_unpackhi_epi32(c, d));
+            u[g] = [
+                _mm512_unpacklo_epi64(ab_lo, cd_lo),
+                _mm512_unpackhi_epi64(ab_lo, cd_lo),
+                _mm512_unpacklo_epi64(ab_hi, cd_hi),
+                _mm512_unpackhi_epi64(ab_hi, cd_hi),
+            ];
+        }
+        // Then gather lane l of u[0..4][r]: block 4l + r.
+        for r in 0..4 {
+            let even01 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u[0][r], u[1][r]);
+            let odd01 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u[0][r], u[1][r]);
+            let even23 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u[2][r], u[3][r]);
+            let odd23 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u[2][r], u[3][r]);
+            let rows = [
+                (r, _mm512_shuffle_i32x4::<0b10_00_10_00>(even01, even23)),
+                (r + 4, _mm512_shuffle_i32x4::<0b10_00_10_00>(odd01, odd23)),
+                (r + 8, _mm512_shuffle_i32x4::<0b11_01_11_01>(even01, even23)),
+                (r + 12, _mm512_shuffle_i32x4::<0b11_01_11_01>(odd01, odd23)),
+            ];
+            for (i, v) in rows {
+                debug_assert!(i < BLOCKS);
+                // SAFETY: i < 16, so bytes 64i..64i + 64 lie inside the
+                // 1024-byte `out`; the store is unaligned.
+                unsafe { _mm512_storeu_si512(out.as_mut_ptr().add(64 * i).cast(), v) };
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use rand::{Rng, SeedableRng};
+
+    /// One call on a stream.
+    #[derive(Clone, Debug)]
+    enum Call {
+        Fill(usize),
+        U32,
+        U64,
+    }
+
+    fn calls() -> impl Strategy<Value = Vec<Call>> {
+        let call = prop_oneof![
+            3 => (0usize..70).prop_map(Call::Fill),
+            2 => (0usize..3000).prop_map(Call::Fill),
+            2 => Just(Call::U32),
+            2 => Just(Call::U64),
+        ];
+        proptest::collection::vec(call, 1..40)
+    }
+
+    /// Plays `calls` on ours and on the oracle and compares every output.
+    fn same_stream<const R: usize, O: Rng>(mut ours: ChaChaRng<R>, mut oracle: O, calls: &[Call]) {
+        for call in calls {
+            match *call {
+                Call::Fill(n) => {
+                    let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
+                    ours.fill_bytes(&mut a);
+                    oracle.fill_bytes(&mut b);
+                    assert_eq!(a, b, "fill_bytes({n}) in {calls:?}");
+                }
+                Call::U32 => assert_eq!(ours.next_u32(), oracle.next_u32(), "{calls:?}"),
+                Call::U64 => assert_eq!(ours.next_u64(), oracle.next_u64(), "{calls:?}"),
+            }
+        }
+    }
+
+    fn both_kernels() -> [bool; 2] {
+        [false, avx512_available()]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn streams_match_rand_chacha(seed in any::<[u8; 32]>(), calls in calls()) {
+            for simd in both_kernels() {
+                use rand_chacha::{ChaCha8Rng, ChaCha12Rng, ChaCha20Rng};
+                let with = ChaChaRng::<8>::with_kernel;
+                same_stream(with(seed, simd), ChaCha8Rng::from_seed(seed), &calls);
+                let with = ChaChaRng::<12>::with_kernel;
+                same_stream(with(seed, simd), ChaCha12Rng::from_seed(seed), &calls);
+                let with = ChaChaRng::<20>::with_kernel;
+                same_stream(with(seed, simd), ChaCha20Rng::from_seed(seed), &calls);
+            }
+        }
+
+        #[test]
+        fn counters_carry_into_the_high_word(seed in any::<[u8; 32]>(), below in 0u64..40) {
+            // Sixteen blocks starting `below` blocks under a 2^32 or 2^64
+            // boundary: lanes on both sides of the carry.
+            for start in [(1u64 << 32) - below, 0u64.wrapping_sub(below)] {
+                let mut oracle = rand_chacha::ChaCha12Rng::from_seed(seed);
+                oracle.set_word_pos(start as u128 * 16);
+                let mut expected = vec![0u8; 2 * BUF];
+                oracle.fill_bytes(&mut expected);
+                for simd in both_kernels() {
+                    let mut ours = ChaCha12::at_block(seed, start, simd);
+                    let mut got = vec![0u8; 2 * BUF];
+                    ours.fill_bytes(&mut got);
+                    prop_assert_eq!(&got, &expected, "start {} simd {}", start, simd);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn chacha20_zero_key_matches_the_reference_vector() {
+        // Bernstein's ChaCha20 test vector: zero key, zero nonce, block 0.
+        let expected = "76b8e0ada0f13d90405d6ae55386bd28bdd219b8a08ded1aa836efcc8b770dc7\
+                        da41597c5157488d7724e03fb8d84a376a43b8f41518a11cc387b669b2ee6586";
+        for simd in both_kernels() {
+            let mut block = [0u8; 64];
+            ChaCha20::with_kernel([0; 32], simd).fill_bytes(&mut block);
+            let hex: String = block.iter().map(|b| format!("{b:02x}")).collect();
+            assert_eq!(hex, expected, "simd {simd}");
+        }
+    }
+}
