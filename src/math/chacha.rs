@@ -59,7 +59,12 @@ impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
     }
 
     fn with_kernel(seed: [u8; 32], simd: bool) -> Self {
-        const { assert!(ROUNDS > 0 && ROUNDS % 2 == 0, "ChaCha runs double rounds") };
+        const {
+            assert!(
+                ROUNDS > 0 && ROUNDS.is_multiple_of(2),
+                "ChaCha runs double rounds"
+            )
+        };
         let mut key = [0u32; 8];
         for (k, b) in key.iter_mut().zip(seed.chunks_exact(4)) {
             *k = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
@@ -177,10 +182,9 @@ fn initial_state(key: &[u32; 8], block: u64) -> [[u32; BLOCKS]; 16] {
     for (j, &w) in SIGMA.iter().chain(key).enumerate() {
         s[j] = [w; BLOCKS];
     }
-    for i in 0..BLOCKS {
-        let counter = block.wrapping_add(i as u64);
-        (s[12][i], s[13][i]) = (counter as u32, (counter >> 32) as u32);
-    }
+    let counters: [u64; BLOCKS] = std::array::from_fn(|i| block.wrapping_add(i as u64));
+    s[12] = counters.map(|c| c as u32);
+    s[13] = counters.map(|c| (c >> 32) as u32);
     s
 }
 
@@ -188,10 +192,9 @@ fn initial_state(key: &[u32; 8], block: u64) -> [[u32; BLOCKS]; 16] {
 #[inline(always)]
 fn quarter(x: &mut [[u32; BLOCKS]; 16], a: usize, b: usize, c: usize, d: usize) {
     for (p, q, s, r) in [(a, b, d, 16), (c, d, b, 12), (a, b, d, 8), (c, d, b, 7)] {
-        for i in 0..BLOCKS {
-            x[p][i] = x[p][i].wrapping_add(x[q][i]);
-            x[s][i] = (x[s][i] ^ x[p][i]).rotate_left(r);
-        }
+        let sum: [u32; BLOCKS] = std::array::from_fn(|i| x[p][i].wrapping_add(x[q][i]));
+        x[s] = std::array::from_fn(|i| (x[s][i] ^ sum[i]).rotate_left(r));
+        x[p] = sum;
     }
 }
 
@@ -279,29 +282,26 @@ mod avx512 {
             quarter!(x, 2, 7, 8, 13);
             quarter!(x, 3, 4, 9, 14);
         }
-        for j in 0..16 {
-            x[j] = _mm512_add_epi32(x[j], init[j]);
+        for (v, s) in x.iter_mut().zip(init) {
+            *v = _mm512_add_epi32(*v, s);
         }
-        // Interleave words within 128-bit lanes: u[g][r], lane l, holds
+        // Interleave words within 128-bit lanes: u[r][g], lane l, holds
         // words 4g..4g+4 of block 4l + r.
         let mut u = [[zero; 4]; 4];
-        for g in 0..4 {
-            let [a, b, c, d] = [x[4 * g], x[4 * g + 1], x[4 * g + 2], x[4 * g + 3]];
+        for (g, &[a, b, c, d]) in x.as_chunks::<4>().0.iter().enumerate() {
             let (ab_lo, ab_hi) = (_mm512_unpacklo_epi32(a, b), _mm512_unpackhi_epi32(a, b));
             let (cd_lo, cd_hi) = (_mm512_unpacklo_epi32(c, d), _mm512_unpackhi_epi32(c, d));
-            u[g] = [
-                _mm512_unpacklo_epi64(ab_lo, cd_lo),
-                _mm512_unpackhi_epi64(ab_lo, cd_lo),
-                _mm512_unpacklo_epi64(ab_hi, cd_hi),
-                _mm512_unpackhi_epi64(ab_hi, cd_hi),
-            ];
+            u[0][g] = _mm512_unpacklo_epi64(ab_lo, cd_lo);
+            u[1][g] = _mm512_unpackhi_epi64(ab_lo, cd_lo);
+            u[2][g] = _mm512_unpacklo_epi64(ab_hi, cd_hi);
+            u[3][g] = _mm512_unpackhi_epi64(ab_hi, cd_hi);
         }
-        // Then gather lane l of u[0..4][r]: block 4l + r.
-        for r in 0..4 {
-            let even01 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u[0][r], u[1][r]);
-            let odd01 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u[0][r], u[1][r]);
-            let even23 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u[2][r], u[3][r]);
-            let odd23 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u[2][r], u[3][r]);
+        // Then gather lane l of u[r][0..4]: block 4l + r.
+        for (r, [u0, u1, u2, u3]) in u.into_iter().enumerate() {
+            let even01 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u0, u1);
+            let odd01 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u0, u1);
+            let even23 = _mm512_shuffle_i32x4::<0b10_00_10_00>(u2, u3);
+            let odd23 = _mm512_shuffle_i32x4::<0b11_01_11_01>(u2, u3);
             let rows = [
                 (r, _mm512_shuffle_i32x4::<0b10_00_10_00>(even01, even23)),
                 (r + 4, _mm512_shuffle_i32x4::<0b10_00_10_00>(odd01, odd23)),

@@ -1,11 +1,10 @@
 //! Randomness for RLWE: uniform residues, uniform ternary secrets and
 //! discrete Gaussian errors, all drawn from a ChaCha20 CSPRNG.
 
+use super::chacha::{ChaCha12, ChaCha20, ChaChaRng};
 use super::modular::Modulus;
 use super::poly::{Ntt, RnsPoly};
 use super::simd;
-use rand::{Rng, SeedableRng};
-use rand_chacha::{ChaCha12Rng, ChaCha20Rng};
 
 /// Standard deviation of the error distribution (HomomorphicEncryption.org).
 pub const SIGMA: f64 = 3.2;
@@ -19,7 +18,7 @@ pub struct EntropyError(String);
 
 /// A ChaCha20 CSPRNG with the CKKS sampling distributions.
 pub struct Sampler {
-    rng: ChaCha20Rng,
+    rng: ChaCha20,
     /// cdt[k] = 2^63 · P(|e| ≤ k).
     cdt: [u64; GAUSSIAN_BOUND as usize + 1],
 }
@@ -54,7 +53,7 @@ impl Sampler {
 
     fn from_seed(seed: [u8; 32]) -> Self {
         Sampler {
-            rng: ChaCha20Rng::from_seed(seed),
+            rng: ChaCha20::from_seed(seed),
             cdt: gaussian_cdt(),
         }
     }
@@ -161,7 +160,7 @@ impl Lemire {
 /// Uniform residues modulo m by Lemire's exact rejection method, candidates
 /// read from ChaCha output drawn in bulk (a buffer at a time) and accepted
 /// without a branch.
-fn uniform_from_rng(rng: &mut impl Rng, m: &Modulus, out: &mut [u64]) {
+fn uniform_from_rng<const R: usize>(rng: &mut ChaChaRng<R>, m: &Modulus, out: &mut [u64]) {
     const BUF: usize = 4096;
     let lemire = Lemire::new(m.value());
     let bytes = lemire.bytes();
@@ -208,7 +207,7 @@ fn uniform_from_rng(rng: &mut impl Rng, m: &Modulus, out: &mut [u64]) {
 /// cost 10% of an encrypted closed-loop sample. Secrets and errors keep
 /// ChaCha20 ([`Sampler`]).
 pub fn uniform_from_seed(seed: &[u8; 32], moduli: &[Modulus], n: usize) -> RnsPoly<Ntt> {
-    let mut rng = ChaCha12Rng::from_seed(*seed);
+    let mut rng = ChaCha12::from_seed(*seed);
     let mut p = RnsPoly::zero(n, moduli.len());
     for (i, m) in moduli.iter().enumerate() {
         uniform_from_rng(&mut rng, m, p.limb_mut(i));
