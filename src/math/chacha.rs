@@ -37,8 +37,33 @@ struct Core<const ROUNDS: usize> {
     key: [u32; 8],
     /// Counter of the first block the next kernel call produces.
     block: u64,
-    /// Whether the AVX-512 kernel runs (detected, or forced off).
-    simd: bool,
+    kernel: Kernel,
+}
+
+/// Which kernel runs: the widest this CPU has, or the portable one forced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kernel {
+    Portable,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Kernel {
+    /// The widest kernel this CPU runs.
+    fn fastest() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if super::simd::avx512_available() {
+                return Kernel::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Portable
+    }
 }
 
 /// ChaCha12: the seed expansion of uniform ciphertext parts.
@@ -49,16 +74,16 @@ pub type ChaCha20 = ChaChaRng<20>;
 impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
     /// The stream keyed by `seed`, on the fastest kernel this CPU runs.
     pub fn from_seed(seed: [u8; 32]) -> Self {
-        Self::with_kernel(seed, avx512_available())
+        Self::with_kernel(seed, Kernel::fastest())
     }
 
     /// The same stream on the portable kernel whatever the CPU: for tests
     /// that compare the two kernels, and for benchmarks.
     pub fn from_seed_portable(seed: [u8; 32]) -> Self {
-        Self::with_kernel(seed, false)
+        Self::with_kernel(seed, Kernel::Portable)
     }
 
-    fn with_kernel(seed: [u8; 32], simd: bool) -> Self {
+    fn with_kernel(seed: [u8; 32], kernel: Kernel) -> Self {
         const {
             assert!(
                 ROUNDS > 0 && ROUNDS.is_multiple_of(2),
@@ -73,7 +98,7 @@ impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
             core: Core {
                 key,
                 block: 0,
-                simd,
+                kernel,
             },
             buf: [0; BUF],
             word: WORDS,
@@ -134,8 +159,8 @@ impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
 
     /// The stream positioned at block `block` (tests of the counter carry).
     #[cfg(test)]
-    fn at_block(seed: [u8; 32], block: u64, simd: bool) -> Self {
-        let mut rng = Self::with_kernel(seed, simd);
+    fn at_block(seed: [u8; 32], block: u64, kernel: Kernel) -> Self {
+        let mut rng = Self::with_kernel(seed, kernel);
         rng.core.block = block;
         rng
     }
@@ -144,16 +169,18 @@ impl<const ROUNDS: usize> ChaChaRng<ROUNDS> {
 impl<const ROUNDS: usize> Core<ROUNDS> {
     /// The next sixteen blocks into `out`.
     fn generate(&mut self, out: &mut [u8; BUF]) {
-        #[cfg(target_arch = "x86_64")]
-        if self.simd {
-            // SAFETY: `simd` is true only when AVX-512 F was detected on
-            // this CPU (`from_seed`), the one feature the kernel enables.
-            unsafe { avx512::blocks::<ROUNDS>(&self.key, self.block, out) };
-            self.block = self.block.wrapping_add(BLOCKS as u64);
-            return;
+        let (key, block) = (&self.key, self.block);
+        match self.kernel {
+            Kernel::Portable => portable_blocks::<ROUNDS>(key, block, out),
+            // SAFETY: `Kernel::fastest` picks Avx2 only when AVX2 was
+            // detected on this CPU (and tests only where it was).
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { avx2_blocks::<ROUNDS>(key, block, out) },
+            // SAFETY: likewise for AVX-512 F, the one feature it enables.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe { avx512::blocks::<ROUNDS>(key, block, out) },
         }
-        portable_blocks::<ROUNDS>(&self.key, self.block, out);
-        self.block = self.block.wrapping_add(BLOCKS as u64);
+        self.block = block.wrapping_add(BLOCKS as u64);
     }
 }
 
@@ -165,24 +192,19 @@ impl<const ROUNDS: usize> Drop for ChaChaRng<ROUNDS> {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-fn avx512_available() -> bool {
-    super::simd::avx512_available()
-}
+/// Blocks per pass of the portable kernel: sixteen words of eight lanes fit
+/// the 16 or 32 vector registers of 256-bit (or narrower) SIMD.
+const PORTABLE_LANES: usize = 8;
+type Lanes = [u32; PORTABLE_LANES];
 
-#[cfg(not(target_arch = "x86_64"))]
-fn avx512_available() -> bool {
-    false
-}
-
-/// The initial state of the sixteen blocks from `block` on, word-major:
-/// `s[j][i]` is word j of block `block + i`.
-fn initial_state(key: &[u32; 8], block: u64) -> [[u32; BLOCKS]; 16] {
-    let mut s = [[0u32; BLOCKS]; 16];
+/// The initial state of the blocks from `block` on, word-major: `s[j][i]`
+/// is word j of block `block + i`.
+fn initial_state(key: &[u32; 8], block: u64) -> [Lanes; 16] {
+    let mut s = [[0u32; PORTABLE_LANES]; 16];
     for (j, &w) in SIGMA.iter().chain(key).enumerate() {
-        s[j] = [w; BLOCKS];
+        s[j] = [w; PORTABLE_LANES];
     }
-    let counters: [u64; BLOCKS] = std::array::from_fn(|i| block.wrapping_add(i as u64));
+    let counters: [u64; PORTABLE_LANES] = std::array::from_fn(|i| block.wrapping_add(i as u64));
     s[12] = counters.map(|c| c as u32);
     s[13] = counters.map(|c| (c >> 32) as u32);
     s
@@ -190,34 +212,46 @@ fn initial_state(key: &[u32; 8], block: u64) -> [[u32; BLOCKS]; 16] {
 
 /// One quarter round on words a, b, c, d of every block.
 #[inline(always)]
-fn quarter(x: &mut [[u32; BLOCKS]; 16], a: usize, b: usize, c: usize, d: usize) {
+fn quarter(x: &mut [Lanes; 16], a: usize, b: usize, c: usize, d: usize) {
     for (p, q, s, r) in [(a, b, d, 16), (c, d, b, 12), (a, b, d, 8), (c, d, b, 7)] {
-        let sum: [u32; BLOCKS] = std::array::from_fn(|i| x[p][i].wrapping_add(x[q][i]));
+        let sum: Lanes = std::array::from_fn(|i| x[p][i].wrapping_add(x[q][i]));
         x[s] = std::array::from_fn(|i| (x[s][i] ^ sum[i]).rotate_left(r));
         x[p] = sum;
     }
 }
 
-/// The reference kernel: sixteen blocks in word-major order (the loops over
-/// blocks auto-vectorize to whatever the build targets).
+/// The reference kernel: sixteen blocks, eight at a time in word-major
+/// order (the loops over blocks auto-vectorize to whatever SIMD the build,
+/// or the enclosing `target_feature` function, allows).
+#[inline(always)]
 fn portable_blocks<const ROUNDS: usize>(key: &[u32; 8], block: u64, out: &mut [u8; BUF]) {
-    let init = initial_state(key, block);
-    let mut x = init;
-    for _ in 0..ROUNDS / 2 {
-        quarter(&mut x, 0, 4, 8, 12);
-        quarter(&mut x, 1, 5, 9, 13);
-        quarter(&mut x, 2, 6, 10, 14);
-        quarter(&mut x, 3, 7, 11, 15);
-        quarter(&mut x, 0, 5, 10, 15);
-        quarter(&mut x, 1, 6, 11, 12);
-        quarter(&mut x, 2, 7, 8, 13);
-        quarter(&mut x, 3, 4, 9, 14);
-    }
-    for (i, out_block) in out.chunks_exact_mut(64).enumerate() {
-        for (j, o) in out_block.chunks_exact_mut(4).enumerate() {
-            o.copy_from_slice(&x[j][i].wrapping_add(init[j][i]).to_le_bytes());
+    for (pass, out) in out.chunks_exact_mut(64 * PORTABLE_LANES).enumerate() {
+        let init = initial_state(key, block.wrapping_add((pass * PORTABLE_LANES) as u64));
+        let mut x = init;
+        for _ in 0..ROUNDS / 2 {
+            quarter(&mut x, 0, 4, 8, 12);
+            quarter(&mut x, 1, 5, 9, 13);
+            quarter(&mut x, 2, 6, 10, 14);
+            quarter(&mut x, 3, 7, 11, 15);
+            quarter(&mut x, 0, 5, 10, 15);
+            quarter(&mut x, 1, 6, 11, 12);
+            quarter(&mut x, 2, 7, 8, 13);
+            quarter(&mut x, 3, 4, 9, 14);
+        }
+        for (i, out_block) in out.chunks_exact_mut(64).enumerate() {
+            for (j, o) in out_block.chunks_exact_mut(4).enumerate() {
+                o.copy_from_slice(&x[j][i].wrapping_add(init[j][i]).to_le_bytes());
+            }
         }
     }
+}
+
+/// [`portable_blocks`] compiled for AVX2, the tier below AVX-512 on x86-64
+/// (a build for the x86-64 baseline would otherwise get 128-bit SSE2 only).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn avx2_blocks<const ROUNDS: usize>(key: &[u32; 8], block: u64, out: &mut [u8; BUF]) {
+    portable_blocks::<ROUNDS>(key, block, out);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -358,8 +392,18 @@ mod tests {
         }
     }
 
-    fn both_kernels() -> [bool; 2] {
-        [false, avx512_available()]
+    fn kernels() -> Vec<Kernel> {
+        let mut kernels = vec![Kernel::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                kernels.push(Kernel::Avx2);
+            }
+            if Kernel::fastest() == Kernel::Avx512 {
+                kernels.push(Kernel::Avx512);
+            }
+        }
+        kernels
     }
 
     proptest! {
@@ -367,14 +411,14 @@ mod tests {
 
         #[test]
         fn streams_match_rand_chacha(seed in any::<[u8; 32]>(), calls in calls()) {
-            for simd in both_kernels() {
+            for kernel in kernels() {
                 use rand_chacha::{ChaCha8Rng, ChaCha12Rng, ChaCha20Rng};
                 let with = ChaChaRng::<8>::with_kernel;
-                same_stream(with(seed, simd), ChaCha8Rng::from_seed(seed), &calls);
+                same_stream(with(seed, kernel), ChaCha8Rng::from_seed(seed), &calls);
                 let with = ChaChaRng::<12>::with_kernel;
-                same_stream(with(seed, simd), ChaCha12Rng::from_seed(seed), &calls);
+                same_stream(with(seed, kernel), ChaCha12Rng::from_seed(seed), &calls);
                 let with = ChaChaRng::<20>::with_kernel;
-                same_stream(with(seed, simd), ChaCha20Rng::from_seed(seed), &calls);
+                same_stream(with(seed, kernel), ChaCha20Rng::from_seed(seed), &calls);
             }
         }
 
@@ -387,11 +431,11 @@ mod tests {
                 oracle.set_word_pos(start as u128 * 16);
                 let mut expected = vec![0u8; 2 * BUF];
                 oracle.fill_bytes(&mut expected);
-                for simd in both_kernels() {
-                    let mut ours = ChaCha12::at_block(seed, start, simd);
+                for kernel in kernels() {
+                    let mut ours = ChaCha12::at_block(seed, start, kernel);
                     let mut got = vec![0u8; 2 * BUF];
                     ours.fill_bytes(&mut got);
-                    prop_assert_eq!(&got, &expected, "start {} simd {}", start, simd);
+                    prop_assert_eq!(&got, &expected, "start {} {:?}", start, kernel);
                 }
             }
         }
@@ -402,11 +446,11 @@ mod tests {
         // Bernstein's ChaCha20 test vector: zero key, zero nonce, block 0.
         let expected = "76b8e0ada0f13d90405d6ae55386bd28bdd219b8a08ded1aa836efcc8b770dc7\
                         da41597c5157488d7724e03fb8d84a376a43b8f41518a11cc387b669b2ee6586";
-        for simd in both_kernels() {
+        for kernel in kernels() {
             let mut block = [0u8; 64];
-            ChaCha20::with_kernel([0; 32], simd).fill_bytes(&mut block);
+            ChaCha20::with_kernel([0; 32], kernel).fill_bytes(&mut block);
             let hex: String = block.iter().map(|b| format!("{b:02x}")).collect();
-            assert_eq!(hex, expected, "simd {simd}");
+            assert_eq!(hex, expected, "{kernel:?}");
         }
     }
 }
