@@ -258,7 +258,9 @@ fn products_and_values_align_without_spending_levels() {
 
     // A tensor rescaled but not relinearized is only relinearized — at
     // scale ≈ Δ, where the key-switch noise weighs 2^40 times more than in
-    // the fused step at Δ² (which is why products settle fused).
+    // the fused step at Δ² (which is why products settle fused). The
+    // relinearization key's digits are sized for Δ² (up to P·Δ·2^-10), so
+    // here the error is large; `NoiseModel` still bounds it.
     let rescaled = k.ev.rescale(&ab).unwrap();
     assert_eq!(rescaled.degree(), 2);
     assert!(!k.ev.is_product_scale(rescaled.scale()));
@@ -268,8 +270,15 @@ fn products_and_values_align_without_spending_levels() {
         precision_bits(&k.decrypt(&relin), &want(&|x, y| x * y)),
         precision_bits(&k.decrypt(&settled), &want(&|x, y| x * y)),
     );
+    let model = flatcrypt::scalar::NoiseModel::from_params(
+        &k.params,
+        flatcrypt::scalar::FreshEncryption::PublicKey,
+    )
+    .unwrap();
+    let predicted = model.relinearize_noise(rescaled.level()) / rescaled.scale();
     assert!(
-        late > 18.0 && fused > 25.0 && fused > late,
-        "{late} vs {fused}"
+        late > -predicted.log2() && fused > 25.0 && fused > late + 10.0,
+        "{late} vs {fused} (predicted {})",
+        -predicted.log2()
     );
 }

@@ -12,14 +12,17 @@ fn paper_parameters_round_trip_multiply_and_rotate() {
     assert!(precision_bits(&k.decrypt(&ca), &a) > 25.0);
     let ab = k.ev.mul_relin_rescale(&ca, &cb).unwrap();
     let want: Vec<f64> = (0..n).map(|i| a[i] * b[i]).collect();
-    assert!(precision_bits(&k.decrypt(&ab), &want) > 24.0);
+    let bits_ab = precision_bits(&k.decrypt(&ab), &want);
+    assert!(bits_ab > 24.0, "{bits_ab}");
     let r = k.ev.rotate(&ca, 1).unwrap();
     let want: Vec<f64> = (0..n).map(|i| a[(i + 1) % n]).collect();
     assert!(precision_bits(&k.decrypt(&r), &want) > 22.0);
     let abc = k.ev.mul_relin_rescale(&ab, &ca).unwrap();
     assert_eq!(abc.level(), 0);
     let want: Vec<f64> = (0..n).map(|i| a[i] * a[i] * b[i]).collect();
-    assert!(precision_bits(&k.decrypt(&abc), &want) > 22.0);
+    let bits_abc = precision_bits(&k.decrypt(&abc), &want);
+    assert!(bits_abc > 22.0, "{bits_abc}");
+    eprintln!("precision after a·b: {bits_ab:.2} bits, after a·b·a: {bits_abc:.2} bits");
 }
 
 #[test]

@@ -378,12 +378,57 @@ fn coefficient_at_or_above_its_modulus_is_rejected() {
     ));
 }
 
+/// Each key type's digit count is the one its partition fixes: the
+/// relinearization key's coarse digits, the Galois keys' fine ones; a body
+/// with the other count is refused, with the offset of the count byte.
+#[test]
+fn digit_counts_follow_the_key_type() {
+    let f = fx();
+    let p = &f.params;
+    assert!(p.relin_dnum() < p.dnum());
+    let relin = f.evk.relin.as_ref().unwrap();
+    let mut bytes = relin.to_bytes(p);
+    assert_eq!(bytes[HEADER_LEN] as usize, p.relin_dnum());
+    bytes[HEADER_LEN] = p.dnum() as u8;
+    assert_eq!(
+        RelinKey::from_bytes(p, &bytes),
+        Err(WireError::DigitCountMismatch {
+            offset: HEADER_LEN,
+            expected: p.relin_dnum(),
+            found: p.dnum(),
+        })
+    );
+    // Galois keys: count (u16), element (u32), then the key's count byte.
+    let mut bytes = f.evk.galois.to_bytes(p);
+    let at = HEADER_LEN + 2 + 4;
+    assert_eq!(bytes[at] as usize, p.dnum());
+    bytes[at] = p.relin_dnum() as u8;
+    assert_eq!(
+        GaloisKeys::from_bytes(p, &bytes),
+        Err(WireError::DigitCountMismatch {
+            offset: at,
+            expected: p.dnum(),
+            found: p.relin_dnum(),
+        })
+    );
+    // The bundle: presence flag, then the relinearization key.
+    let mut bytes = f.evk.to_bytes(p);
+    bytes[HEADER_LEN + 1] = p.dnum() as u8;
+    assert!(matches!(
+        EvaluationKeys::from_bytes(p, &bytes),
+        Err(WireError::DigitCountMismatch { offset, expected, .. })
+            if offset == HEADER_LEN + 1 && expected == p.relin_dnum()
+    ));
+}
+
 #[test]
 fn galois_elements_are_validated() {
     let f = fx();
     let p = &f.params;
     let bytes = f.evk.galois.to_bytes(p);
-    let ksk = f.evk.relin.as_ref().unwrap().serialized_len(p) - HEADER_LEN;
+    // A Galois key's body (fine digits; the relinearization key has fewer).
+    let count = f.evk.galois.steps().len() + f.evk.galois.has_conjugation() as usize;
+    let ksk = (bytes.len() - HEADER_LEN - 2) / count - 4;
     // Body: count (u16) at 16, then element (u32) + key per entry.
     let first = 18;
     let second = first + 4 + ksk;
@@ -553,6 +598,9 @@ fn paper_parameter_sizes() {
     let q_poly: usize = bits[..p.q().len()].iter().map(|b| n * b / 8).sum();
     let full_poly: usize = bits.iter().map(|b| n * b / 8).sum();
     let ksk = 1 + p.dnum() * 2 * full_poly;
+    // The relinearization key: digits {q_0}, {q_1, q_2} instead of three.
+    assert_eq!((p.dnum(), p.relin_dnum()), (3, 2));
+    let rk = 1 + p.relin_dnum() * 2 * full_poly;
     let mut kg = KeyGenerator::from_seed_insecure(&p, [4; 32]);
     let sk = Arc::new(kg.secret_key());
     let rlk = kg.relin_key(&sk).unwrap();
@@ -568,19 +616,20 @@ fn paper_parameter_sizes() {
     assert_eq!(ct.serialized_len(&p), 16 + 10 + 2 * q_poly);
     assert_eq!(ct.to_bytes(&p).len(), 16 + 10 + 2 * q_poly);
     assert_eq!(seeded.serialized_len(&p), 16 + 9 + 32 + q_poly);
-    assert_eq!(rlk.serialized_len(&p), 16 + ksk);
+    assert_eq!(rlk.serialized_len(&p), 16 + rk);
     assert_eq!(gk.serialized_len(&p), 16 + 2 + 4 + ksk);
     let evk = EvaluationKeys {
         relin: Some(rlk),
         galois: gk,
     };
-    assert_eq!(evk.to_bytes(&p).len(), 16 + 1 + ksk + 2 + 4 + ksk);
+    assert_eq!(evk.to_bytes(&p).len(), 16 + 1 + rk + 2 + 4 + ksk);
     println!(
-        "paper: bits {bits:?} dnum {} | ct {} | seeded {} | relin {} | one Galois key {} | evk(relin + 1 rotation) {}",
+        "paper: bits {bits:?} dnum {} relin {} | ct {} | seeded {} | relin {} | one Galois key {} | evk(relin + 1 rotation) {}",
         p.dnum(),
+        p.relin_dnum(),
         ct.serialized_len(&p),
         seeded.serialized_len(&p),
-        16 + ksk,
+        16 + rk,
         4 + ksk,
         evk.serialized_len(&p),
     );

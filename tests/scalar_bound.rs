@@ -15,17 +15,23 @@ use proptest::prelude::*;
 const DELTA: f64 = 1099511627776.0; // 2^40
 
 /// INSECURE toy chain: q₀ ≈ 2^60, `levels` primes ≈ 2^40 (within 2^-25 of Δ),
-/// one special prime ≈ 2^61, `digits` key-switching digits.
+/// one special prime ≈ 2^61, `digits` relinearization digits of
+/// ⌈(levels+1)/digits⌉ primes (the last one shorter).
 fn params(n: usize, levels: usize, digits: usize) -> CkksNoiseParams {
     let mut moduli = vec![2f64.powi(60) - 93.0 * 2.0 * n as f64 + 1.0];
     moduli.extend((1..=levels).map(|i| DELTA + (i as f64) * 2.0 * n as f64 + 1.0));
+    let alpha = (levels + 1).div_ceil(digits);
+    let relin_digits = (0..levels + 1)
+        .step_by(alpha)
+        .map(|s| alpha.min(levels + 1 - s))
+        .collect();
     CkksNoiseParams {
         ring_degree: n,
         sigma: 3.2,
         hamming_weight: None,
         moduli,
         special_moduli: vec![2f64.powi(61) - 1.0],
-        digits,
+        relin_digits,
         scale: DELTA,
         tightness: Tightness::WorstCase,
         encryption: FreshEncryption::PublicKey,
@@ -265,11 +271,13 @@ fn bad_inputs_are_faults_not_panics() {
         ..params(1 << 12, 2, 1)
     };
     assert!(NoiseModel::ckks(&bad).is_err());
-    let bad = CkksNoiseParams {
-        digits: 4,
-        ..params(1 << 12, 2, 1)
-    };
-    assert!(NoiseModel::ckks(&bad).is_err());
+    for digits in [vec![4], vec![1, 1], vec![0, 3], vec![]] {
+        let bad = CkksNoiseParams {
+            relin_digits: digits,
+            ..params(1 << 12, 2, 1)
+        };
+        assert!(NoiseModel::ckks(&bad).is_err());
+    }
     assert!(NoiseModel::fixed_point(63).is_err());
 }
 

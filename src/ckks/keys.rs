@@ -7,6 +7,7 @@
 
 use super::ciphertext::check_fingerprint;
 use super::error::CkksError;
+use super::levels::Partition;
 use super::params::Params;
 use crate::math::ntt::bitrev;
 use crate::math::poly::{Ntt, RnsPoly};
@@ -103,10 +104,13 @@ pub struct PublicKey {
 #[derive(Clone, Debug, PartialEq)]
 pub struct KeySwitchKey {
     pub(crate) digits: Vec<[RnsPoly<Ntt>; 2]>,
+    /// The partition the digits D_j follow (key switching decomposes by it).
+    pub(crate) partition: Partition,
     pub(crate) fingerprint: u64,
 }
 
-/// Relinearization key: switches s² to s.
+/// Relinearization key: switches s² to s, over the coarse relinearization
+/// digits (fewer, so cheaper, than a Galois key's; see `Params::relin_dnum`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RelinKey(pub(crate) KeySwitchKey);
 
@@ -223,14 +227,19 @@ impl KeyGenerator {
         })
     }
 
-    /// Key-switching key from `s_prime` (NTT, full chain) to `sk`.
-    fn switching_key(&mut self, sk: &SecretKey, s_prime: &RnsPoly<Ntt>) -> KeySwitchKey {
+    /// Key-switching key from `s_prime` (NTT, full chain) to `sk` over the
+    /// top-level digits of `partition`.
+    fn switching_key(
+        &mut self,
+        sk: &SecretKey,
+        s_prime: &RnsPoly<Ntt>,
+        partition: Partition,
+    ) -> KeySwitchKey {
         let params = self.params.clone();
         let p = &params.0;
-        let top = params.level(params.max_level());
         let n = p.n;
-        let digits = top
-            .digits
+        let digits = params
+            .top_digits(partition)
             .iter()
             .map(|d| {
                 let (mut b, a) = self.rlwe_zero(sk);
@@ -247,6 +256,7 @@ impl KeyGenerator {
             .collect();
         KeySwitchKey {
             digits,
+            partition,
             fingerprint: p.fingerprint,
         }
     }
@@ -255,7 +265,7 @@ impl KeyGenerator {
     pub fn relin_key(&mut self, sk: &SecretKey) -> Result<RelinKey, CkksError> {
         check_fingerprint(&self.params, sk.fingerprint)?;
         let s2 = RnsPoly::mul(&sk.ntt, &sk.ntt, &self.params.0.plans);
-        Ok(RelinKey(self.switching_key(sk, &s2)))
+        Ok(RelinKey(self.switching_key(sk, &s2, Partition::Relin)))
     }
 
     fn galois_key(&mut self, sk: &SecretKey, g: usize) -> GaloisKey {
@@ -263,7 +273,7 @@ impl KeyGenerator {
         let s_g = permute(&sk.ntt, &permutation);
         GaloisKey {
             galois_element: g,
-            key: self.switching_key(sk, &s_g),
+            key: self.switching_key(sk, &s_g, Partition::Fine),
             permutation,
         }
     }

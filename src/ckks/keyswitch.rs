@@ -1,6 +1,7 @@
-//! Hybrid key switching (Han–Ki): decompose into digits of α limbs, ModUp
-//! each digit to Q_ℓ ∪ P by exact basis conversion, take the inner product
-//! with the key, ModDown by P (rounding division).
+//! Hybrid key switching (Han–Ki): decompose into digits (the partition the
+//! key was built over: fine for Galois keys, coarse for the relinearization
+//! key), ModUp each digit to Q_ℓ ∪ P by exact basis conversion, take the
+//! inner product with the key, ModDown by P (rounding division).
 //!
 //! All digits are brought up before the inner product, so each output limb
 //! is one pass summing every digit's product with a single reduction
@@ -38,6 +39,7 @@ pub(crate) fn key_switch_ext(
     key: &KeySwitchKey,
 ) -> [RnsPoly<Ntt>; 2] {
     let lc = params.level(level);
+    let part = lc.digits(key.partition);
     let n = params.n();
     let total = lc.qp_moduli.len();
     let mut d_coeff = Scratch::take(d.data().len());
@@ -47,10 +49,10 @@ pub(crate) fn key_switch_ext(
     }
     // ModUp every digit first: ups[offsets[j]..] holds, in NTT form, the
     // limbs outside digit j (in limb order).
-    let mut ups = Scratch::take(lc.modup.iter().map(|c| c.to_len() * n).sum());
-    let mut offsets = Vec::with_capacity(lc.digits.len());
+    let mut ups = Scratch::take(part.modup.iter().map(|c| c.to_len() * n).sum());
+    let mut offsets = Vec::with_capacity(part.ranges.len());
     let mut at = 0;
-    for (digit, conv) in lc.digits.iter().zip(&lc.modup) {
+    for (digit, conv) in part.ranges.iter().zip(&part.modup) {
         let buf = &mut ups[at..at + conv.to_len() * n];
         conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
         let outside = (0..total).filter(|k| !digit.contains(k));
@@ -64,8 +66,8 @@ pub(crate) fn key_switch_ext(
     let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::zero(n, total));
     for k in 0..total {
         let g = params.qp_global(level, k);
-        let src: Vec<&[u64]> = lc
-            .digits
+        let src: Vec<&[u64]> = part
+            .ranges
             .iter()
             .zip(&offsets)
             .map(|(digit, &off)| {

@@ -1,11 +1,34 @@
 //! Per-level constants of a parameter set: the limbs and NTT plans of
-//! Q_ℓ ∪ P, key-switching digits and their basis converters, and the
-//! rescaling and ModDown constants.
+//! Q_ℓ ∪ P, the key-switching digits of both partitions and their basis
+//! converters, and the rescaling and ModDown constants.
 
 use crate::math::modular::{Modulus, ShoupConst};
 use crate::math::ntt::NttPlan;
 use crate::math::rns::BasisConverter;
 use std::ops::Range;
+
+/// Which digit partition a key-switching key is built over. The key-switch
+/// error grows with the digit moduli Q_j (≈ Q_j/P·N·σ), so the partition
+/// follows the scale of what is switched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Partition {
+    /// dnum digits of ⌈(L+1)/dnum⌉ limbs, each ≲ P: the error stays below
+    /// one unit, as rotations and conjugation of values at scale Δ need.
+    Fine = 0,
+    /// The coarsest digits within the relinearization budget
+    /// (`Params::new`): relinearization only switches tensors at scale
+    /// ≥ Δ², where an error ≲ Δ·2^-10 units is below the rescale's rounding.
+    Relin = 1,
+}
+
+/// The digits of one partition at one level and their ModUp converters.
+#[derive(Clone, Debug)]
+pub(crate) struct Digits {
+    /// Limb ranges within 0..=ℓ, in order, covering every limb.
+    pub ranges: Vec<Range<usize>>,
+    /// One per digit: digit limbs → (other limbs of Q_ℓ, then P).
+    pub modup: Vec<BasisConverter>,
+}
 
 /// Per-level constants for a ciphertext with limbs q_0..=q_ℓ.
 #[derive(Clone, Debug)]
@@ -13,10 +36,8 @@ pub(crate) struct LevelCtx {
     /// q_0..q_ℓ followed by the special primes.
     pub qp_moduli: Vec<Modulus>,
     pub qp_plans: Vec<NttPlan>,
-    /// Key-switching digits (limb ranges within 0..=ℓ).
-    pub digits: Vec<Range<usize>>,
-    /// ModUp converters, one per digit: digit limbs → (other limbs of Q_ℓ, then P).
-    pub modup: Vec<BasisConverter>,
+    /// Key-switching digits, indexed by [`Partition`].
+    pub partitions: [Digits; 2],
     /// ModDown converter P → Q_ℓ.
     pub moddown: BasisConverter,
     /// P^{-1} mod q_i, i ≤ ℓ.
@@ -35,26 +56,25 @@ pub(crate) struct LevelCtx {
     pub log_q: f64,
 }
 
-/// The constants of level `l` (None only if two primes coincide).
-pub(crate) fn level_ctx(
-    l: usize,
-    moduli: &[Modulus],
-    plans: &[NttPlan],
-    limbs: usize,
-    digits: &[Range<usize>],
-) -> Option<LevelCtx> {
-    let idx: Vec<usize> = (0..=l).chain(limbs..moduli.len()).collect();
-    let qp_moduli: Vec<Modulus> = idx.iter().map(|&i| moduli[i]).collect();
-    let qp_plans: Vec<NttPlan> = idx.iter().map(|&i| plans[i].clone()).collect();
-    let digits: Vec<Range<usize>> = digits
+impl LevelCtx {
+    /// The digits of `partition` at this level.
+    pub fn digits(&self, partition: Partition) -> &Digits {
+        &self.partitions[partition as usize]
+    }
+}
+
+/// The top-level digits truncated to limbs 0..=l, with their converters
+/// (a key built over the top-level digits serves every level this way).
+fn digits_at(l: usize, moduli: &[Modulus], qp: &[Modulus], top: &[Range<usize>]) -> Option<Digits> {
+    let ranges: Vec<Range<usize>> = top
         .iter()
         .filter(|d| d.start <= l)
         .map(|d| d.start..d.end.min(l + 1))
         .collect();
-    let modup = digits
+    let modup = ranges
         .iter()
         .map(|d| {
-            let to: Vec<Modulus> = qp_moduli
+            let to: Vec<Modulus> = qp
                 .iter()
                 .enumerate()
                 .filter(|(k, _)| !d.contains(k))
@@ -63,6 +83,26 @@ pub(crate) fn level_ctx(
             BasisConverter::new(&moduli[d.clone()], &to)
         })
         .collect::<Option<Vec<_>>>()?;
+    Some(Digits { ranges, modup })
+}
+
+/// The constants of level `l` (None only if two primes coincide);
+/// `partitions` are the top-level digits, indexed by [`Partition`].
+pub(crate) fn level_ctx(
+    l: usize,
+    moduli: &[Modulus],
+    plans: &[NttPlan],
+    limbs: usize,
+    partitions: [&[Range<usize>]; 2],
+) -> Option<LevelCtx> {
+    let idx: Vec<usize> = (0..=l).chain(limbs..moduli.len()).collect();
+    let qp_moduli: Vec<Modulus> = idx.iter().map(|&i| moduli[i]).collect();
+    let qp_plans: Vec<NttPlan> = idx.iter().map(|&i| plans[i].clone()).collect();
+    let [fine, relin] = partitions;
+    let partitions = [
+        digits_at(l, moduli, &qp_moduli, fine)?,
+        digits_at(l, moduli, &qp_moduli, relin)?,
+    ];
     let special = &moduli[limbs..];
     let moddown = BasisConverter::new(special, &moduli[..=l])?;
     let p_inv = moduli[..=l]
@@ -100,8 +140,7 @@ pub(crate) fn level_ctx(
     Some(LevelCtx {
         qp_moduli,
         qp_plans,
-        digits,
-        modup,
+        partitions,
         moddown,
         p_inv,
         rescale_inv,

@@ -4,13 +4,15 @@
 //! encoder's FFT tables).
 
 use super::error::ParamsError;
+use super::evaluator::SCALE_TOLERANCE;
 use super::fft::SpecialFft;
-use super::levels::{LevelCtx, level_ctx};
+use super::levels::{LevelCtx, Partition, level_ctx};
 use super::security::{self, SecurityLevel};
 use crate::math::modular::Modulus;
 use crate::math::ntt::NttPlan;
 use crate::math::primes::{is_ntt_friendly, ntt_primes};
 use crate::math::rns::{MAX_LIMBS, RnsBasis};
+use crate::math::simd::MAX_DOT_TERMS;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -121,8 +123,15 @@ fn resolve(spec: &ModuliSpec, n: usize, taken: &mut Vec<u64>) -> Result<Vec<u64>
 }
 
 /// FNV-1a over the resolved parameters: equal fingerprints ⇔ same ring,
-/// moduli, scale and key-switching layout.
-fn fingerprint(lit: &ParamsLiteral, q: &[u64], p: &[u64], dnum: usize) -> u64 {
+/// moduli, scale and key-switching layout (both partitions: a key built by
+/// a build with other relinearization digits is refused by fingerprint).
+fn fingerprint(
+    lit: &ParamsLiteral,
+    q: &[u64],
+    p: &[u64],
+    dnum: usize,
+    relin: &[Range<usize>],
+) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |v: u64| {
         for b in v.to_le_bytes() {
@@ -135,7 +144,32 @@ fn fingerprint(lit: &ParamsLiteral, q: &[u64], p: &[u64], dnum: usize) -> u64 {
     eat(dnum as u64);
     eat(q.len() as u64);
     q.iter().chain(p).for_each(|&x| eat(x));
+    relin.iter().for_each(|d| eat(d.end as u64));
     h
+}
+
+/// How far below P·Δ a relinearization digit's modulus stays, in bits. The
+/// worst-case key-switch error of a tensor at scale Δ² is Σ_j
+/// 16σN·α_j·Q_j/(P·Δ²) (docs/noise.md); the rescale that follows rounds by
+/// B_scale ≈ 4.6N at scale ≈ Δ: with Q_j ≤ P·Δ·2^-10 the switch adds at
+/// most ≈ 11·α_j·2^-10 of that rounding (2 % for two-prime digits).
+pub(crate) const RELIN_MARGIN_BITS: f64 = 10.0;
+
+/// The coarsest partition of the limbs into consecutive digits of modulus
+/// ≤ 2^budget and at most [`MAX_DOT_TERMS`] primes (what a basis converter
+/// takes). Greedy from q_0 up: each cut as late as possible gives the
+/// fewest digits, and a prefix of the chain gets the same cuts.
+fn coarse_digits(q: &[u64], budget: f64) -> Vec<Range<usize>> {
+    let mut digits: Vec<Range<usize>> = Vec::new();
+    for i in 0..q.len() {
+        match digits.last_mut() {
+            Some(d) if d.len() < MAX_DOT_TERMS && log2_prod(&q[d.start..=i]) <= budget => {
+                d.end = i + 1
+            }
+            _ => digits.push(i..i + 1),
+        }
+    }
+    digits
 }
 
 fn log2_prod(ps: &[u64]) -> f64 {
@@ -223,6 +257,17 @@ impl Params {
         if p_bits < digit_bits - 1.0 {
             return Err(ParamsError::SpecialTooSmall { p_bits, digit_bits });
         }
+        // Products are relinearized at their scale Δ²: the budget has Δ of
+        // headroom over P — unless Δ is too small to lift a value to a
+        // product's scale exactly (K = Δ must reach 1/(2·SCALE_TOLERANCE) =
+        // 2^31, see `Evaluator::align`), where additions rescale pending
+        // products to ≈ Δ first. Never finer than the fine digits (each fits
+        // the budget), so never more digits.
+        let log_delta = lit.log_scale as f64;
+        let lifts = log_delta.exp2() * 2.0 * SCALE_TOLERANCE >= 1.0;
+        let headroom = if lifts { log_delta } else { 0.0 };
+        let relin_budget = (p_bits + headroom - RELIN_MARGIN_BITS).max(digit_bits);
+        let relin_digits = coarse_digits(&q, relin_budget);
         let all: Vec<u64> = q.iter().chain(&p).copied().collect();
         // Every prime was checked NTT-friendly and < 2^62 above, so both constructors succeed.
         let moduli: Vec<Modulus> = all
@@ -235,10 +280,10 @@ impl Params {
             .collect();
         let q_basis = RnsBasis::new(&q).ok_or(ParamsError::DuplicatePrime { prime: q[0] })?;
         let levels = (0..limbs)
-            .map(|l| level_ctx(l, &moduli, &plans, limbs, &digits))
+            .map(|l| level_ctx(l, &moduli, &plans, limbs, [&digits, &relin_digits]))
             .collect::<Option<Vec<_>>>()
             .ok_or(ParamsError::DuplicatePrime { prime: q[0] })?;
-        let fingerprint = fingerprint(&lit, &q, &p, dnum);
+        let fingerprint = fingerprint(&lit, &q, &p, dnum, &relin_digits);
         Ok(Params(Arc::new(ParamsInner {
             fft: SpecialFft::new(n),
             literal: lit,
@@ -316,9 +361,33 @@ impl Params {
     pub fn log_q_at(&self, level: usize) -> f64 {
         self.0.levels.get(level).map_or(0.0, |l| l.log_q)
     }
-    /// Number of key-switching digits.
+    /// Number of key-switching digits of the Galois (rotation and
+    /// conjugation) keys.
     pub fn dnum(&self) -> usize {
-        self.0.levels.last().map_or(0, |l| l.digits.len())
+        self.digit_count(Partition::Fine)
+    }
+    /// Number of digits of the relinearization key: the coarsest digits of
+    /// modulus ≤ P·Δ·2^-10 (never more than [`Params::dnum`]).
+    pub fn relin_dnum(&self) -> usize {
+        self.digit_count(Partition::Relin)
+    }
+    /// Primes per relinearization digit, from q_0 up (for noise models).
+    pub fn relin_digit_primes(&self) -> Vec<usize> {
+        self.top_digits(Partition::Relin)
+            .iter()
+            .map(|d| d.len())
+            .collect()
+    }
+    /// The top-level digits of `partition`.
+    pub(crate) fn top_digits(&self, partition: Partition) -> &[std::ops::Range<usize>] {
+        self.0
+            .levels
+            .last()
+            .map_or(&[], |l| &l.digits(partition).ranges[..])
+    }
+    /// Number of top-level digits of `partition` (a key's digit count).
+    pub(crate) fn digit_count(&self, partition: Partition) -> usize {
+        self.top_digits(partition).len()
     }
     /// The literal these parameters were built from.
     pub fn literal(&self) -> &ParamsLiteral {

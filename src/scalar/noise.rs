@@ -60,9 +60,11 @@ pub struct CkksNoiseParams {
     pub moduli: Vec<f64>,
     /// The special primes whose product is P (hybrid key switching).
     pub special_moduli: Vec<f64>,
-    /// Number of key-switching digits dnum at the top level; each digit holds
-    /// α = ⌈(L+1)/dnum⌉ primes.
-    pub digits: usize,
+    /// Primes per digit of the relinearization key, from q₀ up (they sum
+    /// to L + 1; e.g. `[1, 2]` for digits {q₀}, {q₁, q₂}): the only key
+    /// switch `Bound` charges. `ckks::Params::relin_digit_primes` gives the
+    /// engine's.
+    pub relin_digits: Vec<usize>,
     /// Scale Δ of fresh encodings.
     pub scale: f64,
     /// Worst case or high probability constants.
@@ -87,11 +89,12 @@ pub enum NoiseModelError {
         /// What was expected.
         expected: &'static str,
     },
-    /// The digit count does not fit the chain.
-    #[error("{digits} key-switching digits do not fit {primes} primes")]
+    /// The digits do not partition the chain (an empty digit, or sizes not
+    /// summing to L + 1).
+    #[error("relinearization digits {digits:?} do not partition {primes} primes")]
     Digits {
-        /// Requested dnum.
-        digits: usize,
+        /// Primes per digit, as given.
+        digits: Vec<usize>,
         /// Number of ciphertext primes L+1.
         primes: usize,
     },
@@ -110,15 +113,18 @@ enum Chain {
     Endless { quantum: f64 },
 }
 
-/// Hybrid key-switching constants (absent for fixed point).
+/// Hybrid key-switching constants of the relinearization key (absent for
+/// fixed point).
 #[derive(Debug, Clone, PartialEq)]
 struct KeySwitch {
-    /// Noise per unit of digit modulus Q_j (scaled units): 16σNα worst case.
-    per_digit_modulus: f64,
+    /// Noise per unit of digit modulus Q_j and per prime of the digit
+    /// (scaled units): 16σN worst case (a digit of α_j primes costs
+    /// 16σN·α_j·Q_j).
+    per_prime_modulus: f64,
     /// P, the product of the special primes.
     special: f64,
-    /// α, primes per digit.
-    digit_primes: usize,
+    /// The digits' limb ranges at the top level (a lower level truncates them).
+    digits: Vec<std::ops::Range<usize>>,
 }
 
 /// Per-operation noise constants of one scheme instance; see the module
@@ -165,12 +171,28 @@ impl NoiseModel {
             check_real("modulus", q, 1.0)?;
         }
         let primes = p.moduli.len();
-        if primes == 0 || p.special_moduli.is_empty() || p.digits == 0 || p.digits > primes {
+        let covered = p
+            .relin_digits
+            .iter()
+            .try_fold(0usize, |a, &d| a.checked_add(d));
+        if primes == 0
+            || p.special_moduli.is_empty()
+            || p.relin_digits.contains(&0)
+            || covered != Some(primes)
+        {
             return Err(NoiseModelError::Digits {
-                digits: p.digits,
+                digits: p.relin_digits.clone(),
                 primes,
             });
         }
+        let digits: Vec<std::ops::Range<usize>> = p
+            .relin_digits
+            .iter()
+            .scan(0, |at, &d| {
+                *at += d;
+                Some(*at - d..*at)
+            })
+            .collect();
         let h = match p.hamming_weight {
             Some(h) if h == 0 || h > n_int => {
                 return Err(NoiseModelError::OutOfRange {
@@ -182,8 +204,7 @@ impl NoiseModel {
             Some(h) => h as f64,
             None => n,
         };
-        let alpha = primes.div_ceil(p.digits);
-        let (fresh, rescale, rescale_quadratic, per_digit) = match p.tightness {
+        let (fresh, rescale, rescale_quadratic, per_prime) = match p.tightness {
             Tightness::WorstCase => {
                 let encrypt = match p.encryption {
                     FreshEncryption::PublicKey => {
@@ -197,15 +218,10 @@ impl NoiseModel {
                 let encode = n / 2.0;
                 let rescale = (n / 3.0).sqrt() * (3.0 + 8.0 * h.sqrt());
                 // B_ks = 8σN/√3 for a digit uniform in ±Q/2 (variance Q²/12);
-                // a ModUp'd digit is bounded by αQ (variance ≤ α²Q²), 2√3α
-                // times the standard deviation: 16σNα per unit of Q.
+                // a ModUp'd digit of α primes is bounded by αQ (variance
+                // ≤ α²Q²), 2√3α times the standard deviation: 16σNα per unit of Q.
                 let quadratic = rescale + (n / 3.0).sqrt() * 8.0 * h;
-                (
-                    encrypt + encode,
-                    rescale,
-                    quadratic,
-                    16.0 * sigma * n * alpha as f64,
-                )
+                (encrypt + encode, rescale, quadratic, 16.0 * sigma * n)
             }
             Tightness::HighProbability => {
                 let s2 = sigma * sigma;
@@ -217,8 +233,8 @@ impl NoiseModel {
                 let rescale = 6.0 * (n * (1.0 + h) / 12.0).sqrt();
                 let quadratic = 6.0 * (n * (1.0 + h + h * h) / 12.0).sqrt();
                 // Slot variance N²σ²E[D²], E[D²] ≤ (αQ)²/3 per digit.
-                let per_digit = 6.0 * n * sigma * alpha as f64 / 3f64.sqrt();
-                (fresh, rescale, quadratic, per_digit)
+                let per_prime = 6.0 * n * sigma / 3f64.sqrt();
+                (fresh, rescale, quadratic, per_prime)
             }
         };
         Ok(NoiseModel {
@@ -228,9 +244,9 @@ impl NoiseModel {
             rescale_noise: rescale,
             rescale_noise_quadratic: rescale_quadratic,
             key_switch: Some(KeySwitch {
-                per_digit_modulus: per_digit,
+                per_prime_modulus: per_prime,
                 special: p.special_moduli.iter().product(),
-                digit_primes: alpha,
+                digits,
             }),
             exact_integer_limit: EXACT_INTEGER_LIMIT,
             scale_tolerance: DEFAULT_SCALE_TOLERANCE,
@@ -319,18 +335,24 @@ impl NoiseModel {
         }
     }
 
-    /// Relinearization noise at `level` (hybrid key switch + ModDown
-    /// rounding), scaled units at the product's scale: Σⱼ 16σNα·Qⱼ/P + B_scale.
+    /// Relinearization noise at `level` (hybrid key switch over the
+    /// relinearization digits, truncated to q₀..q_ℓ, + ModDown rounding),
+    /// scaled units at the product's scale: Σⱼ 16σNαⱼ·Qⱼ/P + B_scale.
     pub fn relinearize_noise(&self, level: usize) -> f64 {
         let (Some(ks), Chain::Primes(q)) = (&self.key_switch, &self.chain) else {
             return 0.0;
         };
-        let top = level.min(q.len() - 1);
-        let digit_sum: f64 = q[..=top]
-            .chunks(ks.digit_primes)
-            .map(|digit| digit.iter().product::<f64>())
+        let end = level.min(q.len() - 1) + 1;
+        let digit_sum: f64 = ks
+            .digits
+            .iter()
+            .filter(|d| d.start < end)
+            .map(|d| {
+                let digit = &q[d.start..d.end.min(end)];
+                digit.len() as f64 * digit.iter().product::<f64>()
+            })
             .sum();
-        ks.per_digit_modulus * digit_sum / ks.special + self.rescale_noise
+        ks.per_prime_modulus * digit_sum / ks.special + self.rescale_noise
     }
 
     /// Rounding error (decoded units) of encoding constant `c` at `scale`:
@@ -382,7 +404,7 @@ impl NoiseModel {
             hamming_weight: None,
             moduli: params.q().iter().map(|&q| q as f64).collect(),
             special_moduli: params.special_primes().iter().map(|&p| p as f64).collect(),
-            digits: params.dnum(),
+            relin_digits: params.relin_digit_primes(),
             scale: params.default_scale(),
             tightness: Tightness::WorstCase,
             encryption,

@@ -7,6 +7,7 @@ use super::codec::{Reader, Writer, poly_fits, poly_len};
 use super::error::{ObjectKind, WireError};
 use super::object::{WireObject, wire_methods};
 use crate::ckks::keys::{ntt_permutation, rotation_element};
+use crate::ckks::levels::Partition;
 use crate::ckks::{
     CkksError, Evaluator, GaloisKey, GaloisKeys, KeySwitchKey, Params, PublicKey, RelinKey,
 };
@@ -46,37 +47,45 @@ impl WireObject for PublicKey {
 }
 
 /// Key-switching key body: digit count (u8), then (b_j, a_j) per digit.
+/// The digits follow the partition of the key's type (relinearization or
+/// Galois), which the parameters fix; the count must match it.
 mod ksk {
     use super::*;
 
-    pub fn fits(k: &KeySwitchKey, params: &Params) -> bool {
+    pub fn fits(k: &KeySwitchKey, params: &Params, partition: Partition) -> bool {
         let m = full_chain(params);
         k.fingerprint == params.fingerprint()
-            && k.digits.len() == params.dnum()
+            && k.partition == partition
+            && k.digits.len() == params.digit_count(partition)
             && k.digits
                 .iter()
                 .flatten()
                 .all(|p| poly_fits(p, m, params.n()))
     }
 
-    pub fn len(params: &Params) -> usize {
-        1 + params.dnum() * 2 * poly_len(full_chain(params), params.n())
+    pub fn len(params: &Params, partition: Partition) -> usize {
+        1 + params.digit_count(partition) * 2 * poly_len(full_chain(params), params.n())
     }
 
     pub fn write(k: &KeySwitchKey, params: &Params, w: &mut Writer) {
-        w.u8(k.digits.len() as u8); // = dnum ≤ L + 1 ≤ 64 (checked in fits)
+        w.u8(k.digits.len() as u8); // = digit count ≤ L + 1 ≤ 64 (checked in fits)
         for p in k.digits.iter().flatten() {
             w.poly(p, full_chain(params));
         }
     }
 
-    pub fn read(params: &Params, r: &mut Reader<'_>) -> Result<KeySwitchKey, WireError> {
+    pub fn read(
+        params: &Params,
+        r: &mut Reader<'_>,
+        partition: Partition,
+    ) -> Result<KeySwitchKey, WireError> {
         let offset = r.pos();
         let found = r.u8("digit count")? as usize;
-        if found != params.dnum() {
+        let expected = params.digit_count(partition);
+        if found != expected {
             return Err(WireError::DigitCountMismatch {
                 offset,
-                expected: params.dnum(),
+                expected,
                 found,
             });
         }
@@ -86,6 +95,7 @@ mod ksk {
             .collect::<Result<Vec<_>, WireError>>()?;
         Ok(KeySwitchKey {
             digits,
+            partition,
             fingerprint: params.fingerprint(),
         })
     }
@@ -94,19 +104,19 @@ mod ksk {
 impl WireObject for RelinKey {
     const KIND: ObjectKind = ObjectKind::RelinKey;
     fn fits(&self, params: &Params) -> bool {
-        ksk::fits(&self.0, params)
+        ksk::fits(&self.0, params, Partition::Relin)
     }
     fn fingerprint_for(&self, _: &Params) -> u64 {
         self.0.fingerprint
     }
     fn body_len(&self, params: &Params) -> usize {
-        ksk::len(params)
+        ksk::len(params, Partition::Relin)
     }
     fn write_body(&self, params: &Params, w: &mut Writer) {
         ksk::write(&self.0, params, w)
     }
     fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
-        ksk::read(params, r).map(RelinKey)
+        ksk::read(params, r, Partition::Relin).map(RelinKey)
     }
 }
 
@@ -129,12 +139,12 @@ mod galois {
         g.rotations.keys().all(|&s| 0 < s && s < params.slots())
             && canonical(g, params)
                 .iter()
-                .all(|&(e, k)| k.galois_element == e && ksk::fits(&k.key, params))
+                .all(|&(e, k)| k.galois_element == e && ksk::fits(&k.key, params, Partition::Fine))
     }
 
     pub fn len(g: &GaloisKeys, params: &Params) -> usize {
         let count = g.rotations.len() + g.conjugation.is_some() as usize;
-        2 + count * (4 + ksk::len(params))
+        2 + count * (4 + ksk::len(params, Partition::Fine))
     }
 
     pub fn write(g: &GaloisKeys, params: &Params, w: &mut Writer) {
@@ -192,7 +202,7 @@ mod galois {
             let key = GaloisKey {
                 galois_element: element as usize,
                 permutation: ntt_permutation(params.n(), element as usize),
-                key: ksk::read(params, r)?,
+                key: ksk::read(params, r, Partition::Fine)?,
             };
             match step {
                 Some(s) => {
@@ -244,14 +254,17 @@ impl EvaluationKeys {
 impl WireObject for EvaluationKeys {
     const KIND: ObjectKind = ObjectKind::EvaluationKeys;
     fn fits(&self, params: &Params) -> bool {
-        self.relin.as_ref().is_none_or(|k| ksk::fits(&k.0, params))
+        self.relin
+            .as_ref()
+            .is_none_or(|k| ksk::fits(&k.0, params, Partition::Relin))
             && galois::fits(&self.galois, params)
     }
     fn fingerprint_for(&self, params: &Params) -> u64 {
         params.fingerprint()
     }
     fn body_len(&self, params: &Params) -> usize {
-        1 + self.relin.as_ref().map_or(0, |_| ksk::len(params)) + galois::len(&self.galois, params)
+        let relin = ksk::len(params, Partition::Relin);
+        1 + self.relin.as_ref().map_or(0, |_| relin) + galois::len(&self.galois, params)
     }
     fn write_body(&self, params: &Params, w: &mut Writer) {
         w.u8(self.relin.is_some() as u8);
@@ -262,7 +275,7 @@ impl WireObject for EvaluationKeys {
     }
     fn read_body(params: &Params, r: &mut Reader<'_>) -> Result<Self, WireError> {
         let relin = match r.flag("relinearization key present", 1, "0 or 1")? {
-            1 => Some(RelinKey(ksk::read(params, r)?)),
+            1 => Some(RelinKey(ksk::read(params, r, Partition::Relin)?)),
             _ => None,
         };
         Ok(EvaluationKeys {
