@@ -59,6 +59,7 @@ proptest! {
         let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] * c[i]).collect();
         let bits = precision_bits(&k.decrypt(&abc), &want);
         prop_assert!(bits >= 25.0, "{bits}");
+        eprintln!("depth-2 multiply chain: {bits:.2} bits");
         // dot = one relinearization and one rescale for the whole sum.
         let d = k.ev.dot(&[&ca, &cb], &[&cb, &cc]).unwrap();
         prop_assert_eq!(d.level(), ca.level() - 1);

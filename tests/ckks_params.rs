@@ -171,3 +171,41 @@ fn generated_primes_are_near_the_requested_size() {
         assert!(((q as f64).log2() - bits as f64).abs() < 0.01);
     }
 }
+
+/// The relinearization digits: the coarsest consecutive groups of modulus
+/// ≤ P·Δ·2^-10 (never more than the Galois keys' digits), and the fine
+/// ones when Δ < 2^31 (additions then rescale pending products to ≈ Δ
+/// before they are relinearized).
+#[test]
+fn relinearization_digits_follow_the_budget() {
+    let primes = |p: &Params| p.relin_digit_primes();
+    // Paper: 60 + 41 = 101 > 90 bits, 41 + 41 = 82 ≤ 90: {q0}, {q1, q2}.
+    let paper = Params::paper();
+    assert_eq!((paper.dnum(), paper.relin_dnum()), (3, 2));
+    assert_eq!(primes(&paper), vec![1, 2]);
+    // Insecure test preset (P = 55 bits, budget 85): {q0}, {q1, q2}, {q3}.
+    assert_eq!(primes(&Params::insecure_test()), vec![1, 2, 1]);
+    // Two special primes (P ≈ 120 bits, budget 150): 60+40+40 = 140, then 40+40.
+    let two = Params::new(lit(
+        14,
+        vec![60, 40, 40, 40, 40],
+        vec![60, 60],
+        SecurityLevel::Insecure,
+    ))
+    .unwrap();
+    assert_eq!((two.dnum(), primes(&two)), (3, vec![3, 2]));
+    // Δ = 2^30 < 2^31: the budget has no Δ headroom, the fine digits stay.
+    let small = Params::new(ParamsLiteral {
+        log_scale: 30,
+        ..lit(13, vec![50, 30, 30, 30], vec![50], SecurityLevel::Insecure)
+    })
+    .unwrap();
+    assert_eq!((small.dnum(), small.relin_dnum()), (4, 4));
+    // One digit already (dnum = 1, P as large as the chain): stays one.
+    let one = Params::new(ParamsLiteral {
+        dnum: Some(1),
+        ..lit(13, vec![50, 40], vec![50, 41], SecurityLevel::Insecure)
+    })
+    .unwrap();
+    assert_eq!((one.dnum(), one.relin_dnum()), (1, 1));
+}

@@ -293,3 +293,34 @@ fn fixed_point_model_uses_the_per_op_quantization_rule() {
     assert_eq!(p.level().unwrap(), UNLIMITED_LEVEL);
     assert_eq!(p.scale().unwrap(), 2f64.powi(f as i32));
 }
+
+/// Uneven relinearization digits (as `ckks::Params` makes them): each digit
+/// j of αⱼ primes costs 16σN·αⱼ·Qⱼ/P, and a lower level truncates the digits.
+#[test]
+fn uneven_relinearization_digits_are_charged_digit_by_digit() {
+    let p = CkksNoiseParams {
+        relin_digits: vec![1, 2],
+        ..params(1 << 12, 2, 3)
+    };
+    let m = model(&p);
+    let (n, s) = (4096f64, 3.2);
+    let b_scale = (n / 3.0).sqrt() * (3.0 + 8.0 * n.sqrt());
+    let (q, big_p) = (&p.moduli, p.special_moduli[0]);
+    let per = 16.0 * s * n / big_p;
+    let top = per * (q[0] + 2.0 * q[1] * q[2]) + b_scale;
+    let one = per * (q[0] + q[1]) + b_scale;
+    assert!((m.relinearize_noise(2) / top - 1.0).abs() < 1e-12);
+    assert!((m.relinearize_noise(1) / one - 1.0).abs() < 1e-12);
+    // The engine's paper parameters: digits {q0}, {q1, q2}.
+    let paper = flatcrypt::ckks::Params::paper();
+    assert_eq!(paper.relin_digit_primes(), vec![1, 2]);
+    let pm = NoiseModel::from_params(&paper, FreshEncryption::PublicKey).unwrap();
+    let q: Vec<f64> = paper.q().iter().map(|&x| x as f64).collect();
+    let (n, big_p) = (16384f64, paper.special_primes()[0] as f64);
+    let b_scale = (n / 3.0).sqrt() * (3.0 + 8.0 * n.sqrt());
+    let want = 16.0 * s * n * (q[0] + 2.0 * q[1] * q[2]) / big_p + b_scale;
+    assert!((pm.relinearize_noise(2) / want - 1.0).abs() < 1e-12);
+    // Still far below the rescale rounding at the product's scale Δ².
+    let delta = paper.default_scale();
+    assert!(pm.relinearize_noise(2) / (delta * delta) < 1e-3 * b_scale / delta);
+}

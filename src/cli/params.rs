@@ -65,7 +65,7 @@ pub(super) fn describe(p: &Params) -> String {
     };
     format!(
         "N = 2^{} ({} slots)\nciphertext primes: {}\nspecial primes: {}\nscale: 2^{}\n\
-         depth: {} rescalings\nkey-switching digits: {}\nlog2(QP) = {:.1} bits\nsecurity: {}\n\
+         depth: {} rescalings\nkey-switching digits: {}\nrelinearization digits: {}\nlog2(QP) = {:.1} bits\nsecurity: {}\n\
          fingerprint: {:016x}\n",
         p.literal().log_n,
         p.slots(),
@@ -74,6 +74,7 @@ pub(super) fn describe(p: &Params) -> String {
         p.literal().log_scale,
         p.max_level(),
         p.dnum(),
+        p.relin_dnum(),
         p.log_qp(),
         security,
         p.fingerprint()
