@@ -360,7 +360,10 @@ impl Evaluator {
     }
 
     /// Switches the s² part back to s with the relinearization key
-    /// (degree 1 is returned as is).
+    /// (degree 1 is returned as is). The key's digits are sized for a
+    /// tensor at a product's scale (≈ Δ²): one already rescaled to ≈ Δ gets
+    /// an error ≈ N·σ·Q_j/(P·Δ) in decoded units (docs/noise.md), so settle
+    /// products before rescaling them ([`Evaluator::relin_rescale`]).
     pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(t)?;
         let [d0, d1, d2] = &t.parts[..] else {
