@@ -2,9 +2,12 @@
 //! Q_ℓ ∪ P, the key-switching digits of both partitions and their basis
 //! converters, and the rescaling and ModDown constants.
 
+use super::evaluator::SCALE_TOLERANCE;
+use super::params::log2_prod;
 use crate::math::modular::{Modulus, ShoupConst};
 use crate::math::ntt::NttPlan;
 use crate::math::rns::BasisConverter;
+use crate::math::simd::MAX_DOT_TERMS;
 use std::ops::Range;
 
 /// Which digit partition a key-switching key is built over. The key-switch
@@ -16,9 +19,52 @@ pub(crate) enum Partition {
     /// one unit, as rotations and conjugation of values at scale Δ need.
     Fine = 0,
     /// The coarsest digits within the relinearization budget
-    /// (`Params::new`): relinearization only switches tensors at scale
+    /// ([`relin_digits`]): relinearization only switches tensors at scale
     /// ≥ Δ², where an error ≲ Δ·2^-10 units is below the rescale's rounding.
     Relin = 1,
+}
+
+/// How far below P·Δ a relinearization digit's modulus stays, in bits. The
+/// worst-case key-switch error of a tensor at scale Δ² is Σ_j
+/// 16σN·α_j·Q_j/(P·Δ²) (docs/noise.md); the rescale that follows rounds by
+/// B_scale ≈ 4.6N at scale ≈ Δ: with Q_j ≤ P·Δ·2^-10 the switch adds at
+/// most ≈ 11·α_j·2^-10 of that rounding (2 % for two-prime digits).
+const RELIN_MARGIN_BITS: f64 = 10.0;
+
+/// The top-level relinearization digits for primes `q`, log2 P = `p_bits`,
+/// Δ = 2^`log_scale`, fine digits of at most `fine_bits`. Products are
+/// relinearized at their scale Δ², so the budget has Δ of headroom over P —
+/// unless Δ is too small to lift a value to a product's scale exactly
+/// (K = Δ must reach 1/(2·SCALE_TOLERANCE) = 2^31, see `Evaluator::align`),
+/// where additions rescale pending products to ≈ Δ first. Never finer than
+/// the fine digits (each fits the budget), so never more digits.
+pub(crate) fn relin_digits(
+    q: &[u64],
+    p_bits: f64,
+    log_scale: u32,
+    fine_bits: f64,
+) -> Vec<Range<usize>> {
+    let log_delta = log_scale as f64;
+    let lifts = log_delta.exp2() * 2.0 * SCALE_TOLERANCE >= 1.0;
+    let headroom = if lifts { log_delta } else { 0.0 };
+    coarse_digits(q, (p_bits + headroom - RELIN_MARGIN_BITS).max(fine_bits))
+}
+
+/// The coarsest partition of the limbs into consecutive digits of modulus
+/// ≤ 2^budget and at most [`MAX_DOT_TERMS`] primes (what a basis converter
+/// takes). Greedy from q_0 up: each cut as late as possible gives the
+/// fewest digits, and a prefix of the chain gets the same cuts.
+fn coarse_digits(q: &[u64], budget: f64) -> Vec<Range<usize>> {
+    let mut digits: Vec<Range<usize>> = Vec::new();
+    for i in 0..q.len() {
+        match digits.last_mut() {
+            Some(d) if d.len() < MAX_DOT_TERMS && log2_prod(&q[d.start..=i]) <= budget => {
+                d.end = i + 1
+            }
+            _ => digits.push(i..i + 1),
+        }
+    }
+    digits
 }
 
 /// The digits of one partition at one level and their ModUp converters.

@@ -4,15 +4,13 @@
 //! encoder's FFT tables).
 
 use super::error::ParamsError;
-use super::evaluator::SCALE_TOLERANCE;
 use super::fft::SpecialFft;
-use super::levels::{LevelCtx, Partition, level_ctx};
+use super::levels::{LevelCtx, Partition, level_ctx, relin_digits};
 use super::security::{self, SecurityLevel};
 use crate::math::modular::Modulus;
 use crate::math::ntt::NttPlan;
 use crate::math::primes::{is_ntt_friendly, ntt_primes};
 use crate::math::rns::{MAX_LIMBS, RnsBasis};
-use crate::math::simd::MAX_DOT_TERMS;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -148,31 +146,7 @@ fn fingerprint(
     h
 }
 
-/// How far below P·Δ a relinearization digit's modulus stays, in bits. The
-/// worst-case key-switch error of a tensor at scale Δ² is Σ_j
-/// 16σN·α_j·Q_j/(P·Δ²) (docs/noise.md); the rescale that follows rounds by
-/// B_scale ≈ 4.6N at scale ≈ Δ: with Q_j ≤ P·Δ·2^-10 the switch adds at
-/// most ≈ 11·α_j·2^-10 of that rounding (2 % for two-prime digits).
-pub(crate) const RELIN_MARGIN_BITS: f64 = 10.0;
-
-/// The coarsest partition of the limbs into consecutive digits of modulus
-/// ≤ 2^budget and at most [`MAX_DOT_TERMS`] primes (what a basis converter
-/// takes). Greedy from q_0 up: each cut as late as possible gives the
-/// fewest digits, and a prefix of the chain gets the same cuts.
-fn coarse_digits(q: &[u64], budget: f64) -> Vec<Range<usize>> {
-    let mut digits: Vec<Range<usize>> = Vec::new();
-    for i in 0..q.len() {
-        match digits.last_mut() {
-            Some(d) if d.len() < MAX_DOT_TERMS && log2_prod(&q[d.start..=i]) <= budget => {
-                d.end = i + 1
-            }
-            _ => digits.push(i..i + 1),
-        }
-    }
-    digits
-}
-
-fn log2_prod(ps: &[u64]) -> f64 {
+pub(crate) fn log2_prod(ps: &[u64]) -> f64 {
     ps.iter().map(|&p| (p as f64).log2()).sum()
 }
 
@@ -257,17 +231,7 @@ impl Params {
         if p_bits < digit_bits - 1.0 {
             return Err(ParamsError::SpecialTooSmall { p_bits, digit_bits });
         }
-        // Products are relinearized at their scale Δ²: the budget has Δ of
-        // headroom over P — unless Δ is too small to lift a value to a
-        // product's scale exactly (K = Δ must reach 1/(2·SCALE_TOLERANCE) =
-        // 2^31, see `Evaluator::align`), where additions rescale pending
-        // products to ≈ Δ first. Never finer than the fine digits (each fits
-        // the budget), so never more digits.
-        let log_delta = lit.log_scale as f64;
-        let lifts = log_delta.exp2() * 2.0 * SCALE_TOLERANCE >= 1.0;
-        let headroom = if lifts { log_delta } else { 0.0 };
-        let relin_budget = (p_bits + headroom - RELIN_MARGIN_BITS).max(digit_bits);
-        let relin_digits = coarse_digits(&q, relin_budget);
+        let relin_digits = relin_digits(&q, p_bits, lit.log_scale, digit_bits);
         let all: Vec<u64> = q.iter().chain(&p).copied().collect();
         // Every prime was checked NTT-friendly and < 2^62 above, so both constructors succeed.
         let moduli: Vec<Modulus> = all
