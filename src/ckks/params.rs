@@ -5,7 +5,7 @@
 
 use super::error::ParamsError;
 use super::fft::SpecialFft;
-use super::levels::{LevelCtx, level_ctx};
+use super::levels::{LevelCtx, Partition, level_ctx, relin_digits};
 use super::security::{self, SecurityLevel};
 use crate::math::modular::Modulus;
 use crate::math::ntt::NttPlan;
@@ -121,8 +121,15 @@ fn resolve(spec: &ModuliSpec, n: usize, taken: &mut Vec<u64>) -> Result<Vec<u64>
 }
 
 /// FNV-1a over the resolved parameters: equal fingerprints ⇔ same ring,
-/// moduli, scale and key-switching layout.
-fn fingerprint(lit: &ParamsLiteral, q: &[u64], p: &[u64], dnum: usize) -> u64 {
+/// moduli, scale and key-switching layout (both partitions: a key built by
+/// a build with other relinearization digits is refused by fingerprint).
+fn fingerprint(
+    lit: &ParamsLiteral,
+    q: &[u64],
+    p: &[u64],
+    dnum: usize,
+    relin: &[Range<usize>],
+) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut eat = |v: u64| {
         for b in v.to_le_bytes() {
@@ -135,10 +142,11 @@ fn fingerprint(lit: &ParamsLiteral, q: &[u64], p: &[u64], dnum: usize) -> u64 {
     eat(dnum as u64);
     eat(q.len() as u64);
     q.iter().chain(p).for_each(|&x| eat(x));
+    relin.iter().for_each(|d| eat(d.end as u64));
     h
 }
 
-fn log2_prod(ps: &[u64]) -> f64 {
+pub(crate) fn log2_prod(ps: &[u64]) -> f64 {
     ps.iter().map(|&p| (p as f64).log2()).sum()
 }
 
@@ -223,6 +231,7 @@ impl Params {
         if p_bits < digit_bits - 1.0 {
             return Err(ParamsError::SpecialTooSmall { p_bits, digit_bits });
         }
+        let relin_digits = relin_digits(&q, p_bits, lit.log_scale, digit_bits);
         let all: Vec<u64> = q.iter().chain(&p).copied().collect();
         // Every prime was checked NTT-friendly and < 2^62 above, so both constructors succeed.
         let moduli: Vec<Modulus> = all
@@ -235,10 +244,10 @@ impl Params {
             .collect();
         let q_basis = RnsBasis::new(&q).ok_or(ParamsError::DuplicatePrime { prime: q[0] })?;
         let levels = (0..limbs)
-            .map(|l| level_ctx(l, &moduli, &plans, limbs, &digits))
+            .map(|l| level_ctx(l, &moduli, &plans, limbs, [&digits, &relin_digits]))
             .collect::<Option<Vec<_>>>()
             .ok_or(ParamsError::DuplicatePrime { prime: q[0] })?;
-        let fingerprint = fingerprint(&lit, &q, &p, dnum);
+        let fingerprint = fingerprint(&lit, &q, &p, dnum, &relin_digits);
         Ok(Params(Arc::new(ParamsInner {
             fft: SpecialFft::new(n),
             literal: lit,
@@ -316,9 +325,33 @@ impl Params {
     pub fn log_q_at(&self, level: usize) -> f64 {
         self.0.levels.get(level).map_or(0.0, |l| l.log_q)
     }
-    /// Number of key-switching digits.
+    /// Number of key-switching digits of the Galois (rotation and
+    /// conjugation) keys.
     pub fn dnum(&self) -> usize {
-        self.0.levels.last().map_or(0, |l| l.digits.len())
+        self.digit_count(Partition::Fine)
+    }
+    /// Number of digits of the relinearization key: the coarsest digits of
+    /// modulus ≤ P·Δ·2^-10 (never more than [`Params::dnum`]).
+    pub fn relin_dnum(&self) -> usize {
+        self.digit_count(Partition::Relin)
+    }
+    /// Primes per relinearization digit, from q_0 up (for noise models).
+    pub fn relin_digit_primes(&self) -> Vec<usize> {
+        self.top_digits(Partition::Relin)
+            .iter()
+            .map(|d| d.len())
+            .collect()
+    }
+    /// The top-level digits of `partition`.
+    pub(crate) fn top_digits(&self, partition: Partition) -> &[std::ops::Range<usize>] {
+        self.0
+            .levels
+            .last()
+            .map_or(&[], |l| &l.digits(partition).ranges[..])
+    }
+    /// Number of top-level digits of `partition` (a key's digit count).
+    pub(crate) fn digit_count(&self, partition: Partition) -> usize {
+        self.top_digits(partition).len()
     }
     /// The literal these parameters were built from.
     pub fn literal(&self) -> &ParamsLiteral {
