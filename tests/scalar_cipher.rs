@@ -160,3 +160,38 @@ fn the_prediction_is_not_wildly_pessimistic() {
         median.log2()
     );
 }
+
+/// A degree-3 output cannot be a factor again: the ciphertext and the bound
+/// both report it, instead of the bound predicting a value the engine
+/// cannot compute.
+#[test]
+fn an_output_product_is_not_multiplied_again() {
+    let s = small();
+    let mut predicted = s.predicted.clone();
+    let b: Vec<Bound> = [0.5, -0.25, 0.75]
+        .iter()
+        .map(|&x| predicted.encode(&[x]).unwrap())
+        .collect();
+    let bound = (b[0].clone() * &b[1]).mul_output(&b[2]);
+    assert!(bound.fault().is_none());
+    let again = bound * &b[0];
+    assert!(
+        again
+            .fault()
+            .is_some_and(|f| f.to_string().contains("degree 3"))
+    );
+    let mut enc = s.enc.lock().unwrap();
+    let c: Vec<Cipher> = [0.5, -0.25, 0.75]
+        .iter()
+        .map(|&x| enc.encode(&[x]).unwrap())
+        .collect();
+    let out = (c[0].clone() * &c[1]).mul_output(&c[2]);
+    let got = enc.decode(&out).unwrap()[0];
+    assert!((got - 0.5 * -0.25 * 0.75).abs() < 1e-6, "{got}");
+    let again = out * &c[0];
+    assert!(
+        again
+            .fault()
+            .is_some_and(|f| f.to_string().contains("degree 3"))
+    );
+}

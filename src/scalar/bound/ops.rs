@@ -187,6 +187,17 @@ fn sum_all(op: &'static str, terms: Vec<Live>) -> Result<Live, Fault> {
 /// level down.
 fn factor(op: &'static str, x: &Live) -> Result<Live, Fault> {
     let model = &x.model;
+    if x.degree > 2 {
+        // The engine has no key for s³: a degree-3 output is decrypted only.
+        return Err(Fault::new(
+            op,
+            format!(
+                "relinearize: unsupported ciphertext degree {} (a product returned \
+                 with mul_output cannot be multiplied again)",
+                x.degree
+            ),
+        ));
+    }
     let relin = if x.degree == 2 {
         model.relinearize_noise(x.level) / x.scale
     } else {
