@@ -268,7 +268,10 @@ impl RnsPoly<Ntt> {
             // One product: the NTT library's kernel is faster than ours.
             return Self::mul(a, b, plans);
         }
-        let n = terms.first().map_or(1, |(a, _)| a.n);
+        // No terms: the zero polynomial (over every plan's limb).
+        let n = terms
+            .first()
+            .map_or_else(|| plans.first().map_or(1, NttPlan::n), |(a, _)| a.n);
         let limbs = terms
             .iter()
             .map(|(a, b)| a.limb_count().min(b.limb_count()))
@@ -321,5 +324,26 @@ mod tests {
         s.add_assign(&pb, &moduli);
         s.sub_assign(&pb, &moduli);
         assert_eq!(s, pa);
+    }
+
+    #[test]
+    fn a_dot_of_products_is_the_sum_of_the_products() {
+        let n = 32;
+        // A 60-bit and a 40-bit prime: the wide and the IFMA kernels.
+        let mut ps = ntt_primes(60, n, 1, &[]).unwrap();
+        ps.extend(ntt_primes(40, n, 1, &ps).unwrap());
+        let moduli: Vec<Modulus> = ps.iter().map(|&p| Modulus::new(p).unwrap()).collect();
+        let plans: Vec<NttPlan> = ps.iter().map(|&p| NttPlan::new(n, p).unwrap()).collect();
+        let poly = |seed: i64| {
+            let c: Vec<i64> = (0..n as i64).map(|i| (i * seed) % 1000 - 500).collect();
+            RnsPoly::from_signed(&c, &moduli).into_ntt(&plans)
+        };
+        let (a, b, c, d, e, f) = (poly(3), poly(7), poly(11), poly(13), poly(17), poly(19));
+        let dot = RnsPoly::dot(&[(&a, &b), (&c, &d), (&e, &f)], &plans);
+        let mut sum = RnsPoly::mul(&a, &b, &plans);
+        sum.add_assign(&RnsPoly::mul(&c, &d, &plans), &moduli);
+        sum.add_assign(&RnsPoly::mul(&e, &f, &plans), &moduli);
+        assert_eq!(dot, sum);
+        assert_eq!(RnsPoly::dot(&[], &plans), RnsPoly::zero(n, 2));
     }
 }
