@@ -4,7 +4,7 @@
 use super::ciphertext::{Ciphertext, MAX_PARTS, Plaintext, check_fingerprint, check_scale};
 use super::encoder::Encoder;
 use super::error::CkksError;
-use super::keys::{GaloisKey, GaloisKeys, RelinKey, permute};
+use super::keys::{GaloisKey, GaloisKeys, RelinKey, add_permuted, permute};
 use super::keyswitch::{self, key_switch, key_switch_ext, mod_down_rescale};
 use super::params::Params;
 use crate::math::modular::Modulus;
@@ -555,12 +555,16 @@ impl Evaluator {
     }
 
     fn apply_galois(&self, a: &Ciphertext, key: &GaloisKey) -> Ciphertext {
-        let mut c0 = permute(&a.parts[0], &key.permutation);
         let c1 = permute(&a.parts[1], &key.permutation);
-        let [k0, k1] = key_switch(&self.params, a.level, &c1, &key.key);
-        c0.add_assign(&k0, self.params.q_moduli(a.level));
+        let [mut k0, k1] = key_switch(&self.params, a.level, &c1, &key.key);
+        add_permuted(
+            &mut k0,
+            &a.parts[0],
+            &key.permutation,
+            self.params.q_moduli(a.level),
+        );
         Ciphertext {
-            parts: vec![c0, k1],
+            parts: vec![k0, k1],
             level: a.level,
             scale: a.scale,
             fingerprint: a.fingerprint,

@@ -9,6 +9,7 @@ use super::ciphertext::check_fingerprint;
 use super::error::CkksError;
 use super::levels::Partition;
 use super::params::Params;
+use crate::math::modular::Modulus;
 use crate::math::ntt::bitrev;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::sampler::Sampler;
@@ -164,13 +165,33 @@ pub(crate) fn ntt_permutation(n: usize, g: usize) -> Vec<u32> {
 /// Applies the permutation to every limb.
 pub(crate) fn permute(poly: &RnsPoly<Ntt>, perm: &[u32]) -> RnsPoly<Ntt> {
     let n = poly.n();
-    let mut out = RnsPoly::zero(n, poly.limb_count());
-    for (dst, src) in out.data.chunks_exact_mut(n).zip(poly.data.chunks_exact(n)) {
-        for (d, &p) in dst.iter_mut().zip(perm) {
-            *d = src[p as usize];
-        }
+    let mut data = Vec::with_capacity(poly.data.len());
+    for src in poly.data.chunks_exact(n) {
+        data.extend(perm.iter().map(|&p| src[p as usize]));
     }
-    out
+    // Same length as poly's data, a multiple of n.
+    RnsPoly::from_raw(n, data).unwrap_or_else(|| poly.clone())
+}
+
+/// acc += σ(poly) limb by limb, σ the NTT-domain permutation `perm`: the
+/// rotated c0 joins the key switch's output in one pass.
+pub(crate) fn add_permuted(
+    acc: &mut RnsPoly<Ntt>,
+    poly: &RnsPoly<Ntt>,
+    perm: &[u32],
+    moduli: &[Modulus],
+) {
+    let n = poly.n();
+    for ((dst, src), m) in acc
+        .data
+        .chunks_exact_mut(n)
+        .zip(poly.data.chunks_exact(n))
+        .zip(moduli)
+    {
+        dst.iter_mut()
+            .zip(perm)
+            .for_each(|(d, &p)| *d = m.add(*d, src[p as usize]));
+    }
 }
 
 /// Generates all keys of one parameter set from one CSPRNG.
