@@ -4,6 +4,13 @@
 //! the O(n²) [`reference_fwd`] for smaller n. Both use the same output order:
 //! `fwd(a)[j] = a(ψ^(2·bitrev(j)+1))` for one primitive 2n-th root ψ, so
 //! Galois automorphisms act on NTT vectors as fixed permutations.
+//!
+//! For 2^50 ≤ p < 2^61 on AVX-512 CPUs the transforms run on
+//! [`shoup60`] instead (tfhe-ntt's IFMA path covers p < 2^50); its outputs
+//! equal tfhe-ntt's bit for bit.
+
+#[cfg(target_arch = "x86_64")]
+mod shoup60;
 
 use super::modular::Modulus;
 use std::sync::Arc;
@@ -17,8 +24,16 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
     }
 }
 
+/// The faster kernel for 2^50 ≤ p < 2^61, if it applies on this CPU.
+#[cfg(target_arch = "x86_64")]
+type Wide = Option<shoup60::Shoup60>;
+#[cfg(not(target_arch = "x86_64"))]
+type Wide = Option<std::convert::Infallible>;
+
 enum Engine {
-    Fast(tfhe_ntt::prime64::Plan),
+    /// tfhe-ntt (always kept: it also serves `mul_acc`), and optionally the
+    /// 60-bit kernel that replaces its transforms.
+    Fast(tfhe_ntt::prime64::Plan, Wide),
     /// Powers ψ^0..ψ^(2n−1) for the O(n²) transform.
     Reference(Vec<u64>),
 }
@@ -63,11 +78,12 @@ impl NttPlan {
             let mut x = vec![0u64; n];
             x[1] = 1;
             plan.fwd(&mut x);
+            let psi = x[0];
             return Some(NttPlan {
                 n,
+                psi,
+                engine: Arc::new(Engine::Fast(plan, wide_kernel(n, &modulus, psi))),
                 modulus,
-                psi: x[0],
-                engine: Arc::new(Engine::Fast(plan)),
             });
         }
         let psi = primitive_root_2n(&modulus, n)?;
@@ -98,7 +114,9 @@ impl NttPlan {
     /// Coefficients (standard order, < p) → evaluations (bit-reversed order).
     pub fn fwd(&self, a: &mut [u64]) {
         match &*self.engine {
-            Engine::Fast(plan) => plan.fwd(a),
+            #[cfg(target_arch = "x86_64")]
+            Engine::Fast(_, Some(k)) => k.fwd(a),
+            Engine::Fast(plan, _) => plan.fwd(a),
             Engine::Reference(pows) => {
                 let out = transform(a, pows, &self.modulus, 1);
                 a.copy_from_slice(&out);
@@ -109,7 +127,9 @@ impl NttPlan {
     /// Evaluations (bit-reversed) → coefficients, normalized (divided by n).
     pub fn inv(&self, a: &mut [u64]) {
         match &*self.engine {
-            Engine::Fast(plan) => {
+            #[cfg(target_arch = "x86_64")]
+            Engine::Fast(_, Some(k)) => k.inv(a),
+            Engine::Fast(plan, _) => {
                 plan.inv(a);
                 plan.normalize(a);
             }
@@ -135,7 +155,7 @@ impl NttPlan {
     /// acc[i] += a[i]·b[i] mod p (all inputs < p).
     pub fn mul_acc(&self, acc: &mut [u64], a: &[u64], b: &[u64]) {
         match &*self.engine {
-            Engine::Fast(plan) => plan.mul_accumulate(acc, a, b),
+            Engine::Fast(plan, _) => plan.mul_accumulate(acc, a, b),
             Engine::Reference(_) => {
                 let m = &self.modulus;
                 for ((c, &x), &y) in acc.iter_mut().zip(a).zip(b) {
@@ -144,6 +164,20 @@ impl NttPlan {
             }
         }
     }
+}
+
+/// The 60-bit kernel when p is in its range and the CPU has AVX-512.
+#[cfg(target_arch = "x86_64")]
+fn wide_kernel(n: usize, m: &Modulus, psi: u64) -> Wide {
+    if m.value() < 1 << 50 {
+        return None;
+    }
+    shoup60::Shoup60::new(n, m, psi)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn wide_kernel(_: usize, _: &Modulus, _: u64) -> Wide {
+    None
 }
 
 fn transform(a: &[u64], pows: &[u64], m: &Modulus, _sign: i32) -> Vec<u64> {
@@ -232,6 +266,48 @@ mod tests {
             plan.mul_acc(&mut c, &fa, &fb);
             plan.inv(&mut c);
             prop_assert_eq!(c, schoolbook_negacyclic(&a, &b, plan.modulus()));
+        }
+    }
+
+    /// Whether the 60-bit kernel runs this plan's transforms.
+    fn uses_wide_kernel(plan: &NttPlan) -> bool {
+        matches!(&*plan.engine, Engine::Fast(_, Some(_)))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(40))]
+        /// Galois permutations and seeded ciphertexts depend on the exact
+        /// output, so the 60-bit kernel must equal tfhe-ntt bit for bit
+        /// (including on all-(p − 1) inputs, the lazy ranges' worst case).
+        #[test]
+        fn wide_primes_match_tfhe_bit_for_bit(
+            log_n in 4u32..16,
+            bits in 50u32..62,
+            which in 0usize..4,
+            seed in any::<u64>(),
+            extreme in any::<bool>(),
+        ) {
+            let n = 1usize << log_n;
+            let p = ntt_primes(bits, n, 4, &[]).unwrap()[which];
+            let plan = NttPlan::new(n, p).unwrap();
+            let in_range = (1u64 << 50..1 << 61).contains(&p);
+            #[cfg(target_arch = "x86_64")]
+            prop_assert_eq!(uses_wide_kernel(&plan), in_range && crate::math::simd::avx512_available());
+            let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
+            let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
+            let (mut got, mut want) = (a.clone(), a.clone());
+            plan.fwd(&mut got);
+            oracle.fwd(&mut want);
+            prop_assert_eq!(&got, &want);
+            let e = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed ^ 0xbeef) };
+            let (mut got, mut want) = (e.clone(), e);
+            plan.inv(&mut got);
+            oracle.inv(&mut want);
+            oracle.normalize(&mut want);
+            prop_assert_eq!(&got, &want);
+            plan.fwd(&mut got);
+            oracle.fwd(&mut want);
+            prop_assert_eq!(got, want);
         }
     }
 

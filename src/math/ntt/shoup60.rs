@@ -1,0 +1,396 @@
+//! An AVX-512 (F + DQ) negacyclic NTT for primes p < 2^61 with a cheaper,
+//! *approximate* Shoup quotient; used for the 60-bit primes where tfhe-ntt
+//! has no IFMA path and emulates the full 64×64→128 high product.
+//!
+//! Shoup: for w < p and w' = ⌊w·2^64/p⌋, q = ⌊y·w'/2^64⌋ gives
+//! y·w − q·p ∈ [0, 2p) for every y < 2^64. We compute instead
+//! q̃ = y_h·w'_h + ⌊y_h·w'_l/2^32⌋ + ⌊y_l·w'_h/2^32⌋ (32-bit halves), three
+//! `_mm512_mul_epu32` and no carries. The dropped terms (two fractional
+//! parts and y_l·w'_l/2^64) sum to < 3, so q − q̃ ∈ {0, 1, 2} and
+//! t̃ = y·w − q̃·p ∈ [0, 4p). As 4p < 2^63, t̃ computed with wrapping 64-bit
+//! products (`_mm512_mullo_epi64`) is exact.
+//!
+//! Lazy ranges (p < 2^61, so 8p < 2^64 and nothing wraps):
+//! * forward (Cooley–Tukey): every value stays in [0, 8p). A butterfly takes
+//!   z0, z1 < 8p, reduces z0 once to [0, 4p), t̃ = z1·w ∈ [0, 4p), and
+//!   outputs z0 + t̃ < 8p and z0 − t̃ + 4p ∈ (0, 8p). The last layer reduces
+//!   to [0, p).
+//! * inverse (Gentleman–Sande): every value stays in [0, 4p). z0 + z1 < 8p is
+//!   reduced once to [0, 4p); (z0 − z1 + 4p) ∈ (0, 8p) times w is in [0, 4p).
+//!   The last layer also multiplies by n⁻¹ (folded into its twiddles) and
+//!   reduces to [0, p).
+//!
+//! Outputs are canonical, so with the same ψ and order they equal
+//! tfhe-ntt's bit for bit. Layers whose span fits in L1 run block by block;
+//! the last three (forward) or first three (inverse) run in registers.
+
+use crate::math::modular::Modulus;
+use core::arch::x86_64::*;
+
+/// Elements per cache block (16 KiB) for the inner layers.
+const BLOCK: usize = 2048;
+
+/// Twiddles ψ^(±bitrev(k)) with their Shoup constants, per transform direction.
+pub(super) struct Shoup60 {
+    n: usize,
+    p: u64,
+    fwd_w: Vec<u64>,
+    fwd_wq: Vec<u64>,
+    /// Entry 1 (the last layer's twiddle) includes the factor n⁻¹.
+    inv_w: Vec<u64>,
+    inv_wq: Vec<u64>,
+    n_inv: u64,
+    n_inv_q: u64,
+}
+
+fn shoup_const(w: u64, p: u64) -> u64 {
+    (((w as u128) << 64) / p as u128) as u64
+}
+
+impl Shoup60 {
+    /// Tables for size n ≥ 16 modulo p < 2^61 with primitive 2n-th root ψ;
+    /// `None` when the kernel cannot run (size, modulus, or CPU).
+    pub(super) fn new(n: usize, m: &Modulus, psi: u64) -> Option<Self> {
+        let p = m.value();
+        if n < 16 || !n.is_power_of_two() || p >= 1 << 61 || !super::super::simd::avx512_available()
+        {
+            return None;
+        }
+        let bits = n.trailing_zeros();
+        let psi_inv = m.inv(psi)?;
+        let n_inv = m.inv(n as u64)?;
+        let table = |root: u64| -> Vec<u64> {
+            (0..n)
+                .map(|k| m.pow(root, super::bitrev(k, bits) as u64))
+                .collect()
+        };
+        let fwd_w = table(psi);
+        let mut inv_w = table(psi_inv);
+        inv_w[1] = m.mul(inv_w[1], n_inv);
+        let consts = |w: &[u64]| w.iter().map(|&x| shoup_const(x, p)).collect();
+        Some(Shoup60 {
+            n,
+            p,
+            fwd_wq: consts(&fwd_w),
+            inv_wq: consts(&inv_w),
+            fwd_w,
+            inv_w,
+            n_inv,
+            n_inv_q: shoup_const(n_inv, p),
+        })
+    }
+
+    /// Coefficients (< p) → evaluations in bit-reversed order, canonical.
+    pub(super) fn fwd(&self, a: &mut [u64]) {
+        assert_eq!(a.len(), self.n);
+        // SAFETY: `new` checked AVX-512 F and DQ at run time.
+        unsafe { self.fwd_avx512(a) }
+    }
+
+    /// Evaluations (< p, bit-reversed) → coefficients divided by n, canonical.
+    pub(super) fn inv(&self, a: &mut [u64]) {
+        assert_eq!(a.len(), self.n);
+        // SAFETY: `new` checked AVX-512 F and DQ at run time.
+        unsafe { self.inv_avx512(a) }
+    }
+
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn fwd_avx512(&self, a: &mut [u64]) {
+        let n = self.n;
+        let c = Consts::new(self.p);
+        let blk = BLOCK.min(n);
+        let mut t = n / 2;
+        while 2 * t > blk {
+            fwd_layer(a, t, n / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+            t /= 2;
+        }
+        for (b, block) in a.chunks_exact_mut(blk).enumerate() {
+            let off = b * blk;
+            let mut t = blk / 2;
+            while t >= 8 {
+                fwd_layer(block, t, (n + off) / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+                t /= 2;
+            }
+            fwd_last3(block, n + off, &self.fwd_w, &self.fwd_wq, &c);
+        }
+    }
+
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn inv_avx512(&self, a: &mut [u64]) {
+        let n = self.n;
+        let c = Consts::new(self.p);
+        let blk = BLOCK.min(n);
+        let mut t = 8;
+        for (b, block) in a.chunks_exact_mut(blk).enumerate() {
+            let off = b * blk;
+            inv_first3(block, n + off, &self.inv_w, &self.inv_wq, &c);
+            t = 8;
+            while t < blk && 2 * t < n {
+                inv_layer(block, t, (n + off) / (2 * t), &self.inv_w, &self.inv_wq, &c);
+                t *= 2;
+            }
+        }
+        while 2 * t < n {
+            inv_layer(a, t, n / (2 * t), &self.inv_w, &self.inv_wq, &c);
+            t *= 2;
+        }
+        inv_last_layer(a, self, &c);
+    }
+}
+
+/// Broadcast moduli.
+struct Consts {
+    p: __m512i,
+    two_p: __m512i,
+    four_p: __m512i,
+}
+
+impl Consts {
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn new(p: u64) -> Self {
+        Consts {
+            p: splat(p),
+            two_p: splat(2 * p),
+            four_p: splat(4 * p),
+        }
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn splat(x: u64) -> __m512i {
+    _mm512_set1_epi64(x as i64)
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn load(s: &[u64], i: usize) -> __m512i {
+    assert!(i + 8 <= s.len());
+    // SAFETY: the assert keeps the 8 lanes read inside `s`; unaligned load.
+    unsafe { _mm512_loadu_si512(s.as_ptr().add(i).cast()) }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn store(s: &mut [u64], i: usize, v: __m512i) {
+    assert!(i + 8 <= s.len());
+    // SAFETY: the assert keeps the 8 lanes written inside `s`; unaligned store.
+    unsafe { _mm512_storeu_si512(s.as_mut_ptr().add(i).cast(), v) }
+}
+
+/// x mod⁺ m: x − m if x ≥ m, else x (for x < 2m).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn reduce(x: __m512i, m: __m512i) -> __m512i {
+    _mm512_min_epu64(x, _mm512_sub_epi64(x, m))
+}
+
+/// y·w mod p lazily in [0, 4p) for any y < 2^64 (see the module doc);
+/// `wq_hi` holds w' with its 32-bit halves swapped.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn mul_lazy(y: __m512i, w: __m512i, wq: __m512i, wq_hi: __m512i, p: __m512i) -> __m512i {
+    // Swapping halves (not shifting) keeps LLVM from scalarizing.
+    let y_hi = _mm512_shuffle_epi32::<0b1011_0001>(y);
+    let hh = _mm512_mul_epu32(y_hi, wq_hi);
+    let hl = _mm512_mul_epu32(y_hi, wq);
+    let lh = _mm512_mul_epu32(y, wq_hi);
+    let q = _mm512_add_epi64(
+        hh,
+        _mm512_add_epi64(_mm512_srli_epi64::<32>(hl), _mm512_srli_epi64::<32>(lh)),
+    );
+    _mm512_sub_epi64(_mm512_mullo_epi64(y, w), _mm512_mullo_epi64(q, p))
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn swap_halves(x: __m512i) -> __m512i {
+    _mm512_shuffle_epi32::<0b1011_0001>(x)
+}
+
+/// Cooley–Tukey butterfly on [0, 8p) values.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn fwd_bf(
+    z0: __m512i,
+    z1: __m512i,
+    w: __m512i,
+    wq: __m512i,
+    wq_hi: __m512i,
+    c: &Consts,
+) -> (__m512i, __m512i) {
+    let z0 = reduce(z0, c.four_p);
+    let t = mul_lazy(z1, w, wq, wq_hi, c.p);
+    (
+        _mm512_add_epi64(z0, t),
+        _mm512_add_epi64(_mm512_sub_epi64(z0, t), c.four_p),
+    )
+}
+
+/// Gentleman–Sande butterfly on [0, 4p) values.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn inv_bf(
+    z0: __m512i,
+    z1: __m512i,
+    w: __m512i,
+    wq: __m512i,
+    wq_hi: __m512i,
+    c: &Consts,
+) -> (__m512i, __m512i) {
+    let y0 = reduce(_mm512_add_epi64(z0, z1), c.four_p);
+    let d = _mm512_add_epi64(_mm512_sub_epi64(z0, z1), c.four_p);
+    (y0, mul_lazy(d, w, wq, wq_hi, c.p))
+}
+
+/// [0, 8p) → [0, p).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn canonical8(x: __m512i, c: &Consts) -> __m512i {
+    reduce(reduce(reduce(x, c.four_p), c.two_p), c.p)
+}
+
+/// One forward layer of half-size t ≥ 8 over `a`; group i uses twiddle
+/// `base + i`.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn fwd_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+    for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
+        let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
+        let wq_hi = swap_halves(wq);
+        let (lo, hi) = group.split_at_mut(t);
+        for j in (0..t).step_by(8) {
+            let (x, y) = fwd_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c);
+            store(lo, j, x);
+            store(hi, j, y);
+        }
+    }
+}
+
+/// One inverse layer of half-size t ≥ 8 over `a`; group i uses twiddle
+/// `base + i`.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn inv_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+    for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
+        let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
+        let wq_hi = swap_halves(wq);
+        let (lo, hi) = group.split_at_mut(t);
+        for j in (0..t).step_by(8) {
+            let (x, y) = inv_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c);
+            store(lo, j, x);
+            store(hi, j, y);
+        }
+    }
+}
+
+/// The inverse's last layer (t = n/2): y0 = (z0 + z1)·n⁻¹ and
+/// y1 = (z0 − z1)·ψ^(−bitrev(1))·n⁻¹, both reduced to [0, p).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn inv_last_layer(a: &mut [u64], plan: &Shoup60, c: &Consts) {
+    let t = plan.n / 2;
+    let (ni, niq) = (splat(plan.n_inv), splat(plan.n_inv_q));
+    let niq_hi = swap_halves(niq);
+    let (w, wq) = (splat(plan.inv_w[1]), splat(plan.inv_wq[1]));
+    let wq_hi = swap_halves(wq);
+    let (lo, hi) = a.split_at_mut(t);
+    for j in (0..t).step_by(8) {
+        let (z0, z1) = (load(lo, j), load(hi, j));
+        let s = _mm512_add_epi64(z0, z1);
+        let d = _mm512_add_epi64(_mm512_sub_epi64(z0, z1), c.four_p);
+        let y0 = mul_lazy(s, ni, niq, niq_hi, c.p);
+        let y1 = mul_lazy(d, w, wq, wq_hi, c.p);
+        store(lo, j, reduce(reduce(y0, c.two_p), c.p));
+        store(hi, j, reduce(reduce(y1, c.two_p), c.p));
+    }
+}
+
+/// Twiddles `tw[g + idx[l]]` per lane (a small gather by permutation).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn twiddles(tw: &[u64], twq: &[u64], g: usize, idx: __m512i) -> (__m512i, __m512i, __m512i) {
+    let w = _mm512_permutexvar_epi64(idx, load(tw, g));
+    let wq = _mm512_permutexvar_epi64(idx, load(twq, g));
+    (w, wq, swap_halves(wq))
+}
+
+/// Index vector from lanes 0..8.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn lanes(l: [i64; 8]) -> __m512i {
+    _mm512_setr_epi64(l[0], l[1], l[2], l[3], l[4], l[5], l[6], l[7])
+}
+
+/// The forward's last three layers (t = 4, 2, 1) in registers, 16 elements
+/// at a time, ending canonical. `pos` is n + the block's offset, so the
+/// twiddle of the group at element e for half-size t is (pos + e)/(2t).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn fwd_last3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+    // Twiddle tables have n entries; the largest read, tw[(pos + e)/2 .. + 8],
+    // ends at (2n − 16)/2 + 8 = n.
+    let rep4 = lanes([0, 0, 0, 0, 1, 1, 1, 1]);
+    let rep2 = lanes([0, 0, 1, 1, 2, 2, 3, 3]);
+    let id = lanes([0, 1, 2, 3, 4, 5, 6, 7]);
+    let pair_lo = lanes([0, 1, 8, 9, 4, 5, 12, 13]);
+    let pair_hi = lanes([2, 3, 10, 11, 6, 7, 14, 15]);
+    let out_lo = lanes([0, 8, 1, 9, 2, 10, 3, 11]);
+    let out_hi = lanes([4, 12, 5, 13, 6, 14, 7, 15]);
+    for e in (0..a.len()).step_by(16) {
+        let (va, vb) = (load(a, e), load(a, e + 8));
+        // t = 4: u = [a0..3, b0..3], v = [a4..7, b4..7].
+        let u = _mm512_shuffle_i64x2::<0x44>(va, vb);
+        let v = _mm512_shuffle_i64x2::<0xEE>(va, vb);
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 8, rep4);
+        let (u, v) = fwd_bf(u, v, w, wq, wqh, c);
+        // t = 2: u = [a0,a1,a4,a5,b0,b1,b4,b5], v = the partners.
+        let (u, v) = (
+            _mm512_permutex2var_epi64(u, pair_lo, v),
+            _mm512_permutex2var_epi64(u, pair_hi, v),
+        );
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 4, rep2);
+        let (u, v) = fwd_bf(u, v, w, wq, wqh, c);
+        // t = 1: u = even elements, v = odd ones.
+        let (u, v) = (_mm512_unpacklo_epi64(u, v), _mm512_unpackhi_epi64(u, v));
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 2, id);
+        let (u, v) = fwd_bf(u, v, w, wq, wqh, c);
+        let (u, v) = (canonical8(u, c), canonical8(v, c));
+        store(a, e, _mm512_permutex2var_epi64(u, out_lo, v));
+        store(a, e + 8, _mm512_permutex2var_epi64(u, out_hi, v));
+    }
+}
+
+/// The inverse's first three layers (t = 1, 2, 4) in registers; the exact
+/// reverse of [`fwd_last3`]'s data movement.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn inv_first3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+    let rep4 = lanes([0, 0, 0, 0, 1, 1, 1, 1]);
+    let rep2 = lanes([0, 0, 1, 1, 2, 2, 3, 3]);
+    let id = lanes([0, 1, 2, 3, 4, 5, 6, 7]);
+    let even = lanes([0, 2, 4, 6, 8, 10, 12, 14]);
+    let odd = lanes([1, 3, 5, 7, 9, 11, 13, 15]);
+    let pair_lo = lanes([0, 1, 8, 9, 4, 5, 12, 13]);
+    let pair_hi = lanes([2, 3, 10, 11, 6, 7, 14, 15]);
+    for e in (0..a.len()).step_by(16) {
+        let (va, vb) = (load(a, e), load(a, e + 8));
+        let (u, v) = (
+            _mm512_permutex2var_epi64(va, even, vb),
+            _mm512_permutex2var_epi64(va, odd, vb),
+        );
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 2, id);
+        let (u, v) = inv_bf(u, v, w, wq, wqh, c);
+        let (u, v) = (_mm512_unpacklo_epi64(u, v), _mm512_unpackhi_epi64(u, v));
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 4, rep2);
+        let (u, v) = inv_bf(u, v, w, wq, wqh, c);
+        let (u, v) = (
+            _mm512_permutex2var_epi64(u, pair_lo, v),
+            _mm512_permutex2var_epi64(u, pair_hi, v),
+        );
+        let (w, wq, wqh) = twiddles(tw, twq, (pos + e) / 8, rep4);
+        let (u, v) = inv_bf(u, v, w, wq, wqh, c);
+        store(a, e, _mm512_shuffle_i64x2::<0x44>(u, v));
+        store(a, e + 8, _mm512_shuffle_i64x2::<0xEE>(u, v));
+    }
+}
