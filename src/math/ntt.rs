@@ -26,7 +26,7 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
 
 /// The faster kernel for 2^50 ≤ p < 2^61, if it applies on this CPU.
 #[cfg(target_arch = "x86_64")]
-type Wide = Option<shoup60::Shoup60>;
+type Wide = Option<Box<shoup60::Shoup60>>;
 #[cfg(not(target_arch = "x86_64"))]
 type Wide = Option<std::convert::Infallible>;
 
@@ -172,7 +172,7 @@ fn wide_kernel(n: usize, m: &Modulus, psi: u64) -> Wide {
     if m.value() < 1 << 50 {
         return None;
     }
-    shoup60::Shoup60::new(n, m, psi)
+    shoup60::Shoup60::new(n, m, psi).map(Box::new)
 }
 
 #[cfg(not(target_arch = "x86_64"))]

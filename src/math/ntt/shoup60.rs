@@ -1,4 +1,4 @@
-//! An AVX-512 (F + DQ) negacyclic NTT for primes p < 2^61 with a cheaper,
+//! An AVX-512 (F + DQ + BW) negacyclic NTT for primes p < 2^61 with a cheaper,
 //! *approximate* Shoup quotient; used for the 60-bit primes where tfhe-ntt
 //! has no IFMA path and emulates the full 64×64→128 high product.
 //!
@@ -43,6 +43,11 @@ pub(super) struct Shoup60 {
     n_inv_q: u64,
 }
 
+/// AVX-512 F + DQ (the crate's check) plus BW, for the byte shuffle.
+fn avx512bw_available() -> bool {
+    super::super::simd::avx512_available() && std::is_x86_feature_detected!("avx512bw")
+}
+
 fn shoup_const(w: u64, p: u64) -> u64 {
     (((w as u128) << 64) / p as u128) as u64
 }
@@ -52,8 +57,7 @@ impl Shoup60 {
     /// `None` when the kernel cannot run (size, modulus, or CPU).
     pub(super) fn new(n: usize, m: &Modulus, psi: u64) -> Option<Self> {
         let p = m.value();
-        if n < 16 || !n.is_power_of_two() || p >= 1 << 61 || !super::super::simd::avx512_available()
-        {
+        if n < 16 || !n.is_power_of_two() || p >= 1 << 61 || !avx512bw_available() {
             return None;
         }
         let bits = n.trailing_zeros();
@@ -83,18 +87,18 @@ impl Shoup60 {
     /// Coefficients (< p) → evaluations in bit-reversed order, canonical.
     pub(super) fn fwd(&self, a: &mut [u64]) {
         assert_eq!(a.len(), self.n);
-        // SAFETY: `new` checked AVX-512 F and DQ at run time.
+        // SAFETY: `new` checked AVX-512 F, DQ and BW at run time.
         unsafe { self.fwd_avx512(a) }
     }
 
     /// Evaluations (< p, bit-reversed) → coefficients divided by n, canonical.
     pub(super) fn inv(&self, a: &mut [u64]) {
         assert_eq!(a.len(), self.n);
-        // SAFETY: `new` checked AVX-512 F and DQ at run time.
+        // SAFETY: `new` checked AVX-512 F, DQ and BW at run time.
         unsafe { self.inv_avx512(a) }
     }
 
-    #[target_feature(enable = "avx512f,avx512dq")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
     fn fwd_avx512(&self, a: &mut [u64]) {
         let n = self.n;
         let c = Consts::new(self.p);
@@ -115,7 +119,7 @@ impl Shoup60 {
         }
     }
 
-    #[target_feature(enable = "avx512f,avx512dq")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
     fn inv_avx512(&self, a: &mut [u64]) {
         let n = self.n;
         let c = Consts::new(self.p);
@@ -146,7 +150,7 @@ struct Consts {
 }
 
 impl Consts {
-    #[target_feature(enable = "avx512f,avx512dq")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
     fn new(p: u64) -> Self {
         Consts {
             p: splat(p),
@@ -157,13 +161,13 @@ impl Consts {
 }
 
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn splat(x: u64) -> __m512i {
     _mm512_set1_epi64(x as i64)
 }
 
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn load(s: &[u64], i: usize) -> __m512i {
     assert!(i + 8 <= s.len());
     // SAFETY: the assert keeps the 8 lanes read inside `s`; unaligned load.
@@ -171,7 +175,7 @@ fn load(s: &[u64], i: usize) -> __m512i {
 }
 
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn store(s: &mut [u64], i: usize, v: __m512i) {
     assert!(i + 8 <= s.len());
     // SAFETY: the assert keeps the 8 lanes written inside `s`; unaligned store.
@@ -180,7 +184,7 @@ fn store(s: &mut [u64], i: usize, v: __m512i) {
 
 /// x mod⁺ m: x − m if x ≥ m, else x (for x < 2m).
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn reduce(x: __m512i, m: __m512i) -> __m512i {
     _mm512_min_epu64(x, _mm512_sub_epi64(x, m))
 }
@@ -188,29 +192,63 @@ fn reduce(x: __m512i, m: __m512i) -> __m512i {
 /// y·w mod p lazily in [0, 4p) for any y < 2^64 (see the module doc);
 /// `wq_hi` holds w' with its 32-bit halves swapped.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn mul_lazy(y: __m512i, w: __m512i, wq: __m512i, wq_hi: __m512i, p: __m512i) -> __m512i {
-    // Swapping halves (not shifting) keeps LLVM from scalarizing.
-    let y_hi = _mm512_shuffle_epi32::<0b1011_0001>(y);
+    let y_hi = swap_halves(y);
     let hh = _mm512_mul_epu32(y_hi, wq_hi);
     let hl = _mm512_mul_epu32(y_hi, wq);
     let lh = _mm512_mul_epu32(y, wq_hi);
-    let q = _mm512_add_epi64(
-        hh,
-        _mm512_add_epi64(_mm512_srli_epi64::<32>(hl), _mm512_srli_epi64::<32>(lh)),
-    );
+    let q = _mm512_add_epi64(hh, _mm512_add_epi64(shr32(hl), shr32(lh)));
     _mm512_sub_epi64(_mm512_mullo_epi64(y, w), _mm512_mullo_epi64(q, p))
 }
 
+/// Swaps the 32-bit halves of each lane.
+///
+/// Inline assembly on purpose: LLVM rewrites the equivalent intrinsic
+/// shuffles into 512-bit shifts, which share port 0 with the multiplies
+/// (the bottleneck here), while `vpshufd` runs on port 5.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn swap_halves(x: __m512i) -> __m512i {
-    _mm512_shuffle_epi32::<0b1011_0001>(x)
+    let r: __m512i;
+    // SAFETY: a register-only AVX-512F shuffle (within this function's
+    // target features); touches no memory, stack or flags.
+    unsafe {
+        core::arch::asm!(
+            "vpshufd {r}, {x}, 0xb1",
+            r = lateout(zmm_reg) r,
+            x = in(zmm_reg) x,
+            options(pure, nomem, nostack, preserves_flags),
+        );
+    }
+    r
+}
+
+/// x >> 32 per lane, as a port-5 byte shuffle (see [`swap_halves`]).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
+fn shr32(x: __m512i) -> __m512i {
+    // Per 128-bit lane: bytes 4..8 → 0..4 and 12..16 → 8..12; index bytes
+    // with bit 7 set zero the rest.
+    let idx = _mm512_set4_epi32(-1, 0x0f0e_0d0c, -1, 0x0706_0504);
+    let r: __m512i;
+    // SAFETY: a register-only AVX-512BW shuffle (within this function's
+    // target features); touches no memory, stack or flags.
+    unsafe {
+        core::arch::asm!(
+            "vpshufb {r}, {x}, {i}",
+            r = lateout(zmm_reg) r,
+            x = in(zmm_reg) x,
+            i = in(zmm_reg) idx,
+            options(pure, nomem, nostack, preserves_flags),
+        );
+    }
+    r
 }
 
 /// Cooley–Tukey butterfly on [0, 8p) values.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn fwd_bf(
     z0: __m512i,
     z1: __m512i,
@@ -229,7 +267,7 @@ fn fwd_bf(
 
 /// Gentleman–Sande butterfly on [0, 4p) values.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn inv_bf(
     z0: __m512i,
     z1: __m512i,
@@ -245,7 +283,7 @@ fn inv_bf(
 
 /// [0, 8p) → [0, p).
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn canonical8(x: __m512i, c: &Consts) -> __m512i {
     reduce(reduce(reduce(x, c.four_p), c.two_p), c.p)
 }
@@ -253,7 +291,7 @@ fn canonical8(x: __m512i, c: &Consts) -> __m512i {
 /// One forward layer of half-size t ≥ 8 over `a`; group i uses twiddle
 /// `base + i`.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn fwd_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
     for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
         let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
@@ -270,7 +308,7 @@ fn fwd_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &
 /// One inverse layer of half-size t ≥ 8 over `a`; group i uses twiddle
 /// `base + i`.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn inv_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
     for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
         let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
@@ -287,7 +325,7 @@ fn inv_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &
 /// The inverse's last layer (t = n/2): y0 = (z0 + z1)·n⁻¹ and
 /// y1 = (z0 − z1)·ψ^(−bitrev(1))·n⁻¹, both reduced to [0, p).
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn inv_last_layer(a: &mut [u64], plan: &Shoup60, c: &Consts) {
     let t = plan.n / 2;
     let (ni, niq) = (splat(plan.n_inv), splat(plan.n_inv_q));
@@ -308,7 +346,7 @@ fn inv_last_layer(a: &mut [u64], plan: &Shoup60, c: &Consts) {
 
 /// Twiddles `tw[g + idx[l]]` per lane (a small gather by permutation).
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn twiddles(tw: &[u64], twq: &[u64], g: usize, idx: __m512i) -> (__m512i, __m512i, __m512i) {
     let w = _mm512_permutexvar_epi64(idx, load(tw, g));
     let wq = _mm512_permutexvar_epi64(idx, load(twq, g));
@@ -317,7 +355,7 @@ fn twiddles(tw: &[u64], twq: &[u64], g: usize, idx: __m512i) -> (__m512i, __m512
 
 /// Index vector from lanes 0..8.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn lanes(l: [i64; 8]) -> __m512i {
     _mm512_setr_epi64(l[0], l[1], l[2], l[3], l[4], l[5], l[6], l[7])
 }
@@ -326,7 +364,7 @@ fn lanes(l: [i64; 8]) -> __m512i {
 /// at a time, ending canonical. `pos` is n + the block's offset, so the
 /// twiddle of the group at element e for half-size t is (pos + e)/(2t).
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn fwd_last3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
     // Twiddle tables have n entries; the largest read, tw[(pos + e)/2 .. + 8],
     // ends at (2n − 16)/2 + 8 = n.
@@ -364,7 +402,7 @@ fn fwd_last3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
 /// The inverse's first three layers (t = 1, 2, 4) in registers; the exact
 /// reverse of [`fwd_last3`]'s data movement.
 #[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn inv_first3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
     let rep4 = lanes([0, 0, 0, 0, 1, 1, 1, 1]);
     let rep2 = lanes([0, 0, 1, 1, 2, 2, 3, 3]);
