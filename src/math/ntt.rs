@@ -270,6 +270,7 @@ mod tests {
     }
 
     /// Whether the 60-bit kernel runs this plan's transforms.
+    #[cfg(target_arch = "x86_64")]
     fn uses_wide_kernel(plan: &NttPlan) -> bool {
         matches!(&*plan.engine, Engine::Fast(_, Some(_)))
     }
@@ -290,9 +291,13 @@ mod tests {
             let n = 1usize << log_n;
             let p = ntt_primes(bits, n, 4, &[]).unwrap()[which];
             let plan = NttPlan::new(n, p).unwrap();
-            let in_range = (1u64 << 50..1 << 61).contains(&p);
             #[cfg(target_arch = "x86_64")]
-            prop_assert_eq!(uses_wide_kernel(&plan), in_range && crate::math::simd::avx512_available());
+            prop_assert_eq!(
+                uses_wide_kernel(&plan),
+                (1u64 << 50..1 << 61).contains(&p)
+                    && crate::math::simd::avx512_available()
+                    && std::is_x86_feature_detected!("avx512bw")
+            );
             let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
             let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
             let (mut got, mut want) = (a.clone(), a.clone());
