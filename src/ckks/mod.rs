@@ -60,6 +60,8 @@ mod keys;
 mod keyswitch;
 mod levels;
 mod params;
+mod products;
+mod rotation;
 mod security;
 pub mod wire;
 

@@ -1,0 +1,171 @@
+//! Ciphertext products: the tensor of any degrees up to 3, relinearization,
+//! the fused relinearize + rescale, and the lazy-product rule (`settle`).
+
+use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
+use super::error::CkksError;
+use super::evaluator::Evaluator;
+use super::keyswitch::{key_switch, key_switch_ext, mod_down_rescale};
+use crate::math::poly::RnsPoly;
+
+impl Evaluator {
+    /// The tensor product of a and b: part k = Σ_{i+j=k} a_i·b_j, of degree
+    /// deg a + deg b ≤ 3 (two relinearized ciphertexts give degree 2; a
+    /// pending product times a relinearized one degree 3, for decryption
+    /// only). The operand at the higher level is first aligned to the
+    /// other's level and scale (see [`Evaluator::align`]). Scale = a.scale · b.scale.
+    pub fn tensor(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(a)?;
+        self.check(b)?;
+        let degree = a.degree() + b.degree();
+        if degree >= MAX_PARTS {
+            return Err(CkksError::Degree { op: "mul", degree });
+        }
+        // The higher operand is brought to the lower one's level *and scale*
+        // (as additions do), so the products at one level share one scale.
+        let converted;
+        let (a, b) = match a.level.cmp(&b.level) {
+            std::cmp::Ordering::Greater => {
+                converted = self.bring_to("mul", a, b.level, b.scale)?;
+                (&converted, b)
+            }
+            std::cmp::Ordering::Less => {
+                converted = self.bring_to("mul", b, a.level, a.scale)?;
+                (a, &converted)
+            }
+            std::cmp::Ordering::Equal => (a, b),
+        };
+        let level = a.level;
+        let scale = a.scale * b.scale;
+        check_scale(&self.params, "mul", scale, level)?;
+        let plans = self.params.q_plans(level);
+        let parts = (0..=degree)
+            .map(|k| {
+                let terms: Vec<_> = (0..=k)
+                    .filter_map(|i| Some((a.parts.get(i)?, b.parts.get(k - i)?)))
+                    .collect();
+                RnsPoly::dot(&terms, plans)
+            })
+            .collect();
+        Ok(Ciphertext {
+            parts,
+            level,
+            scale,
+            fingerprint: a.fingerprint,
+        })
+    }
+
+    /// Switches the s² part back to s with the relinearization key
+    /// (degree 1 is returned as is). The key's digits are sized for a
+    /// tensor at a product's scale (≈ Δ²): one already rescaled to ≈ Δ gets
+    /// an error ≈ N·σ·Q_j/(P·Δ) in decoded units (docs/noise.md), so settle
+    /// products before rescaling them ([`Evaluator::relin_rescale`]).
+    pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(t)?;
+        let (d0, d1, d2) = match &t.parts[..] {
+            [_, _] => return Ok(t.clone()),
+            [d0, d1, d2] => (d0, d1, d2),
+            _ => {
+                return Err(CkksError::Degree {
+                    op: "relinearize",
+                    degree: t.degree(),
+                });
+            }
+        };
+        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
+        let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
+        let m = self.params.q_moduli(t.level);
+        let (mut c0, mut c1) = (d0.clone(), d1.clone());
+        c0.add_assign(&k0, m);
+        c1.add_assign(&k1, m);
+        Ok(Ciphertext {
+            parts: vec![c0, c1],
+            level: t.level,
+            scale: t.scale,
+            fingerprint: t.fingerprint,
+        })
+    }
+
+    /// a · b, relinearized, not rescaled (scale a.scale·b.scale).
+    pub fn mul(&self, a: &Ciphertext, b: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.relinearize(&self.tensor(a, b)?)
+    }
+
+    /// a · b, relinearized and rescaled: level − 1, scale a.scale·b.scale/q_ℓ.
+    pub fn mul_relin_rescale(
+        &self,
+        a: &Ciphertext,
+        b: &Ciphertext,
+    ) -> Result<Ciphertext, CkksError> {
+        let level = a.level.min(b.level);
+        if level == 0 {
+            return Err(CkksError::LevelExhausted {
+                op: "mul_relin_rescale",
+                level,
+            });
+        }
+        self.relin_rescale(&self.tensor(a, b)?)
+    }
+
+    /// Relinearizes and rescales in one step: the key-switching sum over
+    /// Q_ℓ ∪ P plus P·(d0, d1) is divided by q_ℓ·P with a single rounding
+    /// (fused ModDown and rescale), saving the NTTs of a separate ModDown.
+    /// A degree-1 ciphertext is only rescaled. Level − 1, scale / q_ℓ.
+    pub fn relin_rescale(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        self.check(t)?;
+        let (d0, d1, d2) = match &t.parts[..] {
+            [_, _] => return self.rescale(t),
+            [d0, d1, d2] => (d0, d1, d2),
+            _ => {
+                return Err(CkksError::Degree {
+                    op: "relinearize",
+                    degree: t.degree(),
+                });
+            }
+        };
+        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
+        let l = t.level;
+        let scale = self.rescaled_scale(t.scale, l)?;
+        let lc = self.params.level(l);
+        let m = self.params.q_moduli(l);
+        let [mut a0, mut a1] = key_switch_ext(&self.params, l, d2, &key.0);
+        a0.add_scaled_assign(d0, &lc.p_mod_q, m);
+        a1.add_scaled_assign(d1, &lc.p_mod_q, m);
+        let exhausted = CkksError::LevelExhausted {
+            op: "rescale",
+            level: l,
+        };
+        let c0 = mod_down_rescale(&self.params, l, a0).ok_or(exhausted.clone())?;
+        let c1 = mod_down_rescale(&self.params, l, a1).ok_or(exhausted)?;
+        Ok(Ciphertext {
+            parts: vec![c0, c1],
+            level: l - 1,
+            scale,
+            fingerprint: t.fingerprint,
+        })
+    }
+
+    /// Whether `scale` is a product's (≥ Δ^1.5 for the default scale Δ):
+    /// what a lazy rescale leaves for later.
+    pub fn is_product_scale(&self, scale: f64) -> bool {
+        scale >= self.params.default_scale().powf(1.5)
+    }
+
+    /// Whether [`Evaluator::settle`] would change `a`.
+    pub fn needs_settling(&self, a: &Ciphertext) -> bool {
+        a.degree() >= 2 || self.is_product_scale(a.scale)
+    }
+
+    /// `a` ready to be a factor of a product: a degree-2 tensor is
+    /// relinearized, a value at a product's scale rescaled (both at once
+    /// when both hold: the fused step). What lazy products defer.
+    pub fn settle(&self, a: &Ciphertext) -> Result<Ciphertext, CkksError> {
+        match (a.degree() >= 2, self.is_product_scale(a.scale)) {
+            (_, true) => self.relin_rescale(a),
+            (true, false) => self.relinearize(a),
+            (false, false) => {
+                self.check(a)?;
+                Ok(a.clone())
+            }
+        }
+    }
+}
