@@ -258,29 +258,47 @@ fn products_and_values_align_without_spending_levels() {
     assert_eq!((mixed.level(), mixed.degree()), (top - 1, 2));
     assert!(precision_bits(&k.decrypt(&mixed), &want(&|x, y| 2.0 * x * y)) > 24.0);
 
-    // A tensor rescaled but not relinearized is only relinearized — at
+    // A tensor rescaled but not relinearized would be relinearized at
     // scale ≈ Δ, where the key-switch noise weighs 2^40 times more than in
-    // the fused step at Δ² (which is why products settle fused). The
-    // relinearization key's digits are sized for Δ² (up to P·Δ·2^-10), so
-    // here the error is large; `NoiseModel` still bounds it.
+    // the fused step at Δ². The relinearization key's digits are sized for
+    // Δ² (up to P·Δ·2^-10), so this is refused rather than computed with
+    // most of the precision gone; settling before the rescale is what works.
     let rescaled = k.ev.rescale(&ab).unwrap();
     assert_eq!(rescaled.degree(), 2);
     assert!(!k.ev.is_product_scale(rescaled.scale()));
-    let relin = k.ev.settle(&rescaled).unwrap();
-    assert_eq!((relin.level(), relin.degree()), (rescaled.level(), 1));
-    let (late, fused) = (
-        precision_bits(&k.decrypt(&relin), &want(&|x, y| x * y)),
-        precision_bits(&k.decrypt(&settled), &want(&|x, y| x * y)),
-    );
-    let model = flatcrypt::scalar::NoiseModel::from_params(
-        &k.params,
-        flatcrypt::scalar::FreshEncryption::PublicKey,
-    )
+    assert!(k.params.relin_digits_exceed_special());
+    assert!(matches!(
+        k.ev.settle(&rescaled),
+        Err(CkksError::RelinearizeAfterRescale { .. })
+    ));
+    assert!(matches!(
+        k.ev.relinearize(&rescaled),
+        Err(CkksError::RelinearizeAfterRescale { .. })
+    ));
+    assert!(precision_bits(&k.decrypt(&settled), &want(&|x, y| x * y)) > 25.0);
+    // `Bound` refuses the same (it asks the model the same question); with
+    // Δ = 2^30 the relinearization key keeps fine digits and nobody refuses.
+    let fine = Params::new(ParamsLiteral {
+        log_n: 11,
+        moduli: ModuliSpec::Bits(vec![55, 30, 30]),
+        special: ModuliSpec::Bits(vec![55]),
+        log_scale: 30,
+        secret: SecretDistribution::UniformTernary,
+        security: SecurityLevel::Insecure,
+        dnum: None,
+    })
     .unwrap();
-    let predicted = model.relinearize_noise(rescaled.level()) / rescaled.scale();
-    assert!(
-        late > -predicted.log2() && fused > 25.0 && fused > late + 10.0,
-        "{late} vs {fused} (predicted {})",
-        -predicted.log2()
-    );
+    for (params, coarse) in [
+        (k.params.clone(), true),
+        (Params::paper(), true),
+        (fine, false),
+    ] {
+        let model = flatcrypt::scalar::NoiseModel::from_params(
+            &params,
+            flatcrypt::scalar::FreshEncryption::PublicKey,
+        )
+        .unwrap();
+        assert_eq!(params.relin_digits_exceed_special(), coarse);
+        assert_eq!(model.relin_needs_product_scale(), coarse);
+    }
 }

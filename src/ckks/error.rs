@@ -114,6 +114,14 @@ pub enum CkksError {
     /// Multiplication without a relinearization key.
     #[error("no relinearization key")]
     MissingRelinKey,
+    /// A tensor rescaled before its relinearization: the relinearization
+    /// key's digits (above P) are sized for a product's scale, where their
+    /// key-switch error is negligible; at this scale it would not be.
+    #[error(
+        "relinearize: the tensor is at scale 2^{log2_scale:.1}, below a product's scale \
+         2^{min_log2:.1}: relinearize (or settle) before rescaling"
+    )]
+    RelinearizeAfterRescale { log2_scale: f64, min_log2: f64 },
     /// `dot` on empty or mismatched slices.
     #[error("dot: needs two non-empty slices of equal length, got {a} and {b}")]
     DotLengths { a: usize, b: usize },

@@ -349,6 +349,19 @@ impl Params {
             .last()
             .map_or(&[], |l| &l.digits(partition).ranges[..])
     }
+    /// Whether some relinearization digit exceeds P (by more than the one
+    /// bit the fine digits may): such a key only relinearizes tensors at a
+    /// product's scale, where its key-switch error is negligible.
+    pub fn relin_digits_exceed_special(&self) -> bool {
+        let log_p: f64 = self.0.p.iter().map(|&p| (p as f64).log2()).sum();
+        self.top_digits(Partition::Relin).iter().any(|d| {
+            self.0.q[d.clone()]
+                .iter()
+                .map(|&q| (q as f64).log2())
+                .sum::<f64>()
+                > log_p + 1.0
+        })
+    }
     /// Number of top-level digits of `partition` (a key's digit count).
     pub(crate) fn digit_count(&self, partition: Partition) -> usize {
         self.top_digits(partition).len()

@@ -55,9 +55,10 @@ impl Evaluator {
     }
 
     /// Switches the s² part back to s with the relinearization key
-    /// (degree 1 is returned as is). The key's digits are sized for a
-    /// tensor at a product's scale (≈ Δ²): one already rescaled to ≈ Δ gets
-    /// an error ≈ N·σ·Q_j/(P·Δ) in decoded units (docs/noise.md), so settle
+    /// (degree 1 is returned as is). The key's digits may be sized for a
+    /// tensor at a product's scale (≈ Δ²): one already rescaled to ≈ Δ would
+    /// get an error ≈ N·σ·Q_j/(P·Δ) in decoded units (docs/noise.md), so it
+    /// is refused (`RelinearizeAfterRescale`) when a digit exceeds P; settle
     /// products before rescaling them ([`Evaluator::relin_rescale`]).
     pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
         self.check(t)?;
@@ -71,6 +72,7 @@ impl Evaluator {
                 });
             }
         };
+        self.check_relin_scale(t)?;
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
         let m = self.params.q_moduli(t.level);
@@ -141,6 +143,18 @@ impl Evaluator {
             level: l - 1,
             scale,
             fingerprint: t.fingerprint,
+        })
+    }
+
+    /// `Err(RelinearizeAfterRescale)` for a tensor below a product's scale
+    /// when the relinearization key has digits above P.
+    fn check_relin_scale(&self, t: &Ciphertext) -> Result<(), CkksError> {
+        if self.is_product_scale(t.scale) || !self.params.relin_digits_exceed_special() {
+            return Ok(());
+        }
+        Err(CkksError::RelinearizeAfterRescale {
+            log2_scale: t.scale.log2(),
+            min_log2: 1.5 * self.params.default_scale().log2(),
         })
     }
 

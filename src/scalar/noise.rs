@@ -335,6 +335,19 @@ impl NoiseModel {
         }
     }
 
+    /// Whether the relinearization key has a digit above P (by more than
+    /// one bit, as the engine's `Params::relin_digits_exceed_special`): then
+    /// a tensor below a product's scale cannot be relinearized (the engine
+    /// refuses it, and so does `Bound`).
+    pub fn relin_needs_product_scale(&self) -> bool {
+        let (Some(ks), Chain::Primes(q)) = (&self.key_switch, &self.chain) else {
+            return false;
+        };
+        ks.digits
+            .iter()
+            .any(|d| q[d.clone()].iter().product::<f64>() > 2.0 * ks.special)
+    }
+
     /// Relinearization noise at `level` (hybrid key switch over the
     /// relinearization digits, truncated to q₀..q_ℓ, + ModDown rounding),
     /// scaled units at the product's scale: Σⱼ 16σNαⱼ·Qⱼ/P + B_scale.

@@ -198,6 +198,16 @@ fn factor(op: &'static str, x: &Live) -> Result<Live, Fault> {
             ),
         ));
     }
+    if x.degree == 2 && !model.is_product_scale(x.scale) && model.relin_needs_product_scale() {
+        return Err(Fault::new(
+            op,
+            format!(
+                "relinearize: the tensor is at scale 2^{:.1}, below a product's scale: \
+                 relinearize (or settle) before rescaling",
+                x.scale.log2()
+            ),
+        ));
+    }
     let relin = if x.degree == 2 {
         model.relinearize_noise(x.level) / x.scale
     } else {
