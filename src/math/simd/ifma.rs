@@ -191,8 +191,10 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
     let end = len - len % LANES;
     let two64 = VShoup::new(m, m.shoup(((1u128 << 64) % m.value() as u128) as u64));
     let one = VShoup::new(m, m.shoup(1));
-    let (mask52, zero) = (splat((1 << 52) - 1), _mm512_setzero_si512());
-    let split = |v: __m512i| (_mm512_and_si512(v, mask52), _mm512_srli_epi64::<52>(v));
+    let zero = _mm512_setzero_si512();
+    // The multiply-adds read only bits 0..52 of their operands, so the low
+    // half of the split is the word itself: no mask.
+    let split = |v: __m512i| (v, _mm512_srli_epi64::<52>(v));
     let mut out = out;
     for c in (0..end).step_by(LANES) {
         let mut acc = [[zero; 3]; T];
