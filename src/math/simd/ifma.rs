@@ -158,7 +158,7 @@ pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
     let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
-    let (half, qb, mask52) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 52) - 1));
+    let (half, qb) = (splat(q / 2), splat(b.reduce(q)));
     let two_b = _mm512_slli_epi64::<1>(one.p);
     let len = out.len().min(x.len());
     let end = len - len % LANES;
@@ -167,7 +167,8 @@ pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus
         let big = _mm512_cmpgt_epu64_mask(xv, half);
         let s = _mm512_add_epi64(
             top.mul_lazy(_mm512_srli_epi64::<52>(xv)),
-            one.mul_lazy(_mm512_and_si512(xv, mask52)),
+            // mul_lazy's multiply-adds read bits 0..52 of x only: no mask.
+            one.mul_lazy(xv),
         );
         let r = reduce_once(reduce_once(s, two_b), one.p);
         store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), one.p));
