@@ -4,7 +4,6 @@
 use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
 use super::error::CkksError;
 use super::evaluator::{Evaluator, is_exact_integer, same_scale};
-use crate::math::poly::RnsPoly;
 use std::borrow::Cow;
 
 impl Evaluator {
@@ -195,18 +194,8 @@ impl Evaluator {
                 self.check(y)?;
             }
             check_scale(&self.params, "dot", scale, level)?;
-            let plans = self.params.q_plans(level);
-            let parts = (0..=degree)
-                .map(|k| {
-                    let terms: Vec<_> = pairs
-                        .iter()
-                        .flat_map(|(x, y)| {
-                            (0..=k).filter_map(|i| Some((x.parts.get(i)?, y.parts.get(k - i)?)))
-                        })
-                        .collect();
-                    RnsPoly::dot(&terms, plans)
-                })
-                .collect();
+            let pairs: Vec<_> = pairs.iter().map(|(x, y)| (&**x, &**y)).collect();
+            let parts = self.tensor_parts(&pairs, degree, level);
             return Ok(Ciphertext {
                 parts,
                 level,

@@ -169,8 +169,7 @@ pub(crate) fn permute(poly: &RnsPoly<Ntt>, perm: &[u32]) -> RnsPoly<Ntt> {
     for src in poly.data.chunks_exact(n) {
         data.extend(perm.iter().map(|&p| src[p as usize]));
     }
-    // Same length as poly's data, a multiple of n.
-    RnsPoly::from_raw(n, data).unwrap_or_else(|| poly.clone())
+    RnsPoly::from_raw(n, data).expect("as long as poly's data: a multiple of n")
 }
 
 /// acc += σ(poly) limb by limb, σ the NTT-domain permutation `perm`: the

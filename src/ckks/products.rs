@@ -5,7 +5,7 @@ use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
 use super::error::CkksError;
 use super::evaluator::Evaluator;
 use super::keyswitch::{key_switch, key_switch_ext, mod_down_rescale};
-use crate::math::poly::RnsPoly;
+use crate::math::poly::{Ntt, RnsPoly};
 
 impl Evaluator {
     /// The tensor product of a and b: part k = Σ_{i+j=k} a_i·b_j, of degree
@@ -37,21 +37,36 @@ impl Evaluator {
         let level = a.level;
         let scale = a.scale * b.scale;
         check_scale(&self.params, "mul", scale, level)?;
-        let plans = self.params.q_plans(level);
-        let parts = (0..=degree)
-            .map(|k| {
-                let terms: Vec<_> = (0..=k)
-                    .filter_map(|i| Some((a.parts.get(i)?, b.parts.get(k - i)?)))
-                    .collect();
-                RnsPoly::dot(&terms, plans)
-            })
-            .collect();
+        let parts = self.tensor_parts(&[(a, b)], degree, level);
         Ok(Ciphertext {
             parts,
             level,
             scale,
             fingerprint: a.fingerprint,
         })
+    }
+
+    /// Parts 0..=degree of Σ over `pairs` of their tensors at `level`: part
+    /// k = Σ Σ_{i+j=k} x_i·y_j, one multi-term dot product (one reduction
+    /// per coefficient) per part.
+    pub(super) fn tensor_parts(
+        &self,
+        pairs: &[(&Ciphertext, &Ciphertext)],
+        degree: usize,
+        level: usize,
+    ) -> Vec<RnsPoly<Ntt>> {
+        let plans = self.params.q_plans(level);
+        (0..=degree)
+            .map(|k| {
+                let terms: Vec<_> = pairs
+                    .iter()
+                    .flat_map(|(x, y)| {
+                        (0..=k).filter_map(|i| Some((x.parts.get(i)?, y.parts.get(k - i)?)))
+                    })
+                    .collect();
+                RnsPoly::dot(&terms, plans)
+            })
+            .collect()
     }
 
     /// Switches the s² part back to s with the relinearization key

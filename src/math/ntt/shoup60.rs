@@ -108,14 +108,14 @@ impl Shoup60 {
         let blk = BLOCK.min(n);
         let mut t = n / 2;
         while 2 * t > blk {
-            fwd_layer(a, t, n / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+            layer::<true>(a, t, n / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
             t /= 2;
         }
         for (b, block) in a.chunks_exact_mut(blk).enumerate() {
             let off = b * blk;
             let mut t = blk / 2;
             while t >= 8 {
-                fwd_layer(block, t, (n + off) / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+                layer::<true>(block, t, (n + off) / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
                 t /= 2;
             }
             fwd_last3(block, n + off, &self.fwd_w, &self.fwd_wq, &c);
@@ -133,12 +133,12 @@ impl Shoup60 {
             inv_first3(block, n + off, &self.inv_w, &self.inv_wq, &c);
             t = 8;
             while t < blk && 2 * t < n {
-                inv_layer(block, t, (n + off) / (2 * t), &self.inv_w, &self.inv_wq, &c);
+                layer::<false>(block, t, (n + off) / (2 * t), &self.inv_w, &self.inv_wq, &c);
                 t *= 2;
             }
         }
         while 2 * t < n {
-            inv_layer(a, t, n / (2 * t), &self.inv_w, &self.inv_wq, &c);
+            layer::<false>(a, t, n / (2 * t), &self.inv_w, &self.inv_wq, &c);
             t *= 2;
         }
         inv_last_layer(a, self, &c);
@@ -291,34 +291,28 @@ fn canonical8(x: __m512i, c: &Consts) -> __m512i {
     reduce(reduce(reduce(x, c.four_p), c.two_p), c.p)
 }
 
-/// One forward layer of half-size t ≥ 8 over `a`; group i uses twiddle
-/// `base + i`.
+/// One layer of half-size t ≥ 8 over `a` (forward butterflies if `FWD`,
+/// else inverse ones); group i uses twiddle `base + i`.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
-fn fwd_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+fn layer<const FWD: bool>(
+    a: &mut [u64],
+    t: usize,
+    base: usize,
+    tw: &[u64],
+    twq: &[u64],
+    c: &Consts,
+) {
     for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
         let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
         let wq_hi = swap_halves(wq);
         let (lo, hi) = group.split_at_mut(t);
         for j in (0..t).step_by(8) {
-            let (x, y) = fwd_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c);
-            store(lo, j, x);
-            store(hi, j, y);
-        }
-    }
-}
-
-/// One inverse layer of half-size t ≥ 8 over `a`; group i uses twiddle
-/// `base + i`.
-#[inline]
-#[target_feature(enable = "avx512f,avx512dq,avx512bw")]
-fn inv_layer(a: &mut [u64], t: usize, base: usize, tw: &[u64], twq: &[u64], c: &Consts) {
-    for (i, group) in a.chunks_exact_mut(2 * t).enumerate() {
-        let (w, wq) = (splat(tw[base + i]), splat(twq[base + i]));
-        let wq_hi = swap_halves(wq);
-        let (lo, hi) = group.split_at_mut(t);
-        for j in (0..t).step_by(8) {
-            let (x, y) = inv_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c);
+            let (x, y) = if FWD {
+                fwd_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c)
+            } else {
+                inv_bf(load(lo, j), load(hi, j), w, wq, wq_hi, c)
+            };
             store(lo, j, x);
             store(hi, j, y);
         }

@@ -291,19 +291,7 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
     let products = xs
         .iter()
         .zip(ys)
-        .map(|(x, y)| {
-            Live {
-                nominal: x.nominal.zip(&y.nominal, |a, b| a * b),
-                magnitude: x.magnitude * y.magnitude,
-                error: x.magnitude * y.error + y.magnitude * x.error + x.error * y.error,
-                level,
-                depth: x.depth.max(y.depth) + 1,
-                scale: x.scale * y.scale,
-                degree: 2,
-                model: Arc::clone(&x.model),
-            }
-            .checked(op)
-        })
+        .map(|(x, y)| product(op, x, y))
         .collect::<Result<Vec<Live>, Fault>>()?;
     settle(op, sum_all(op, products)?)
 }
@@ -326,19 +314,23 @@ pub(super) fn output_product(
         && x.level == y.level
         && x.degree + y.degree <= 3
         && scale.log2() < x.model.capacity_log2(x.level) + 1.0;
-    formed.then(|| {
-        Live {
-            nominal: x.nominal.zip(&y.nominal, |a, b| a * b),
-            magnitude: x.magnitude * y.magnitude,
-            error: x.magnitude * y.error + y.magnitude * x.error + x.error * y.error,
-            level: x.level,
-            depth: x.depth.max(y.depth) + 1,
-            scale,
-            degree: x.degree + y.degree,
-            model: Arc::clone(&x.model),
-        }
-        .checked(op)
-    })
+    formed.then(|| product(op, x, y))
+}
+
+/// The tensor of x and y (one level): ε = ν_x ε_y + ν_y ε_x + ε_x ε_y
+/// (Lemma 1), scale s_x s_y, degree d_x + d_y, pending.
+fn product(op: &'static str, x: &Live, y: &Live) -> Result<Live, Fault> {
+    Live {
+        nominal: x.nominal.zip(&y.nominal, |a, b| a * b),
+        magnitude: x.magnitude * y.magnitude,
+        error: x.magnitude * y.error + y.magnitude * x.error + x.error * y.error,
+        level: x.level,
+        depth: x.depth.max(y.depth) + 1,
+        scale: x.scale * y.scale,
+        degree: x.degree + y.degree,
+        model: Arc::clone(&x.model),
+    }
+    .checked(op)
 }
 
 /// Σ cᵢ·bᵢ with plain constants. All small integers: exact, ε = Σ|cᵢ|εᵢ,
