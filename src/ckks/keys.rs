@@ -9,8 +9,8 @@ use super::ciphertext::check_fingerprint;
 use super::error::CkksError;
 use super::levels::Partition;
 use super::params::Params;
+use crate::math::automorphism::Automorphism;
 use crate::math::modular::Modulus;
-use crate::math::ntt::bitrev;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::sampler::Sampler;
 use std::collections::BTreeMap;
@@ -115,11 +115,10 @@ pub struct KeySwitchKey {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RelinKey(pub(crate) KeySwitchKey);
 
-/// A key for one Galois automorphism X → X^g, with its NTT-domain permutation.
+/// A key for one Galois automorphism X → X^g, with the automorphism itself.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaloisKey {
-    pub(crate) galois_element: usize,
-    pub(crate) permutation: Vec<u32>,
+    pub(crate) automorphism: Automorphism,
     pub(crate) key: KeySwitchKey,
 }
 
@@ -145,52 +144,8 @@ impl GaloisKeys {
 /// The Galois element 5^step mod 2N of a left rotation by `step` slots.
 pub(crate) fn rotation_element(params: &Params, step: usize) -> usize {
     let m = 2 * params.n() as u64;
-    let md = crate::math::modular::Modulus::new(m).expect("2N ≥ 2 and < 2^62"); // 2N ≤ 2^17
+    let md = Modulus::new(m).expect("2N ≥ 2 and < 2^62"); // 2N ≤ 2^17
     md.pow(5, step as u64) as usize
-}
-
-/// perm with NTT(a(X^g))[j] = NTT(a)[perm[j]] (same for every prime: all
-/// limbs use the order fwd[j] = a(ψ^(2·bitrev(j)+1))).
-pub(crate) fn ntt_permutation(n: usize, g: usize) -> Vec<u32> {
-    let bits = n.trailing_zeros();
-    let m = 2 * n;
-    (0..n)
-        .map(|j| {
-            let e = (g * (2 * bitrev(j, bits) + 1)) % m;
-            bitrev((e - 1) / 2, bits) as u32
-        })
-        .collect()
-}
-
-/// Applies the permutation to every limb.
-pub(crate) fn permute(poly: &RnsPoly<Ntt>, perm: &[u32]) -> RnsPoly<Ntt> {
-    let n = poly.n();
-    let mut data = Vec::with_capacity(poly.data.len());
-    for src in poly.data.chunks_exact(n) {
-        data.extend(perm.iter().map(|&p| src[p as usize]));
-    }
-    RnsPoly::from_raw(n, data).expect("as long as poly's data: a multiple of n")
-}
-
-/// acc += σ(poly) limb by limb, σ the NTT-domain permutation `perm`: the
-/// rotated c0 joins the key switch's output in one pass.
-pub(crate) fn add_permuted(
-    acc: &mut RnsPoly<Ntt>,
-    poly: &RnsPoly<Ntt>,
-    perm: &[u32],
-    moduli: &[Modulus],
-) {
-    let n = poly.n();
-    for ((dst, src), m) in acc
-        .data
-        .chunks_exact_mut(n)
-        .zip(poly.data.chunks_exact(n))
-        .zip(moduli)
-    {
-        dst.iter_mut()
-            .zip(perm)
-            .for_each(|(d, &p)| *d = m.add(*d, src[p as usize]));
-    }
 }
 
 /// Generates all keys of one parameter set from one CSPRNG.
@@ -289,12 +244,11 @@ impl KeyGenerator {
     }
 
     fn galois_key(&mut self, sk: &SecretKey, g: usize) -> GaloisKey {
-        let permutation = ntt_permutation(self.params.n(), g);
-        let s_g = permute(&sk.ntt, &permutation);
+        let automorphism = Automorphism::new(self.params.n(), g);
+        let s_g = automorphism.apply(&sk.ntt);
         GaloisKey {
-            galois_element: g,
             key: self.switching_key(sk, &s_g, Partition::Fine),
-            permutation,
+            automorphism,
         }
     }
 

@@ -4,7 +4,7 @@
 use super::ciphertext::Ciphertext;
 use super::error::CkksError;
 use super::evaluator::Evaluator;
-use super::keys::{GaloisKey, add_permuted, permute};
+use super::keys::GaloisKey;
 use super::keyswitch::key_switch;
 
 impl Evaluator {
@@ -37,14 +37,10 @@ impl Evaluator {
     }
 
     fn apply_galois(&self, a: &Ciphertext, key: &GaloisKey) -> Ciphertext {
-        let c1 = permute(&a.parts[1], &key.permutation);
+        let sigma = &key.automorphism;
+        let c1 = sigma.apply(&a.parts[1]);
         let [mut k0, k1] = key_switch(&self.params, a.level, &c1, &key.key);
-        add_permuted(
-            &mut k0,
-            &a.parts[0],
-            &key.permutation,
-            self.params.q_moduli(a.level),
-        );
+        sigma.add_apply_assign(&mut k0, &a.parts[0], self.params.q_moduli(a.level));
         Ciphertext {
             parts: vec![k0, k1],
             level: a.level,

@@ -1,6 +1,7 @@
 //! Modular arithmetic, NTT-friendly primes, NTTs, RNS polynomials and samplers:
 //! the ring layer under [`crate::ckks`], with no knowledge of CKKS itself.
 
+pub mod automorphism;
 pub mod chacha;
 pub mod modular;
 pub mod ntt;

@@ -6,11 +6,12 @@
 use super::codec::{Reader, Writer, poly_fits, poly_len};
 use super::error::{ObjectKind, WireError};
 use super::object::{WireObject, wire_methods};
-use crate::ckks::keys::{ntt_permutation, rotation_element};
+use crate::ckks::keys::rotation_element;
 use crate::ckks::levels::Partition;
 use crate::ckks::{
     CkksError, Evaluator, GaloisKey, GaloisKeys, KeySwitchKey, Params, PublicKey, RelinKey,
 };
+use crate::math::automorphism::Automorphism;
 use crate::math::modular::Modulus;
 
 /// q_0..q_L then p_0..p_{K−1}: the limbs every key is stored over.
@@ -137,9 +138,11 @@ mod galois {
 
     pub fn fits(g: &GaloisKeys, params: &Params) -> bool {
         g.rotations.keys().all(|&s| 0 < s && s < params.slots())
-            && canonical(g, params)
-                .iter()
-                .all(|&(e, k)| k.galois_element == e && ksk::fits(&k.key, params, Partition::Fine))
+            && canonical(g, params).iter().all(|&(e, k)| {
+                k.automorphism.element() == e
+                    && k.automorphism.n() == params.n()
+                    && ksk::fits(&k.key, params, Partition::Fine)
+            })
     }
 
     pub fn len(g: &GaloisKeys, params: &Params) -> usize {
@@ -200,8 +203,7 @@ mod galois {
                 return Err(WireError::NonCanonicalGaloisOrder { offset, element });
             }
             let key = GaloisKey {
-                galois_element: element as usize,
-                permutation: ntt_permutation(params.n(), element as usize),
+                automorphism: Automorphism::new(params.n(), element as usize),
                 key: ksk::read(params, r, Partition::Fine)?,
             };
             match step {

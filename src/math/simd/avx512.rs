@@ -328,3 +328,27 @@ pub(super) fn dot_products<const T: usize>(
     }
     end
 }
+
+/// [`super::permute_blocks`]: one load and one lane permute per block.
+/// Returns the coefficients done (every whole block).
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn permute_blocks(
+    dst: &mut [u64],
+    src: &[u64],
+    blocks: &[(u32, [u8; 8])],
+    add: Option<&Modulus>,
+) -> usize {
+    let p = add.map(|m| splat(m.value()));
+    let mut done = 0;
+    for (b, (from, lanes)) in blocks.iter().enumerate().take(dst.len() / LANES) {
+        let idx = _mm512_cvtepu8_epi64(_mm_set_epi64x(0, i64::from_le_bytes(*lanes)));
+        let v = _mm512_permutexvar_epi64(idx, load(src, *from as usize));
+        let v = match p {
+            Some(p) => add_mod(load(dst, b * LANES), v, p),
+            None => v,
+        };
+        store(dst, b * LANES, v);
+        done += LANES;
+    }
+    done
+}

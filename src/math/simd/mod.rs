@@ -258,6 +258,19 @@ fn dot_products_chunk<const T: usize>(
     scalar::dot_products(out, a, b, m, done);
 }
 
+/// Blocks of eight: dst[8b + l] ← src[start_b + lanes_b[l]] for block b =
+/// (start_b, lanes_b), or dst[8b + l] + that mod m when `add` is given (the
+/// block form of an NTT-domain automorphism). Sources and lanes in range.
+pub(crate) fn permute_blocks(
+    dst: &mut [u64],
+    src: &[u64],
+    blocks: &[(u32, [u8; 8])],
+    add: Option<&Modulus>,
+) {
+    let done = vector_prefix!(permute_blocks(dst, src, blocks, add));
+    scalar::permute_blocks(dst, src, blocks, add, done);
+}
+
 /// The portable kernels: the reference for the vector ones and the fallback.
 /// Multi-limb kernels take `start`, the first coefficient still to do.
 pub(crate) mod scalar {
@@ -350,6 +363,24 @@ pub(crate) mod scalar {
                 .enumerate()
                 .fold(0, |a, (i, &wi)| b.add(a, b.mul_shoup(y[i * n + c], wi)));
             *o = b.sub(acc, vq[v[c] as usize & 15]);
+        }
+    }
+
+    pub(crate) fn permute_blocks(
+        dst: &mut [u64],
+        src: &[u64],
+        blocks: &[(u32, [u8; 8])],
+        add: Option<&Modulus>,
+        start: usize,
+    ) {
+        for (d, (from, lanes)) in dst.chunks_exact_mut(8).zip(blocks).skip(start / 8) {
+            for (x, &l) in d.iter_mut().zip(lanes) {
+                let v = src[*from as usize + l as usize];
+                *x = match add {
+                    Some(m) => m.add(*x, v),
+                    None => v,
+                };
+            }
         }
     }
 }

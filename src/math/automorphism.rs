@@ -1,0 +1,168 @@
+//! Galois automorphisms X → X^g (g odd) on polynomials in NTT form: a fixed
+//! permutation of the evaluations, the same for every prime, since every
+//! limb uses the order fwd[j] = a(ψ^(2·bitrev(j)+1)).
+//!
+//! In that order the permutation moves whole aligned blocks of eight: the
+//! low three bits of j are the top three of the natural index i, and
+//! i ↦ g·i + (g−1)/2 (mod n) changes the top three bits of i only by a
+//! carry-free sum, never the low ones. So each block is one 64-byte load and
+//! one lane permute instead of eight scattered reads.
+
+use super::modular::Modulus;
+use super::ntt::bitrev;
+use super::poly::{Ntt, RnsPoly};
+use super::simd;
+
+/// Lanes per block.
+const BLOCK: usize = 8;
+
+/// X → X^g as an NTT-domain permutation: out[j] = in[perm[j]].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Automorphism {
+    element: usize,
+    perm: Vec<u32>,
+    /// Per output block: (first source index, source lane of each output
+    /// lane as one byte). Empty when n < 8 (the scalar path then runs; the
+    /// block structure is checked, not assumed).
+    blocks: Vec<(u32, [u8; BLOCK])>,
+}
+
+impl Automorphism {
+    /// X → X^g for polynomials of size n (a power of two); g odd, below 2n.
+    pub fn new(n: usize, g: usize) -> Self {
+        assert!(
+            n.is_power_of_two() && g % 2 == 1 && g < 2 * n,
+            "g odd in 1..2n"
+        );
+        let bits = n.trailing_zeros();
+        let perm: Vec<u32> = (0..n)
+            .map(|j| {
+                let e = (g * (2 * bitrev(j, bits) + 1)) % (2 * n);
+                bitrev((e - 1) / 2, bits) as u32
+            })
+            .collect();
+        let block_of = |x: u32| x & !(BLOCK as u32 - 1);
+        let structured = n >= BLOCK
+            && perm
+                .chunks_exact(BLOCK)
+                .all(|b| b.iter().all(|&x| block_of(x) == block_of(b[0])));
+        let blocks = if structured {
+            perm.chunks_exact(BLOCK)
+                .map(|b| {
+                    let start = block_of(b[0]);
+                    (start, std::array::from_fn(|l| (b[l] - start) as u8))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Automorphism {
+            element: g,
+            perm,
+            blocks,
+        }
+    }
+
+    /// The Galois element g.
+    pub fn element(&self) -> usize {
+        self.element
+    }
+
+    /// The polynomial size it acts on.
+    pub fn n(&self) -> usize {
+        self.perm.len()
+    }
+
+    /// σ(poly), limb by limb.
+    pub fn apply(&self, poly: &RnsPoly<Ntt>) -> RnsPoly<Ntt> {
+        let n = self.n();
+        assert_eq!(poly.n(), n, "automorphism and polynomial sizes");
+        let mut data = vec![0; poly.data.len()];
+        for (dst, src) in data.chunks_exact_mut(n).zip(poly.data.chunks_exact(n)) {
+            if self.blocks.is_empty() {
+                dst.iter_mut()
+                    .zip(&self.perm)
+                    .for_each(|(d, &p)| *d = src[p as usize]);
+            } else {
+                simd::permute_blocks(dst, src, &self.blocks, None);
+            }
+        }
+        RnsPoly::from_raw(n, data).expect("as long as poly's data: a multiple of n")
+    }
+
+    /// acc ← acc + σ(poly) over the first `moduli.len()` limbs.
+    pub fn add_apply_assign(
+        &self,
+        acc: &mut RnsPoly<Ntt>,
+        poly: &RnsPoly<Ntt>,
+        moduli: &[Modulus],
+    ) {
+        let n = self.n();
+        assert!(
+            acc.n() == n && poly.n() == n,
+            "automorphism and polynomial sizes"
+        );
+        for ((dst, src), m) in acc
+            .data
+            .chunks_exact_mut(n)
+            .zip(poly.data.chunks_exact(n))
+            .zip(moduli)
+        {
+            if self.blocks.is_empty() {
+                dst.iter_mut()
+                    .zip(&self.perm)
+                    .for_each(|(d, &p)| *d = m.add(*d, src[p as usize]));
+            } else {
+                simd::permute_blocks(dst, src, &self.blocks, Some(m));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::ntt::NttPlan;
+    use crate::math::primes::ntt_primes;
+
+    /// σ in the NTT domain equals X → X^g on coefficients (with the sign of
+    /// X^n = −1), for the block path (n ≥ 8) and the scalar one.
+    #[test]
+    fn matches_the_coefficient_map() {
+        for log_n in [2, 3, 4, 10] {
+            let n = 1usize << log_n;
+            let p = ntt_primes(30, n, 1, &[]).unwrap()[0];
+            let plan = NttPlan::new(n, p).unwrap();
+            let m = plan.modulus();
+            let a: Vec<u64> = (0..n as u64).map(|i| (i * 7919 + 13) % p).collect();
+            for g in [3, 5, 2 * n - 1, (5 * 5 * 5) % (2 * n)] {
+                let g = if g % 2 == 0 { g + 1 } else { g };
+                let mut mapped = vec![0; n];
+                for (i, &c) in a.iter().enumerate() {
+                    let e = (i * g) % (2 * n);
+                    if e < n {
+                        mapped[e] = m.add(mapped[e], c);
+                    } else {
+                        mapped[e - n] = m.sub(mapped[e - n], c);
+                    }
+                }
+                plan.fwd(&mut mapped);
+                let mut fa = a.clone();
+                plan.fwd(&mut fa);
+                let auto = Automorphism::new(n, g);
+                assert_eq!(auto.blocks.is_empty(), n < BLOCK);
+                let poly = RnsPoly::<Ntt>::from_raw(n, fa).unwrap();
+                assert_eq!(auto.apply(&poly).limb(0), &mapped[..], "n={n} g={g}");
+                let mut acc = poly.clone();
+                auto.add_apply_assign(&mut acc, &poly, std::slice::from_ref(m));
+                let want: Vec<u64> = poly
+                    .limb(0)
+                    .iter()
+                    .zip(&mapped)
+                    .map(|(&x, &y)| m.add(x, y))
+                    .collect();
+                assert_eq!(acc.limb(0), &want[..]);
+            }
+        }
+    }
+}
