@@ -143,7 +143,7 @@ impl Encoder {
 /// size, reduced exactly per limb), in NTT form at `level`.
 pub(crate) fn constant_poly(params: &Params, integer: f64, level: usize) -> RnsPoly<Ntt> {
     let n = params.n();
-    let mut poly = RnsPoly::zero(n, level + 1);
+    let mut poly = RnsPoly::for_overwrite(n, level + 1);
     for (i, m) in params.q_moduli(level).iter().enumerate() {
         poly.limb_mut(i).fill(m.reduce_f64(integer));
     }

@@ -63,7 +63,7 @@ pub(crate) fn key_switch_ext(
         at += conv.to_len() * n;
     }
     // The inner product with the key, all digits at once per limb.
-    let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::zero(n, total));
+    let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, total));
     for k in 0..total {
         let g = params.qp_global(level, k);
         let src: Vec<&[u64]> = part

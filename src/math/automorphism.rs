@@ -77,8 +77,8 @@ impl Automorphism {
     pub fn apply(&self, poly: &RnsPoly<Ntt>) -> RnsPoly<Ntt> {
         let n = self.n();
         assert_eq!(poly.n(), n, "automorphism and polynomial sizes");
-        let mut data = vec![0; poly.data.len()];
-        for (dst, src) in data.chunks_exact_mut(n).zip(poly.data.chunks_exact(n)) {
+        let mut out = RnsPoly::for_overwrite(n, poly.limb_count());
+        for (dst, src) in out.data.chunks_exact_mut(n).zip(poly.data.chunks_exact(n)) {
             if self.blocks.is_empty() {
                 dst.iter_mut()
                     .zip(&self.perm)
@@ -87,7 +87,7 @@ impl Automorphism {
                 simd::permute_blocks(dst, src, &self.blocks, None);
             }
         }
-        RnsPoly::from_raw(n, data).expect("as long as poly's data: a multiple of n")
+        out
     }
 
     /// acc ← acc + σ(poly) over the first `moduli.len()` limbs.

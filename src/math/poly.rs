@@ -10,6 +10,7 @@
 
 use super::modular::{Modulus, ShoupConst};
 use super::ntt::NttPlan;
+use super::scratch::{self, Scratch};
 use super::simd;
 use std::marker::PhantomData;
 
@@ -28,7 +29,25 @@ pub struct RnsPoly<R> {
     _repr: PhantomData<R>,
 }
 
+/// The storage goes back to the thread's scratch pool, for the next output.
+impl<R> Drop for RnsPoly<R> {
+    fn drop(&mut self) {
+        scratch::recycle(std::mem::take(&mut self.data));
+    }
+}
+
 impl<R> RnsPoly<R> {
+    /// A polynomial with unspecified (stale, but initialized) contents, for
+    /// an output that is written in full before it is read: storage from
+    /// the scratch pool, with no zero-fill.
+    pub(crate) fn for_overwrite(n: usize, limbs: usize) -> Self {
+        RnsPoly {
+            n,
+            data: Scratch::take(n * limbs).into_vec(),
+            _repr: PhantomData,
+        }
+    }
+
     /// The zero polynomial with `limbs` limbs of degree bound `n`.
     pub fn zero(n: usize, limbs: usize) -> Self {
         RnsPoly {
@@ -191,10 +210,10 @@ impl<R> RnsPoly<R> {
         }
     }
 
-    fn relabel<S>(self) -> RnsPoly<S> {
+    fn relabel<S>(mut self) -> RnsPoly<S> {
         RnsPoly {
             n: self.n,
-            data: self.data,
+            data: std::mem::take(&mut self.data),
             _repr: PhantomData,
         }
     }
@@ -276,7 +295,7 @@ impl RnsPoly<Ntt> {
             .iter()
             .map(|(a, b)| a.limb_count().min(b.limb_count()))
             .fold(plans.len(), usize::min);
-        let mut c = RnsPoly::zero(n, limbs);
+        let mut c = RnsPoly::for_overwrite(n, limbs);
         let mut xs = Vec::with_capacity(terms.len());
         let mut ys = Vec::with_capacity(terms.len());
         for (k, plan) in plans.iter().enumerate().take(limbs) {

@@ -208,7 +208,7 @@ fn uniform_from_rng<const R: usize>(rng: &mut ChaChaRng<R>, m: &Modulus, out: &m
 /// ChaCha20 ([`Sampler`]).
 pub fn uniform_from_seed(seed: &[u8; 32], moduli: &[Modulus], n: usize) -> RnsPoly<Ntt> {
     let mut rng = ChaCha12::from_seed(*seed);
-    let mut p = RnsPoly::zero(n, moduli.len());
+    let mut p = RnsPoly::for_overwrite(n, moduli.len());
     for (i, m) in moduli.iter().enumerate() {
         uniform_from_rng(&mut rng, m, p.limb_mut(i));
     }

@@ -1,12 +1,15 @@
 //! Reusable per-thread word buffers for the hot paths (key switching, basis
 //! conversion), so a call neither allocates nor faults in fresh pages once
-//! the pool is warm.
+//! the pool is warm. Dropped polynomials give their storage back here too
+//! ([`recycle`]), and outputs that are overwritten in full take it
+//! ([`Scratch::into_vec`]): no zero-fill for memory about to be written.
 
 use std::cell::RefCell;
 use std::ops::{Deref, DerefMut};
 
-/// Buffers kept per thread between uses.
-const POOL_SIZE: usize = 8;
+/// Buffers kept per thread between uses (a key switch and its operands
+/// hold about ten at once).
+const POOL_SIZE: usize = 16;
 
 thread_local! {
     static POOL: RefCell<Vec<Vec<u64>>> = const { RefCell::new(Vec::new()) };
@@ -22,38 +25,60 @@ pub(crate) struct Scratch {
 
 impl Scratch {
     /// A buffer of `len` words; its contents are unspecified (stale data
-    /// from an earlier use, or zeros). Takes the smallest pooled buffer that
-    /// is long enough, else the longest (grown).
+    /// from an earlier use, or zeros). Takes the smallest pooled buffer with
+    /// room enough, else allocates (the pool keeps its other sizes).
     pub(crate) fn take(len: usize) -> Self {
         let buf = POOL
             .try_with(|p| {
                 let mut p = p.borrow_mut();
                 let fit = (0..p.len())
-                    .filter(|&i| p[i].len() >= len)
-                    .min_by_key(|&i| p[i].len());
-                let pick = fit.or_else(|| (0..p.len()).max_by_key(|&i| p[i].len()));
-                pick.map(|i| p.swap_remove(i))
+                    .filter(|&i| p[i].capacity() >= len)
+                    .min_by_key(|&i| p[i].capacity());
+                fit.map(|i| p.swap_remove(i))
             })
             .ok()
             .flatten();
         let mut buf = buf.unwrap_or_default();
         if buf.len() < len {
+            // Within the capacity when pooled: only the gap is filled.
             buf.resize(len, 0);
         }
         Scratch { buf, len }
     }
 }
 
+impl Scratch {
+    /// The buffer as an owned vector of the asked length (contents still
+    /// unspecified); it returns to the pool only through [`recycle`].
+    pub(crate) fn into_vec(mut self) -> Vec<u64> {
+        let mut v = std::mem::take(&mut self.buf);
+        v.truncate(self.len);
+        v
+    }
+}
+
+/// Offers a vector's storage to this thread's pool; a full pool keeps the
+/// larger buffers.
+pub(crate) fn recycle(v: Vec<u64>) {
+    if v.capacity() == 0 {
+        return;
+    }
+    // A thread being torn down simply frees the buffer.
+    let _ = POOL.try_with(|p| {
+        let mut p = p.borrow_mut();
+        if p.len() < POOL_SIZE {
+            p.push(v);
+        } else if let Some(i) = (0..p.len()).min_by_key(|&i| p[i].capacity())
+            && p[i].capacity() < v.capacity()
+        {
+            p[i] = v;
+        }
+    });
+}
+
 impl Drop for Scratch {
     fn drop(&mut self) {
-        let v = std::mem::take(&mut self.buf);
-        // A thread being torn down simply frees the buffer.
-        let _ = POOL.try_with(|p| {
-            let mut p = p.borrow_mut();
-            if p.len() < POOL_SIZE {
-                p.push(v);
-            }
-        });
+        recycle(std::mem::take(&mut self.buf));
     }
 }
 
