@@ -54,10 +54,18 @@ pub(crate) fn key_switch_ext(
     let mut at = 0;
     for (digit, conv) in part.ranges.iter().zip(&part.modup) {
         let buf = &mut ups[at..at + conv.to_len() * n];
-        conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
+        let src = &d_coeff[digit.start * n..digit.end * n];
         let outside = (0..total).filter(|k| !digit.contains(k));
-        for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-            lc.qp_plans[k].fwd(limb);
+        if digit.len() == 1 {
+            let q = lc.qp_moduli[digit.start].value();
+            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+                lc.qp_plans[k].fwd_lifted(limb, src, q);
+            }
+        } else {
+            conv.convert(src, buf);
+            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+                lc.qp_plans[k].fwd(limb);
+            }
         }
         offsets.push(at);
         at += conv.to_len() * n;
@@ -154,22 +162,30 @@ fn divide_round(
         }
     }
     let mut delta = Scratch::take(kept * n);
-    conv.convert(hi, &mut delta);
+    // A one-prime divisor D lifts inside the forward transform.
+    let single = (hi.len() == n && e.is_none()).then(|| plans[kept].modulus().value());
+    if single.is_none() {
+        conv.convert(hi, &mut delta);
+    }
     for ((xl, dl), (plan, &w)) in lo
         .chunks_exact_mut(n)
         .zip(delta.chunks_exact_mut(n))
         .zip(plans.iter().zip(d_inv))
     {
         let m = plan.modulus();
-        match e {
-            Some(e) => {
+        match (e, single) {
+            (Some(e), _) => {
                 dl.iter_mut()
                     .zip(e)
                     .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
                 plan.fwd(dl);
                 simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
             }
-            None => {
+            (None, Some(d)) => {
+                plan.fwd_lifted(dl, hi, d);
+                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
+            }
+            (None, None) => {
                 plan.fwd(dl);
                 simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
             }

@@ -124,6 +124,20 @@ impl NttPlan {
         }
     }
 
+    /// out ← fwd(lift(x)), lift(x) the centered residue of x < q brought to
+    /// this prime: a ModUp or ModDown step for a single-prime source. The
+    /// 60-bit kernel lifts inside its first layer when q/2 < p.
+    pub fn fwd_lifted(&self, out: &mut [u64], x: &[u64], q: u64) {
+        #[cfg(target_arch = "x86_64")]
+        if let Engine::Fast(_, Some(k)) = &*self.engine
+            && q / 2 < self.modulus.value()
+        {
+            return k.fwd_lifted(out, x, q);
+        }
+        super::simd::lift_centered(out, x, q, &self.modulus);
+        self.fwd(out);
+    }
+
     /// Evaluations (bit-reversed) → coefficients, normalized (divided by n).
     pub fn inv(&self, a: &mut [u64]) {
         match &*self.engine {
@@ -266,6 +280,33 @@ mod tests {
             plan.mul_acc(&mut c, &fa, &fb);
             plan.inv(&mut c);
             prop_assert_eq!(c, schoolbook_negacyclic(&a, &b, plan.modulus()));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// The fused lift equals lift-then-transform, for sources smaller and
+        /// larger than the target prime (the 60-bit kernel's fused path and
+        /// the fallback), including the values around q/2 and q − 1.
+        #[test]
+        fn fwd_lifted_is_lift_then_fwd(
+            log_n in 4u32..12,
+            bits in 40u32..62,
+            from_bits in 30u32..62,
+            seed in any::<u64>(),
+        ) {
+            let n = 1usize << log_n;
+            let p = ntt_primes(bits, n, 1, &[]).unwrap()[0];
+            let q = ntt_primes(from_bits, n, 1, &[p]).unwrap()[0];
+            let plan = NttPlan::new(n, p).unwrap();
+            let mut x = random_poly(n, q, seed);
+            x[..4].copy_from_slice(&[q / 2, q / 2 + 1, q - 1, 0]);
+            let mut want = vec![0u64; n];
+            crate::math::simd::scalar::lift_centered(&mut want, &x, q, plan.modulus());
+            plan.fwd(&mut want);
+            let mut got = vec![0u64; n];
+            plan.fwd_lifted(&mut got, &x, q);
+            prop_assert_eq!(got, want);
         }
     }
 

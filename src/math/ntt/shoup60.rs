@@ -94,6 +94,15 @@ impl Shoup60 {
         unsafe { self.fwd_avx512(a) }
     }
 
+    /// out ← fwd(lift(x)) for residues x < q with q/2 < p, where lift is
+    /// the centered residue brought to p (x, or x − q + p above q/2): the
+    /// lift runs inside the first layer instead of as its own pass.
+    pub(super) fn fwd_lifted(&self, out: &mut [u64], x: &[u64], q: u64) {
+        assert!(out.len() == self.n && x.len() == self.n && q / 2 < self.p);
+        // SAFETY: `new` checked AVX-512 F, DQ and BW at run time.
+        unsafe { self.fwd_lifted_avx512(out, x, q) }
+    }
+
     /// Evaluations (< p, bit-reversed) → coefficients divided by n, canonical.
     pub(super) fn inv(&self, a: &mut [u64]) {
         assert_eq!(a.len(), self.n);
@@ -103,23 +112,51 @@ impl Shoup60 {
 
     #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
     fn fwd_avx512(&self, a: &mut [u64]) {
-        let n = self.n;
         let c = Consts::new(self.p);
+        let t = self.n / 2;
+        layer::<true>(a, t, 1, &self.fwd_w, &self.fwd_wq, &c);
+        self.fwd_from_second_layer(a, &c);
+    }
+
+    /// Every forward layer after the first (t = n/2).
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
+    fn fwd_from_second_layer(&self, a: &mut [u64], c: &Consts) {
+        let n = self.n;
         let blk = BLOCK.min(n);
-        let mut t = n / 2;
+        let mut t = n / 4;
         while 2 * t > blk {
-            layer::<true>(a, t, n / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+            layer::<true>(a, t, n / (2 * t), &self.fwd_w, &self.fwd_wq, c);
             t /= 2;
         }
         for (b, block) in a.chunks_exact_mut(blk).enumerate() {
             let off = b * blk;
-            let mut t = blk / 2;
+            let mut t = blk.min(n / 2) / 2;
             while t >= 8 {
-                layer::<true>(block, t, (n + off) / (2 * t), &self.fwd_w, &self.fwd_wq, &c);
+                layer::<true>(block, t, (n + off) / (2 * t), &self.fwd_w, &self.fwd_wq, c);
                 t /= 2;
             }
-            fwd_last3(block, n + off, &self.fwd_w, &self.fwd_wq, &c);
+            fwd_last3(block, n + off, &self.fwd_w, &self.fwd_wq, c);
         }
+    }
+
+    #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
+    fn fwd_lifted_avx512(&self, out: &mut [u64], x: &[u64], q: u64) {
+        let n = self.n;
+        let c = Consts::new(self.p);
+        // Values above q/2 gain p − q (wrapping: q may exceed p).
+        let (half, shift) = (splat(q / 2), splat(self.p.wrapping_sub(q)));
+        let lift =
+            |v: __m512i| _mm512_mask_add_epi64(v, _mm512_cmpgt_epu64_mask(v, half), v, shift);
+        let (w, wq) = (splat(self.fwd_w[1]), splat(self.fwd_wq[1]));
+        let wq_hi = swap_halves(wq);
+        let t = n / 2;
+        let (lo, hi) = out.split_at_mut(t);
+        for j in (0..t).step_by(8) {
+            let (y0, y1) = fwd_bf(lift(load(x, j)), lift(load(x, t + j)), w, wq, wq_hi, &c);
+            store(lo, j, y0);
+            store(hi, j, y1);
+        }
+        self.fwd_from_second_layer(out, &c);
     }
 
     #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
