@@ -47,46 +47,63 @@ pub(crate) fn key_switch_ext(
     for (limb, plan) in d_coeff.chunks_exact_mut(n).zip(params.q_plans(level)) {
         plan.inv(limb);
     }
-    // ModUp every digit first: ups[offsets[j]..] holds, in NTT form, the
-    // limbs outside digit j (in limb order).
-    let mut ups = Scratch::take(part.modup.iter().map(|c| c.to_len() * n).sum());
+    // Digits of several primes are brought up first, by one basis
+    // conversion each: ups[offsets[j]..] holds, in NTT form, the limbs
+    // outside digit j (in limb order).
+    let wide = |digit: &std::ops::Range<usize>| digit.len() > 1;
+    let mut ups = Scratch::take(
+        part.ranges
+            .iter()
+            .zip(&part.modup)
+            .filter(|(digit, _)| wide(digit))
+            .map(|(_, c)| c.to_len() * n)
+            .sum(),
+    );
     let mut offsets = Vec::with_capacity(part.ranges.len());
     let mut at = 0;
     for (digit, conv) in part.ranges.iter().zip(&part.modup) {
-        let buf = &mut ups[at..at + conv.to_len() * n];
-        let src = &d_coeff[digit.start * n..digit.end * n];
-        let outside = (0..total).filter(|k| !digit.contains(k));
-        if digit.len() == 1 {
-            let q = lc.qp_moduli[digit.start].value();
-            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                lc.qp_plans[k].fwd_lifted(limb, src, q);
-            }
-        } else {
-            conv.convert(src, buf);
-            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                lc.qp_plans[k].fwd(limb);
-            }
-        }
         offsets.push(at);
+        if !wide(digit) {
+            continue;
+        }
+        let buf = &mut ups[at..at + conv.to_len() * n];
+        conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
+        let outside = (0..total).filter(|k| !digit.contains(k));
+        for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+            lc.qp_plans[k].fwd(limb);
+        }
         at += conv.to_len() * n;
     }
-    // The inner product with the key, all digits at once per limb.
+    // Then limb by limb: single-prime digits are lifted to limb k and
+    // transformed just before the inner product reads them (still in cache),
+    // and the inner product with the key sums all digits at once.
+    let mut slots = Scratch::take(part.ranges.len() * n);
     let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, total));
     for k in 0..total {
-        let g = params.qp_global(level, k);
+        let plan = &lc.qp_plans[k];
+        for (slot, digit) in slots.chunks_exact_mut(n).zip(&part.ranges) {
+            if !wide(digit) && !digit.contains(&k) {
+                let q = lc.qp_moduli[digit.start].value();
+                plan.fwd_lifted(slot, &d_coeff[digit.start * n..digit.end * n], q);
+            }
+        }
         let src: Vec<&[u64]> = part
             .ranges
             .iter()
             .zip(&offsets)
-            .map(|(digit, &off)| {
+            .zip(slots.chunks_exact(n))
+            .map(|((digit, &off), slot)| {
                 if digit.contains(&k) {
                     d.limb(k)
+                } else if !wide(digit) {
+                    slot
                 } else {
                     let t = if k < digit.start { k } else { k - digit.len() };
                     &ups[off + t * n..off + (t + 1) * n]
                 }
             })
             .collect();
+        let g = params.qp_global(level, k);
         let digits = &key.digits[..src.len()];
         let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
         let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
