@@ -115,11 +115,45 @@ pub struct KeySwitchKey {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RelinKey(pub(crate) KeySwitchKey);
 
-/// A key for one Galois automorphism X → X^g, with the automorphism itself.
+/// A key for one Galois automorphism σ: X → X^g, with σ itself.
+///
+/// Held as σ⁻¹ of the usual key from σ(s) to s — a key from s to σ⁻¹(s) —
+/// so a rotation switches c1 as it is and applies σ last, inside ModDown's
+/// final pass (see `rotation.rs`). The wire form is the usual key.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaloisKey {
     pub(crate) automorphism: Automorphism,
     pub(crate) key: KeySwitchKey,
+}
+
+impl GaloisKey {
+    /// From the usual key from σ(s) to s.
+    pub(crate) fn new(automorphism: Automorphism, usual: &KeySwitchKey) -> Self {
+        GaloisKey {
+            key: usual.permuted(&automorphism.inverse()),
+            automorphism,
+        }
+    }
+
+    /// The usual key from σ(s) to s (the wire form).
+    pub(crate) fn usual(&self) -> KeySwitchKey {
+        self.key.permuted(&self.automorphism)
+    }
+}
+
+impl KeySwitchKey {
+    /// τ applied to every digit: a key from τ(s') to τ(s).
+    fn permuted(&self, tau: &Automorphism) -> KeySwitchKey {
+        KeySwitchKey {
+            digits: self
+                .digits
+                .iter()
+                .map(|d| d.each_ref().map(|p| tau.apply(p)))
+                .collect(),
+            partition: self.partition,
+            fingerprint: self.fingerprint,
+        }
+    }
 }
 
 /// The Galois keys a cloud holds: chosen rotation steps and optionally conjugation.
@@ -246,10 +280,8 @@ impl KeyGenerator {
     fn galois_key(&mut self, sk: &SecretKey, g: usize) -> GaloisKey {
         let automorphism = Automorphism::new(self.params.n(), g);
         let s_g = automorphism.apply(&sk.ntt);
-        GaloisKey {
-            key: self.switching_key(sk, &s_g, Partition::Fine),
-            automorphism,
-        }
+        let usual = self.switching_key(sk, &s_g, Partition::Fine);
+        GaloisKey::new(automorphism, &usual)
     }
 
     /// Galois keys for left rotations by each of `steps` (any sign; reduced

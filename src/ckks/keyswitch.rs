@@ -9,6 +9,7 @@
 
 use super::keys::KeySwitchKey;
 use super::params::Params;
+use crate::math::automorphism::Automorphism;
 use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
 use crate::math::poly::{Ntt, RnsPoly};
@@ -126,7 +127,7 @@ pub(crate) fn mod_down(
     e: Option<&[i64]>,
 ) -> RnsPoly<Ntt> {
     let lc = params.level(level);
-    divide_round(&lc.qp_plans, x, level + 1, &lc.moddown, &lc.p_inv, e)
+    divide_round(&lc.qp_plans, x, level + 1, &lc.moddown, &lc.p_inv, e, None)
 }
 
 /// round(x/(q_ℓ·P)) over Q_{ℓ−1} for x over Q_ℓ ∪ P (NTT form): ModDown
@@ -138,7 +139,15 @@ pub(crate) fn mod_down_rescale(
 ) -> Option<RnsPoly<Ntt>> {
     let lc = params.level(level);
     let conv = lc.moddown_rescale.as_ref()?;
-    Some(divide_round(&lc.qp_plans, x, level, conv, &lc.qp_inv, None))
+    Some(divide_round(
+        &lc.qp_plans,
+        x,
+        level,
+        conv,
+        &lc.qp_inv,
+        None,
+        None,
+    ))
 }
 
 /// round(x/q_ℓ) over Q_{ℓ−1} for x over Q_ℓ (NTT form). `None` at level 0.
@@ -152,13 +161,45 @@ pub(crate) fn rescale(params: &Params, level: usize, x: RnsPoly<Ntt>) -> Option<
         conv,
         &lc.rescale_inv,
         None,
+        None,
     ))
+}
+
+/// σ(round(x/P) + c) over Q_ℓ for x over Q_ℓ ∪ P (NTT form): a
+/// rotation's ModDown, with the addition of c (optional) and the
+/// automorphism folded into its last pass.
+pub(crate) fn mod_down_permuted(
+    params: &Params,
+    level: usize,
+    x: RnsPoly<Ntt>,
+    c: Option<&RnsPoly<Ntt>>,
+    sigma: &Automorphism,
+) -> RnsPoly<Ntt> {
+    let lc = params.level(level);
+    let finish = Finish { sigma, c };
+    divide_round(
+        &lc.qp_plans,
+        x,
+        level + 1,
+        &lc.moddown,
+        &lc.p_inv,
+        None,
+        Some(finish),
+    )
+}
+
+/// What a rotation adds to ModDown's last pass.
+struct Finish<'a> {
+    sigma: &'a Automorphism,
+    c: Option<&'a RnsPoly<Ntt>>,
 }
 
 /// Divides x (NTT form; limbs `kept..` are the divisor D's primes, `plans`
 /// covers every limb) by D with rounding: x_i ← (x_i + e_i − [x + e]_D)·D^{-1}
 /// over the first `kept` limbs, with [·]_D the centered residue modulo D,
-/// brought to the kept limbs by `conv`; `d_inv[i]` = D^{-1} mod q_i.
+/// brought to the kept limbs by `conv`; `d_inv[i]` = D^{-1} mod q_i. With
+/// `finish`, the result also gains c and is permuted, written to a new
+/// polynomial by the same pass.
 fn divide_round(
     plans: &[NttPlan],
     mut x: RnsPoly<Ntt>,
@@ -166,6 +207,7 @@ fn divide_round(
     conv: &BasisConverter,
     d_inv: &[ShoupConst],
     e: Option<&[i64]>,
+    finish: Option<Finish<'_>>,
 ) -> RnsPoly<Ntt> {
     let n = x.n();
     let (lo, hi) = x.data.split_at_mut(kept * n);
@@ -184,10 +226,14 @@ fn divide_round(
     if single.is_none() {
         conv.convert(hi, &mut delta);
     }
-    for ((xl, dl), (plan, &w)) in lo
+    // Vector kernels permute by blocks; without them, finish afterwards.
+    let fused = finish.as_ref().filter(|f| !f.sigma.blocks().is_empty());
+    let mut out = fused.map(|_| RnsPoly::<Ntt>::for_overwrite(n, kept));
+    for (i, ((xl, dl), (plan, &w))) in lo
         .chunks_exact_mut(n)
         .zip(delta.chunks_exact_mut(n))
         .zip(plans.iter().zip(d_inv))
+        .enumerate()
     {
         let m = plan.modulus();
         match (e, single) {
@@ -196,18 +242,42 @@ fn divide_round(
                     .zip(e)
                     .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
                 plan.fwd(dl);
-                simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
             }
-            (None, Some(d)) => {
-                plan.fwd_lifted(dl, hi, d);
-                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
+            (None, Some(d)) => plan.fwd_lifted(dl, hi, d),
+            (None, None) => plan.fwd(dl),
+        }
+        let add = e.is_some();
+        match (&mut out, fused) {
+            (Some(out), Some(f)) => {
+                let (o, c) = (out.limb_mut(i), f.c.map(|c| c.limb(i)));
+                let blocks = f.sigma.blocks();
+                if add {
+                    simd::combine_mul_shoup_permuted::<true>(o, xl, dl, c, m, w, blocks);
+                } else {
+                    simd::combine_mul_shoup_permuted::<false>(o, xl, dl, c, m, w, blocks);
+                }
             }
-            (None, None) => {
-                plan.fwd(dl);
-                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
-            }
+            _ if add => simd::combine_mul_shoup_assign::<true>(xl, dl, m, w),
+            _ => simd::combine_mul_shoup_assign::<false>(xl, dl, m, w),
         }
     }
+    if let Some(out) = out {
+        return out;
+    }
     x.truncate(kept);
-    x
+    match finish {
+        Some(Finish { sigma, c }) => {
+            if let Some(c) = c {
+                x.add_assign(
+                    c,
+                    &plans[..kept]
+                        .iter()
+                        .map(|p| *p.modulus())
+                        .collect::<Vec<_>>(),
+                );
+            }
+            sigma.apply(&x)
+        }
+        None => x,
+    }
 }

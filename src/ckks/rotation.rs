@@ -1,11 +1,12 @@
-//! Rotations and conjugation: a Galois automorphism on the NTT vectors
-//! (a fixed permutation) and a key switch of the permuted c1.
+//! Rotations and conjugation: a key switch of c1 (to σ⁻¹(s), see
+//! [`GaloisKey`]) and the Galois automorphism σ on the NTT vectors (a fixed
+//! permutation), applied in ModDown's last pass.
 
 use super::ciphertext::Ciphertext;
 use super::error::CkksError;
 use super::evaluator::Evaluator;
 use super::keys::GaloisKey;
-use super::keyswitch::key_switch;
+use super::keyswitch::{key_switch_ext, mod_down_permuted};
 
 impl Evaluator {
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);
@@ -37,10 +38,13 @@ impl Evaluator {
     }
 
     fn apply_galois(&self, a: &Ciphertext, key: &GaloisKey) -> Ciphertext {
-        let sigma = &key.automorphism;
-        let c1 = sigma.apply(&a.parts[1]);
-        let [mut k0, k1] = key_switch(&self.params, a.level, &c1, &key.key);
-        sigma.add_apply_assign(&mut k0, &a.parts[0], self.params.q_moduli(a.level));
+        // The key goes from s to σ⁻¹(s): (b0, b1) with b0 + b1·σ⁻¹(s) ≈
+        // c1·s, so (σ(c0 + b0), σ(b1)) decrypts under s to σ(c0 + c1·s).
+        // σ rides on ModDown's last pass.
+        let (p, l, sigma) = (&self.params, a.level, &key.automorphism);
+        let [b0, b1] = key_switch_ext(p, l, &a.parts[1], &key.key);
+        let k0 = mod_down_permuted(p, l, b0, Some(&a.parts[0]), sigma);
+        let k1 = mod_down_permuted(p, l, b1, None, sigma);
         Ciphertext {
             parts: vec![k0, k1],
             level: a.level,

@@ -73,6 +73,26 @@ impl Automorphism {
         self.perm.len()
     }
 
+    /// σ⁻¹: X → X^(g⁻¹ mod 2n).
+    pub fn inverse(&self) -> Automorphism {
+        let two_n = 2 * self.n() as u64;
+        // The odd residues modulo 2n form a group of order n, so g^(n−1) = g⁻¹.
+        let (mut inv, mut base, mut e) = (1u64, self.element as u64, self.n() as u64 - 1);
+        while e > 0 {
+            if e & 1 == 1 {
+                inv = inv * base % two_n;
+            }
+            base = base * base % two_n;
+            e >>= 1;
+        }
+        Automorphism::new(self.n(), inv as usize)
+    }
+
+    /// The block form for the vector kernels (empty: use [`Self::apply`]).
+    pub(crate) fn blocks(&self) -> &[(u32, [u8; BLOCK])] {
+        &self.blocks
+    }
+
     /// σ(poly), limb by limb.
     pub fn apply(&self, poly: &RnsPoly<Ntt>) -> RnsPoly<Ntt> {
         let n = self.n();

@@ -155,7 +155,7 @@ mod galois {
         w.u16(keys.len() as u16); // ≤ N/2 ≤ 2^15 distinct automorphisms (fits)
         for (e, k) in keys {
             w.u32(e as u32); // < 2N ≤ 2^17
-            ksk::write(&k.key, params, w);
+            ksk::write(&k.usual(), params, w);
         }
     }
 
@@ -202,10 +202,8 @@ mod galois {
             if keys.conjugation.is_some() || step.is_some_and(|s| s <= last) {
                 return Err(WireError::NonCanonicalGaloisOrder { offset, element });
             }
-            let key = GaloisKey {
-                automorphism: Automorphism::new(params.n(), element as usize),
-                key: ksk::read(params, r, Partition::Fine)?,
-            };
+            let usual = ksk::read(params, r, Partition::Fine)?;
+            let key = GaloisKey::new(Automorphism::new(params.n(), element as usize), &usual);
             match step {
                 Some(s) => {
                     keys.rotations.insert(s, key);

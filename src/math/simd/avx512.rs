@@ -341,13 +341,78 @@ pub(super) fn permute_blocks(
     let p = add.map(|m| splat(m.value()));
     let mut done = 0;
     for (b, (from, lanes)) in blocks.iter().enumerate().take(dst.len() / LANES) {
-        let idx = _mm512_cvtepu8_epi64(_mm_set_epi64x(0, i64::from_le_bytes(*lanes)));
-        let v = _mm512_permutexvar_epi64(idx, load(src, *from as usize));
+        // The source blocks jump around the limb: fetch a few ahead.
+        if let Some((ahead, _)) = blocks.get(b + 16) {
+            prefetch_block(src, *ahead);
+        }
+        let v = _mm512_permutexvar_epi64(block_lanes(lanes), load(src, *from as usize));
         let v = match p {
             Some(p) => add_mod(load(dst, b * LANES), v, p),
             None => v,
         };
         store(dst, b * LANES, v);
+        done += LANES;
+    }
+    done
+}
+
+/// Asks for the cache line of s[at..at + 8] (nothing if out of range): an
+/// automorphism's source blocks jump around the limb.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn prefetch_block(s: &[u64], at: u32) {
+    if (at as usize) < s.len() {
+        // SAFETY: an in-bounds address; a prefetch reads nothing.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(s.as_ptr().add(at as usize).cast()) };
+    }
+}
+
+/// The lane indices of one automorphism block, as a permute vector.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn block_lanes(lanes: &[u8; 8]) -> __m512i {
+    _mm512_cvtepu8_epi64(_mm_set_epi64x(0, i64::from_le_bytes(*lanes)))
+}
+
+/// [`super::combine_mul_shoup_permuted`]; returns the coefficients done.
+#[allow(clippy::too_many_arguments)] // mirrors the dispatcher
+#[target_feature(enable = "avx512f,avx512dq")]
+pub(super) fn combine_mul_shoup_permuted<const ADD: bool>(
+    out: &mut [u64],
+    x: &[u64],
+    d: &[u64],
+    c: Option<&[u64]>,
+    m: &Modulus,
+    w: ShoupConst,
+    blocks: &[(u32, [u8; 8])],
+) -> usize {
+    let s = VShoup::new(m, w);
+    let mut done = 0;
+    for (b, (from, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
+        if let Some((ahead, _)) = blocks.get(b + 16) {
+            prefetch_block(x, *ahead);
+            prefetch_block(d, *ahead);
+            if let Some(c) = c {
+                prefetch_block(c, *ahead);
+            }
+        }
+        let i = *from as usize;
+        let (a, dv) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, dv, s.p)
+        } else {
+            sub_mod(a, dv, s.p)
+        };
+        let y = s.mul(t);
+        let y = match c {
+            Some(c) => add_mod(y, load(c, i), s.p),
+            None => y,
+        };
+        store(
+            out,
+            b * LANES,
+            _mm512_permutexvar_epi64(block_lanes(lanes), y),
+        );
         done += LANES;
     }
     done

@@ -3,7 +3,10 @@
 //! accumulated in 52-bit limbs. Each requires AVX-512 F, DQ and IFMA, and
 //! like [`super::avx512`] returns how many leading coefficients it handled.
 
-use super::avx512::{LANES, VShoup, add_mod, common_len, load, reduce_once, splat, store, sub_mod};
+use super::avx512::{
+    LANES, VShoup, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat,
+    store, sub_mod,
+};
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
 
@@ -151,6 +154,50 @@ pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
         store(x, i, s.mul(t));
     }
     end
+}
+
+/// [`super::combine_mul_shoup_permuted`] for p < 2^50, with IFMA.
+#[allow(clippy::too_many_arguments)] // mirrors the dispatcher
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
+    out: &mut [u64],
+    x: &[u64],
+    d: &[u64],
+    c: Option<&[u64]>,
+    m: &Modulus,
+    w: ShoupConst,
+    blocks: &[(u32, [u8; 8])],
+) -> usize {
+    let s = VShoup52::new(m, w.w);
+    let mut done = 0;
+    for (b, (from, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
+        if let Some((ahead, _)) = blocks.get(b + 16) {
+            prefetch_block(x, *ahead);
+            prefetch_block(d, *ahead);
+            if let Some(c) = c {
+                prefetch_block(c, *ahead);
+            }
+        }
+        let i = *from as usize;
+        let (a, dv) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, dv, s.p)
+        } else {
+            sub_mod(a, dv, s.p)
+        };
+        let y = s.mul(t);
+        let y = match c {
+            Some(c) => add_mod(y, load(c, i), s.p),
+            None => y,
+        };
+        store(
+            out,
+            b * LANES,
+            _mm512_permutexvar_epi64(block_lanes(lanes), y),
+        );
+        done += LANES;
+    }
+    done
 }
 
 /// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: x = x1·2^52 + x0

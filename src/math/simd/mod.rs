@@ -112,6 +112,28 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
     scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
 }
 
+/// [`combine_mul_shoup_assign`] into `out` with a rotation's last steps:
+/// y = (x ± d)·w + c mod p (c optional; x, d, c < p), then out[8b + l] =
+/// y[s_b + L_b[l]] for each block b = (s_b, L_b) of an automorphism.
+#[allow(clippy::too_many_arguments)] // one fused pass over four slices
+pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
+    out: &mut [u64],
+    x: &[u64],
+    d: &[u64],
+    c: Option<&[u64]>,
+    m: &Modulus,
+    w: ShoupConst,
+    blocks: &[(u32, [u8; 8])],
+) {
+    let ok = m.value() < IFMA_MODULUS;
+    let done = ifma_or_vector_prefix!(
+        ok,
+        combine_mul_shoup_permuted_ifma,
+        combine_mul_shoup_permuted::<ADD>(out, x, d, c, m, w, blocks)
+    );
+    scalar::combine_mul_shoup_permuted::<ADD>(out, x, d, c, m, w, blocks, done);
+}
+
 /// out ← (x − q·[x > q/2]) mod b for x < q: the centered residue of x
 /// modulo q, brought to modulus b.
 pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
@@ -315,6 +337,31 @@ pub(crate) mod scalar {
             let t = if ADD { m.add(*a, dv) } else { m.sub(*a, dv) };
             *a = m.mul_shoup(t, w);
         });
+    }
+
+    #[allow(clippy::too_many_arguments)] // mirrors the vector kernel
+    pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
+        out: &mut [u64],
+        x: &[u64],
+        d: &[u64],
+        c: Option<&[u64]>,
+        m: &Modulus,
+        w: ShoupConst,
+        blocks: &[(u32, [u8; 8])],
+        start: usize,
+    ) {
+        for (o, (from, lanes)) in out.chunks_exact_mut(8).zip(blocks).skip(start / 8) {
+            for (ol, &l) in o.iter_mut().zip(lanes) {
+                let i = *from as usize + l as usize;
+                let t = if ADD {
+                    m.add(x[i], d[i])
+                } else {
+                    m.sub(x[i], d[i])
+                };
+                let y = m.mul_shoup(t, w);
+                *ol = c.map_or(y, |c| m.add(y, c[i]));
+            }
+        }
     }
 
     pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {

@@ -72,6 +72,43 @@ proptest! {
         prop_assert_eq!(&got, &expect);
     }
 
+    /// The fused rotation finish equals combine, add, then the permutation.
+    #[test]
+    fn permuted_combine_matches_combine_then_permute(
+        m in modulus(),
+        w in any::<u64>(),
+        log_n in 3u32..8,
+        g in any::<u16>(),
+        with_c in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let (p, n) = (m.value(), 1usize << log_n);
+        let ws = m.shoup(w);
+        let sigma = crate::math::automorphism::Automorphism::new(n, (2 * g as usize + 1) % (2 * n));
+        let (x, d, c) = (values(p, n, seed), values(p, n, seed ^ 1), values(p, n, seed ^ 2));
+        let c = with_c.then_some(&c[..]);
+        for add in [false, true] {
+            let mut y = x.clone();
+            if add {
+                combine_mul_shoup_assign::<true>(&mut y, &d, &m, ws);
+            } else {
+                combine_mul_shoup_assign::<false>(&mut y, &d, &m, ws);
+            }
+            if let Some(c) = c {
+                y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
+            }
+            let mut expect = vec![0u64; n];
+            permute_blocks(&mut expect, &y, sigma.blocks(), None);
+            let mut got = vec![0u64; n];
+            if add {
+                combine_mul_shoup_permuted::<true>(&mut got, &x, &d, c, &m, ws, sigma.blocks());
+            } else {
+                combine_mul_shoup_permuted::<false>(&mut got, &x, &d, c, &m, ws, sigma.blocks());
+            }
+            prop_assert_eq!(&got, &expect);
+        }
+    }
+
     #[test]
     fn centered_lift_matches_oracle(q in modulus(), b in modulus(), len in 0usize..70, seed in any::<u64>()) {
         let x = values(q.value(), len, seed);
