@@ -4,8 +4,8 @@
 //! like [`super::avx512`] returns how many leading coefficients it handled.
 
 use super::avx512::{
-    LANES, VShoup, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat,
-    store, sub_mod,
+    LANES, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat, store,
+    sub_mod,
 };
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
@@ -226,8 +226,9 @@ pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus
 /// [`dot_products`] for 2^50 ≤ p < 2^62 with IFMA: operands split as
 /// x = x1·2^52 + x0 (x1 < 2^10), each product accumulated in radix 2^52
 /// (A0 + A1·2^52 + A2·2^104) by seven multiply-adds instead of four 32-bit
-/// multiplies plus carry handling; the sum is then rebuilt as hi·2^64 + lo
-/// and reduced like the generic kernel.
+/// multiplies plus carry handling. The sum is reduced in the same radix:
+/// with carries folded up (A0, A1 < 2^52), it is A0 + A1·(2^52 mod p) +
+/// A2·(2^104 mod p), each product by [`ShoupWide52`].
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn dot_products_ifma_wide<const T: usize>(
     out: [&mut [u64]; T],
@@ -237,8 +238,10 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
 ) -> usize {
     let len = common_len(&out, a, &b);
     let end = len - len % LANES;
-    let two64 = VShoup::new(m, m.shoup(((1u128 << 64) % m.value() as u128) as u64));
-    let one = VShoup::new(m, m.shoup(1));
+    let p = m.value();
+    let r52 = ShoupWide52::new(m, ((1u128 << 52) % p as u128) as u64);
+    let r104 = ShoupWide52::new(m, ((1u128 << 104) % p as u128) as u64);
+    let (vp, two_p, mask52) = (splat(p), splat(2 * p), splat((1 << 52) - 1));
     let zero = _mm512_setzero_si512();
     // The multiply-adds read only bits 0..52 of their operands, so the low
     // half of the split is the word itself: no mask.
@@ -260,16 +263,52 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
             }
         }
         for (o, [a0, a1, a2]) in out.iter_mut().zip(acc) {
-            // lo = (A0 + A1·2^52) mod 2^64 with its carry; hi = the rest
-            // (< 2^64 as the whole sum is < 2^128).
-            let lo = _mm512_add_epi64(a0, _mm512_slli_epi64::<52>(a1));
-            let carry = _mm512_cmplt_epu64_mask(lo, a0);
-            let hi = _mm512_add_epi64(_mm512_srli_epi64::<12>(a1), _mm512_slli_epi64::<40>(a2));
-            let hi = _mm512_mask_add_epi64(hi, carry, hi, splat(1));
-            store(o, c, add_mod(two64.mul(hi), one.reduce(lo), one.p));
+            // At most 16 terms: A0 < 2^56, A1 < 2^58, A2 < 2^26, so the
+            // carries fit and A0, A1 end below 2^52.
+            let a1 = _mm512_add_epi64(a1, _mm512_srli_epi64::<52>(a0));
+            let a2 = _mm512_add_epi64(a2, _mm512_srli_epi64::<52>(a1));
+            let (a0, a1) = (_mm512_and_si512(a0, mask52), _mm512_and_si512(a1, mask52));
+            // A0 < 2^52 ≤ 4p; each product is reduced below p first, so no
+            // sum reaches 2p (< 2^63).
+            let t0 = reduce_once(reduce_once(a0, two_p), vp);
+            let t1 = reduce_once(r52.mul_lazy(a1), vp);
+            let t2 = reduce_once(r104.mul_lazy(a2), vp);
+            store(o, c, add_mod(add_mod(t0, t1, vp), t2, vp));
         }
     }
     end
+}
+
+/// Shoup multiplication by a constant w < p for 2^50 ≤ p < 2^62 and
+/// multipliers x < 2^52: the quotient ⌊x·w'/2^52⌋ with w' = ⌊w·2^52/p⌋ is
+/// one multiply-add (off by at most one), the remainder two 64-bit
+/// multiplies.
+#[derive(Clone, Copy)]
+struct ShoupWide52 {
+    w: __m512i,
+    w_shoup: __m512i,
+    p: __m512i,
+}
+
+impl ShoupWide52 {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn new(m: &Modulus, w: u64) -> Self {
+        let p = m.value();
+        ShoupWide52 {
+            w: splat(w),
+            w_shoup: splat((((w as u128) << 52) / p as u128) as u64),
+            p: splat(p),
+        }
+    }
+
+    /// x·w mod p in [0, 2p), for x < 2^52.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul_lazy(&self, x: __m512i) -> __m512i {
+        let q = _mm512_madd52hi_epu64(_mm512_setzero_si512(), x, self.w_shoup);
+        _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p))
+    }
 }
 
 /// Lemire's exact map (see `sampler`) on 48-bit candidates, p < 2^42:
