@@ -222,7 +222,7 @@ impl BasisConverter {
             .zip(&self.to)
             .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
         {
-            simd::dot_sub(out, &y, n, row, vq, &v, b);
+            simd::dot_sub(out, &y, n, row, vq, &v, b, &self.from);
         }
     }
 

@@ -4,8 +4,8 @@
 //! like [`super::avx512`] returns how many leading coefficients it handled.
 
 use super::avx512::{
-    LANES, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat, store,
-    sub_mod,
+    LANES, VShoup, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat,
+    store, sub_mod,
 };
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
@@ -57,6 +57,103 @@ pub(super) fn dot_products_ifma<const T: usize>(
                 reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
             );
         }
+    }
+    end
+}
+
+/// [`super::scale_and_count`] with IFMA: sources below 2^50 multiply by
+/// 52-bit Shoup, wider ones by the 64-bit kernel's.
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn scale_and_count_ifma(
+    x: &[u64],
+    n: usize,
+    from: &[Modulus],
+    w: &[ShoupConst],
+    inv: &[f64],
+    y: &mut [u64],
+    v: &mut [u64],
+) -> usize {
+    let end = n - n % LANES;
+    let k = from
+        .len()
+        .min(w.len())
+        .min(inv.len())
+        .min(super::MAX_DOT_TERMS);
+    let small = |m: &Modulus| m.value() < super::IFMA_MODULUS;
+    let wide = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
+        let i = i.min(k - 1);
+        VShoup::new(&from[i], w[i])
+    });
+    let narrow = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
+        let i = i.min(k - 1);
+        VShoup52::new(&from[i], if small(&from[i]) { w[i].w } else { 0 })
+    });
+    for c in (0..end).step_by(LANES) {
+        let mut f = _mm512_setzero_pd();
+        for i in 0..k {
+            let xv = load(x, i * n + c);
+            let yv = if small(&from[i]) {
+                narrow[i].mul(xv)
+            } else {
+                wide[i].mul(xv)
+            };
+            store(y, i * n + c, yv);
+            f = _mm512_add_pd(
+                f,
+                _mm512_mul_pd(_mm512_cvtepu64_pd(yv), _mm512_set1_pd(inv[i])),
+            );
+        }
+        let r = _mm512_cvt_roundpd_epu64::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(f);
+        store(v, c, r);
+    }
+    end
+}
+
+/// [`super::dot_sub`] with IFMA: terms from sources below 2^52 take a
+/// one-multiply-add quotient (52-bit Shoup when b < 2^50, else
+/// [`ShoupWide52`]), wider ones the 64-bit kernel's multiplication.
+#[allow(clippy::too_many_arguments)] // mirrors the dispatcher
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+pub(super) fn dot_sub_ifma(
+    out: &mut [u64],
+    y: &[u64],
+    n: usize,
+    w: &[ShoupConst],
+    vq: &[u64; 16],
+    v: &[u64],
+    b: &Modulus,
+    from: &[Modulus],
+) -> usize {
+    let end = n.min(out.len()) - n.min(out.len()) % LANES;
+    let p = splat(b.value());
+    let (vq_lo, vq_hi) = (load(vq, 0), load(vq, 8));
+    let k = w.len().min(from.len()).min(super::MAX_DOT_TERMS);
+    if k == 0 {
+        return 0;
+    }
+    let term = |i: usize| w[i.min(k - 1)];
+    let short = |i: usize| from[i.min(k - 1)].value() <= 1 << 52;
+    let narrow = b.value() < super::IFMA_MODULUS;
+    let n52 = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
+        VShoup52::new(b, if narrow { term(i).w } else { 0 })
+    });
+    let w52 = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
+        ShoupWide52::new(b, term(i).w % b.value())
+    });
+    let wide = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| VShoup::new(b, term(i)));
+    for c in (0..end).step_by(LANES) {
+        let mut acc = _mm512_setzero_si512();
+        for i in 0..k {
+            let yv = load(y, i * n + c);
+            let t = match (short(i), narrow) {
+                (true, true) => n52[i].mul(yv),
+                (true, false) => reduce_once(w52[i].mul_lazy(yv), p),
+                (false, _) => wide[i].mul(yv),
+            };
+            acc = add_mod(acc, t, p);
+        }
+        let t = _mm512_permutex2var_epi64(vq_lo, load(v, c), vq_hi);
+        store(out, c, sub_mod(acc, t, p));
     }
     end
 }

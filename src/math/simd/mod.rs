@@ -190,14 +190,19 @@ pub(crate) fn scale_and_count(
     let done = if from.is_empty() {
         0
     } else {
-        vector_prefix!(scale_and_count(x, n, from, w, inv, y, v))
+        ifma_or_vector_prefix!(
+            true,
+            scale_and_count_ifma,
+            scale_and_count(x, n, from, w, inv, y, v)
+        )
     };
     scalar::scale_and_count(x, n, from, w, inv, y, v, done);
 }
 
 /// out[c] ← Σ_i y_i[c]·w[i] − vq[v[c]] mod b, for the `w.len()` ≤
-/// [`MAX_DOT_TERMS`] limbs of n coefficients in y (any values), v[c] < 16
-/// and vq entries < b.
+/// [`MAX_DOT_TERMS`] limbs of n coefficients in y (limb i below the
+/// source modulus `from[i]`), v[c] < 16 and vq entries < b.
+#[allow(clippy::too_many_arguments)] // the conversion's second pass, whole
 pub(crate) fn dot_sub(
     out: &mut [u64],
     y: &[u64],
@@ -206,8 +211,20 @@ pub(crate) fn dot_sub(
     vq: &[u64; 16],
     v: &[u64],
     b: &Modulus,
+    from: &[Modulus],
 ) {
-    let done = vector_prefix!(dot_sub(out, y, n, w, vq, v, b));
+    #[cfg(target_arch = "x86_64")]
+    let done = if ifma_available() {
+        // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
+        unsafe { ifma::dot_sub_ifma(out, y, n, w, vq, v, b, from) }
+    } else {
+        vector_prefix!(dot_sub(out, y, n, w, vq, v, b))
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = {
+        let _ = from;
+        0usize
+    };
     scalar::dot_sub(out, y, n, w, vq, v, b, done);
 }
 

@@ -145,7 +145,7 @@ proptest! {
         let mut vq = [0u64; 16];
         vq.iter_mut().zip(values(b.value(), 16, seed ^ 9)).for_each(|(t, x)| *t = x);
         let mut got = vec![0u64; n];
-        dot_sub(&mut got, &y, n, &w, &vq, &v, &b);
+        dot_sub(&mut got, &y, n, &w, &vq, &v, &b, &qs);
         let expect: Vec<u64> = (0..n)
             .map(|c| {
                 let s = (0..k).fold(0u128, |a, i| a + y[i * n + c] as u128 * w[i].w as u128);
