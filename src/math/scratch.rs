@@ -11,6 +11,10 @@ use std::ops::{Deref, DerefMut};
 /// hold about ten at once).
 const POOL_SIZE: usize = 16;
 
+/// Most words kept per thread (64 MiB), so large parameters do not pin
+/// hundreds of megabytes of recycled polynomials.
+const POOL_WORDS: usize = 8 << 20;
+
 thread_local! {
     static POOL: RefCell<Vec<Vec<u64>>> = const { RefCell::new(Vec::new()) };
 }
@@ -58,7 +62,7 @@ impl Scratch {
 }
 
 /// Offers a vector's storage to this thread's pool; a full pool keeps the
-/// larger buffers.
+/// larger buffers, within [`POOL_WORDS`].
 pub(crate) fn recycle(v: Vec<u64>) {
     if v.capacity() == 0 {
         return;
@@ -66,10 +70,12 @@ pub(crate) fn recycle(v: Vec<u64>) {
     // A thread being torn down simply frees the buffer.
     let _ = POOL.try_with(|p| {
         let mut p = p.borrow_mut();
-        if p.len() < POOL_SIZE {
+        let held: usize = p.iter().map(Vec::capacity).sum();
+        if p.len() < POOL_SIZE && held + v.capacity() <= POOL_WORDS {
             p.push(v);
         } else if let Some(i) = (0..p.len()).min_by_key(|&i| p[i].capacity())
             && p[i].capacity() < v.capacity()
+            && held - p[i].capacity() + v.capacity() <= POOL_WORDS
         {
             p[i] = v;
         }
@@ -98,6 +104,21 @@ impl DerefMut for Scratch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_pool_keeps_larger_buffers_within_its_budget() {
+        for _ in 0..2 * POOL_SIZE {
+            recycle(vec![0; 10]);
+        }
+        recycle(vec![0; POOL_WORDS + 1]); // over budget: freed, not kept
+        recycle(vec![0; 1000]); // replaces a 10-word buffer
+        POOL.with(|p| {
+            let p = p.borrow();
+            assert!(p.len() <= POOL_SIZE);
+            assert!(p.iter().map(Vec::capacity).sum::<usize>() <= POOL_WORDS);
+            assert!(p.iter().any(|v| v.capacity() >= 1000));
+        });
+    }
 
     #[test]
     fn buffers_have_the_asked_length_and_are_reused() {
