@@ -1,7 +1,8 @@
 //! AVX-512 (F + DQ) versions of the kernels in [`super`], eight
 //! coefficients per step. Exact: every lane computes the same integer as the
-//! scalar oracle. The 64×64-bit high product that Shoup multiplication needs
-//! is emulated with four 32×32-bit multiplies (`_mm512_mul_epu32`).
+//! scalar oracle. There is no 64×64-bit high product: Shoup multiplication
+//! takes an approximate quotient from three 32×32-bit multiplies
+//! (`_mm512_mul_epu32`), the inner products exact 128-bit products from four.
 //!
 //! The IFMA variants live in [`super::ifma`]. Every function here requires
 //! AVX-512 F and DQ; callers check
@@ -68,13 +69,6 @@ pub(super) fn mul_wide(a: __m512i, b: __m512i) -> (__m512i, __m512i) {
     (lo, hi)
 }
 
-/// The high 64 bits of the 128-bit products a·b, exactly.
-#[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn mulhi(a: __m512i, b: __m512i) -> __m512i {
-    mul_wide(a, b).1
-}
-
 /// r − p where that does not wrap, else r (for r < 2p < 2^63).
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq")]
@@ -102,6 +96,8 @@ pub(super) fn sub_mod(a: __m512i, b: __m512i, p: __m512i) -> __m512i {
 pub(super) struct VShoup {
     w: __m512i,
     w_shoup: __m512i,
+    /// w_shoup with its 32-bit halves swapped.
+    w_shoup_hi: __m512i,
     pub(super) p: __m512i,
 }
 
@@ -109,21 +105,35 @@ impl VShoup {
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     pub(super) fn new(m: &Modulus, w: ShoupConst) -> Self {
+        let w_shoup = splat(w.w_shoup);
         VShoup {
             w: splat(w.w),
-            w_shoup: splat(w.w_shoup),
+            w_shoup,
+            w_shoup_hi: _mm512_shuffle_epi32::<0b1011_0001>(w_shoup),
             p: splat(m.value()),
         }
     }
 
-    /// (x · w) mod p for any x < 2^64 (Shoup: the quotient estimate is off
-    /// by at most one, so x·w − q·p ∈ [0, 2p)).
+    /// ⌊x·w'/2^64⌋ − {0, 1, 2}: three of the four 32×32 products, without
+    /// the low one and the carries (their sum is below 3, see
+    /// `math/ntt/shoup60.rs`), so x·w − q̃·p ∈ [0, 4p) (< 2^64 for p < 2^62).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    fn quotient(&self, x: __m512i) -> __m512i {
+        let x_hi = _mm512_shuffle_epi32::<0b1011_0001>(x);
+        let hh = _mm512_mul_epu32(x_hi, self.w_shoup_hi);
+        let hl = _mm512_srli_epi64::<32>(_mm512_mul_epu32(x_hi, self.w_shoup));
+        let lh = _mm512_srli_epi64::<32>(_mm512_mul_epu32(x, self.w_shoup_hi));
+        _mm512_add_epi64(hh, _mm512_add_epi64(hl, lh))
+    }
+
+    /// (x · w) mod p for any x < 2^64 (Shoup with the approximate quotient).
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     pub(super) fn mul(&self, x: __m512i) -> __m512i {
-        let q = mulhi(x, self.w_shoup);
+        let q = self.quotient(x);
         let r = _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p));
-        reduce_once(r, self.p)
+        reduce_once(reduce_once(r, _mm512_slli_epi64::<1>(self.p)), self.p)
     }
 
     /// x mod p for any x < 2^64, when this constant is 1 (Barrett with the
@@ -131,8 +141,9 @@ impl VShoup {
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     pub(super) fn reduce(&self, x: __m512i) -> __m512i {
-        let q = mulhi(x, self.w_shoup);
-        reduce_once(_mm512_sub_epi64(x, _mm512_mullo_epi64(q, self.p)), self.p)
+        let q = self.quotient(x);
+        let r = _mm512_sub_epi64(x, _mm512_mullo_epi64(q, self.p));
+        reduce_once(reduce_once(r, _mm512_slli_epi64::<1>(self.p)), self.p)
     }
 }
 
