@@ -297,10 +297,19 @@ pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
     done
 }
 
-/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: x = x1·2^52 + x0
-/// reduces as x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
+/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA. When the top
+/// part is small enough — (q >> 51)·(2^51 mod b) < 2^51, as for a 60-bit
+/// prime brought to a 41-bit one — x = x1·2^51 + x0 folds to
+/// s = x0 + x1·(2^51 mod b) < 2^52 with one multiply-add and is reduced by
+/// a single 52-bit Shoup step; otherwise x1·2^52 + x0 reduces as
+/// x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
+    let bv = b.value();
+    let c51 = (1u64 << 51) % bv;
+    if ((q >> 51) as u128) * (c51 as u128) < 1 << 51 {
+        return lift_centered_folded(out, x, q, b, c51);
+    }
     let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
     let (half, qb) = (splat(q / 2), splat(b.reduce(q)));
     let two_b = _mm512_slli_epi64::<1>(one.p);
@@ -316,6 +325,34 @@ pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus
         );
         let r = reduce_once(reduce_once(s, two_b), one.p);
         store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), one.p));
+    }
+    end
+}
+
+/// [`lift_centered_ifma`]'s folded path (the caller checked the bound).
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+fn lift_centered_folded(out: &mut [u64], x: &[u64], q: u64, b: &Modulus, c51: u64) -> usize {
+    let bv = b.value();
+    let (vb, vc, one_s) = (splat(bv), splat(c51), splat((1u64 << 52) / bv));
+    let (half, qb, mask51) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 51) - 1));
+    let zero = _mm512_setzero_si512();
+    let len = out.len().min(x.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let xv = load(x, i);
+        let big = _mm512_cmpgt_epu64_mask(xv, half);
+        // s = x0 + x1·c < 2^52, exactly (the product is below 2^51).
+        let s = _mm512_madd52lo_epu64(
+            _mm512_and_si512(xv, mask51),
+            _mm512_srli_epi64::<51>(xv),
+            vc,
+        );
+        // Shoup by 1: q' = ⌊s·⌊2^52/b⌋/2^52⌋ is at most one short, and
+        // q'·b ≤ s < 2^52, so the low half of the product is the product.
+        let qs = _mm512_madd52hi_epu64(zero, s, one_s);
+        let r = _mm512_sub_epi64(s, _mm512_madd52lo_epu64(zero, qs, vb));
+        let r = reduce_once(r, vb);
+        store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), vb));
     }
     end
 }
