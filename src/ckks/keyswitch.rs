@@ -44,9 +44,12 @@ pub(crate) fn key_switch_ext(
     let n = params.n();
     let total = lc.qp_moduli.len();
     let mut d_coeff = Scratch::take(d.data().len());
-    d_coeff.copy_from_slice(d.data());
-    for (limb, plan) in d_coeff.chunks_exact_mut(n).zip(params.q_plans(level)) {
-        plan.inv(limb);
+    for ((limb, src), plan) in d_coeff
+        .chunks_exact_mut(n)
+        .zip(d.data().chunks_exact(n))
+        .zip(params.q_plans(level))
+    {
+        plan.inv_into(limb, src);
     }
     // Digits of several primes are brought up first, by one basis
     // conversion each: ups[offsets[j]..] holds, in NTT form, the limbs

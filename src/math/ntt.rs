@@ -138,6 +138,17 @@ impl NttPlan {
         self.fwd(out);
     }
 
+    /// out ← inv(src), leaving src as it is: the 60-bit kernel reads it in
+    /// its first pass instead of after a copy.
+    pub fn inv_into(&self, out: &mut [u64], src: &[u64]) {
+        #[cfg(target_arch = "x86_64")]
+        if let Engine::Fast(_, Some(k)) = &*self.engine {
+            return k.inv_into(out, src);
+        }
+        out.copy_from_slice(src);
+        self.inv(out);
+    }
+
     /// Evaluations (bit-reversed) → coefficients, normalized (divided by n).
     pub fn inv(&self, a: &mut [u64]) {
         match &*self.engine {
@@ -263,8 +274,11 @@ mod tests {
             let mut f = a.clone();
             plan.fwd(&mut f);
             prop_assert_eq!(&f, &reference_fwd(&a, plan.psi(), plan.modulus()));
+            let mut g = vec![0u64; n];
+            plan.inv_into(&mut g, &f);
             plan.inv(&mut f);
             prop_assert_eq!(&f, &a);
+            prop_assert_eq!(&g, &a);
         }
 
         #[test]
@@ -346,11 +360,14 @@ mod tests {
             oracle.fwd(&mut want);
             prop_assert_eq!(&got, &want);
             let e = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed ^ 0xbeef) };
+            let mut into = vec![0u64; n];
+            plan.inv_into(&mut into, &e);
             let (mut got, mut want) = (e.clone(), e);
             plan.inv(&mut got);
             oracle.inv(&mut want);
             oracle.normalize(&mut want);
             prop_assert_eq!(&got, &want);
+            prop_assert_eq!(&into, &want);
             plan.fwd(&mut got);
             oracle.fwd(&mut want);
             prop_assert_eq!(got, want);

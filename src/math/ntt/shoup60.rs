@@ -107,7 +107,14 @@ impl Shoup60 {
     pub(super) fn inv(&self, a: &mut [u64]) {
         assert_eq!(a.len(), self.n);
         // SAFETY: `new` checked AVX-512 F, DQ and BW at run time.
-        unsafe { self.inv_avx512(a) }
+        unsafe { self.inv_avx512(a, None) }
+    }
+
+    /// out ← inv(src), reading src only in the first pass.
+    pub(super) fn inv_into(&self, out: &mut [u64], src: &[u64]) {
+        assert!(out.len() == self.n && src.len() == self.n);
+        // SAFETY: `new` checked AVX-512 F, DQ and BW at run time.
+        unsafe { self.inv_avx512(out, Some(src)) }
     }
 
     #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
@@ -160,14 +167,15 @@ impl Shoup60 {
     }
 
     #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
-    fn inv_avx512(&self, a: &mut [u64]) {
+    fn inv_avx512(&self, a: &mut [u64], src: Option<&[u64]>) {
         let n = self.n;
         let c = Consts::new(self.p);
         let blk = BLOCK.min(n);
         let mut t = 8;
         for (b, block) in a.chunks_exact_mut(blk).enumerate() {
             let off = b * blk;
-            inv_first3(block, n + off, &self.inv_w, &self.inv_wq, &c);
+            let from = src.map(|s| &s[off..off + blk]);
+            inv_first3(block, from, n + off, &self.inv_w, &self.inv_wq, &c);
             t = 8;
             while t < blk && 2 * t < n {
                 layer::<false>(block, t, (n + off) / (2 * t), &self.inv_w, &self.inv_wq, &c);

@@ -61,10 +61,18 @@ pub(super) fn fwd_last3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &
 }
 
 /// The inverse's first three layers (t = 1, 2, 4) in registers; the exact
-/// reverse of [`fwd_last3`]'s data movement.
+/// reverse of [`fwd_last3`]'s data movement. Reads `src` when given (an
+/// out-of-place transform), else `a`.
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
-pub(super) fn inv_first3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: &Consts) {
+pub(super) fn inv_first3(
+    a: &mut [u64],
+    src: Option<&[u64]>,
+    pos: usize,
+    tw: &[u64],
+    twq: &[u64],
+    c: &Consts,
+) {
     let rep4 = lanes([0, 0, 0, 0, 1, 1, 1, 1]);
     let rep2 = lanes([0, 0, 1, 1, 2, 2, 3, 3]);
     let id = lanes([0, 1, 2, 3, 4, 5, 6, 7]);
@@ -73,7 +81,10 @@ pub(super) fn inv_first3(a: &mut [u64], pos: usize, tw: &[u64], twq: &[u64], c: 
     let pair_lo = lanes([0, 1, 8, 9, 4, 5, 12, 13]);
     let pair_hi = lanes([2, 3, 10, 11, 6, 7, 14, 15]);
     for e in (0..a.len()).step_by(16) {
-        let (va, vb) = (load(a, e), load(a, e + 8));
+        let (va, vb) = match src {
+            Some(s) => (load(s, e), load(s, e + 8)),
+            None => (load(a, e), load(a, e + 8)),
+        };
         let (u, v) = (
             _mm512_permutex2var_epi64(va, even, vb),
             _mm512_permutex2var_epi64(va, odd, vb),
