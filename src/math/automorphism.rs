@@ -5,8 +5,10 @@
 //! In that order the permutation moves whole aligned blocks of eight: the
 //! low three bits of j are the top three of the natural index i, and
 //! i ↦ g·i + (g−1)/2 (mod n) changes the top three bits of i only by a
-//! carry-free sum, never the low ones. So each block is one 64-byte load and
-//! one lane permute instead of eight scattered reads.
+//! carry-free sum, never the low ones. So each block is one 64-byte load, one
+//! lane permute and one store instead of eight scattered reads; the kernels
+//! walk the source in order and scatter whole blocks (stores do not wait
+//! for a cache miss the way loads do).
 
 use super::modular::Modulus;
 use super::ntt::bitrev;
@@ -21,9 +23,10 @@ const BLOCK: usize = 8;
 pub struct Automorphism {
     element: usize,
     perm: Vec<u32>,
-    /// Per output block: (first source index, source lane of each output
-    /// lane as one byte). Empty when n < 8 (the scalar path then runs; the
-    /// block structure is checked, not assumed).
+    /// Per source block, in order: (first index of its output block, source
+    /// lane of each output lane as one byte), so that
+    /// out[dst + l] = in[8·s + lanes[l]]. Empty when n < 8 (the scalar path
+    /// then runs; the block structure is checked, not assumed).
     blocks: Vec<(u32, [u8; BLOCK])>,
 }
 
@@ -47,12 +50,15 @@ impl Automorphism {
                 .chunks_exact(BLOCK)
                 .all(|b| b.iter().all(|&x| block_of(x) == block_of(b[0])));
         let blocks = if structured {
-            perm.chunks_exact(BLOCK)
-                .map(|b| {
-                    let start = block_of(b[0]);
-                    (start, std::array::from_fn(|l| (b[l] - start) as u8))
-                })
-                .collect()
+            let mut by_source = vec![(0, [0; BLOCK]); n / BLOCK];
+            for (dst, b) in perm.chunks_exact(BLOCK).enumerate() {
+                let start = block_of(b[0]);
+                by_source[start as usize / BLOCK] = (
+                    (dst * BLOCK) as u32,
+                    std::array::from_fn(|l| (b[l] - start) as u8),
+                );
+            }
+            by_source
         } else {
             Vec::new()
         };

@@ -340,8 +340,8 @@ pub(super) fn dot_products<const T: usize>(
     end
 }
 
-/// [`super::permute_blocks`]: one load and one lane permute per block.
-/// Returns the coefficients done (every whole block).
+/// [`super::permute_blocks`]: one load, one lane permute and one store per
+/// block. Returns the coefficients done (every whole block).
 #[target_feature(enable = "avx512f,avx512dq")]
 pub(super) fn permute_blocks(
     dst: &mut [u64],
@@ -351,31 +351,17 @@ pub(super) fn permute_blocks(
 ) -> usize {
     let p = add.map(|m| splat(m.value()));
     let mut done = 0;
-    for (b, (from, lanes)) in blocks.iter().enumerate().take(dst.len() / LANES) {
-        // The source blocks jump around the limb: fetch a few ahead.
-        if let Some((ahead, _)) = blocks.get(b + 16) {
-            prefetch_block(src, *ahead);
-        }
-        let v = _mm512_permutexvar_epi64(block_lanes(lanes), load(src, *from as usize));
+    for (s, (to, lanes)) in blocks.iter().enumerate().take(src.len() / LANES) {
+        let v = _mm512_permutexvar_epi64(block_lanes(lanes), load(src, s * LANES));
+        let to = *to as usize;
         let v = match p {
-            Some(p) => add_mod(load(dst, b * LANES), v, p),
+            Some(p) => add_mod(load(dst, to), v, p),
             None => v,
         };
-        store(dst, b * LANES, v);
+        store(dst, to, v);
         done += LANES;
     }
     done
-}
-
-/// Asks for the cache line of s[at..at + 8] (nothing if out of range): an
-/// automorphism's source blocks jump around the limb.
-#[inline]
-#[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn prefetch_block(s: &[u64], at: u32) {
-    if (at as usize) < s.len() {
-        // SAFETY: an in-bounds address; a prefetch reads nothing.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(s.as_ptr().add(at as usize).cast()) };
-    }
 }
 
 /// The lane indices of one automorphism block, as a permute vector.
@@ -399,15 +385,8 @@ pub(super) fn combine_mul_shoup_permuted<const ADD: bool>(
 ) -> usize {
     let s = VShoup::new(m, w);
     let mut done = 0;
-    for (b, (from, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
-        if let Some((ahead, _)) = blocks.get(b + 16) {
-            prefetch_block(x, *ahead);
-            prefetch_block(d, *ahead);
-            if let Some(c) = c {
-                prefetch_block(c, *ahead);
-            }
-        }
-        let i = *from as usize;
+    for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
+        let i = b * LANES;
         let (a, dv) = (load(x, i), load(d, i));
         let t = if ADD {
             add_mod(a, dv, s.p)
@@ -421,7 +400,7 @@ pub(super) fn combine_mul_shoup_permuted<const ADD: bool>(
         };
         store(
             out,
-            b * LANES,
+            *to as usize,
             _mm512_permutexvar_epi64(block_lanes(lanes), y),
         );
         done += LANES;

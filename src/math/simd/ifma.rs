@@ -4,8 +4,7 @@
 //! like [`super::avx512`] returns how many leading coefficients it handled.
 
 use super::avx512::{
-    LANES, VShoup, add_mod, block_lanes, common_len, load, prefetch_block, reduce_once, splat,
-    store, sub_mod,
+    LANES, VShoup, add_mod, block_lanes, common_len, load, reduce_once, splat, store, sub_mod,
 };
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
@@ -267,15 +266,8 @@ pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
 ) -> usize {
     let s = VShoup52::new(m, w.w);
     let mut done = 0;
-    for (b, (from, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
-        if let Some((ahead, _)) = blocks.get(b + 16) {
-            prefetch_block(x, *ahead);
-            prefetch_block(d, *ahead);
-            if let Some(c) = c {
-                prefetch_block(c, *ahead);
-            }
-        }
-        let i = *from as usize;
+    for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
+        let i = b * LANES;
         let (a, dv) = (load(x, i), load(d, i));
         let t = if ADD {
             add_mod(a, dv, s.p)
@@ -289,7 +281,7 @@ pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
         };
         store(
             out,
-            b * LANES,
+            *to as usize,
             _mm512_permutexvar_epi64(block_lanes(lanes), y),
         );
         done += LANES;

@@ -113,8 +113,8 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
 }
 
 /// [`combine_mul_shoup_assign`] into `out` with a rotation's last steps:
-/// y = (x ± d)·w + c mod p (c optional; x, d, c < p), then out[8b + l] =
-/// y[s_b + L_b[l]] for each block b = (s_b, L_b) of an automorphism.
+/// y = (x ± d)·w + c mod p (c optional; x, d, c < p), then out[d_s + l] =
+/// y[8s + L_s[l]] for each source block s = (d_s, L_s) of an automorphism.
 #[allow(clippy::too_many_arguments)] // one fused pass over four slices
 pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
     out: &mut [u64],
@@ -297,9 +297,9 @@ fn dot_products_chunk<const T: usize>(
     scalar::dot_products(out, a, b, m, done);
 }
 
-/// Blocks of eight: dst[8b + l] ← src[start_b + lanes_b[l]] for block b =
-/// (start_b, lanes_b), or dst[8b + l] + that mod m when `add` is given (the
-/// block form of an NTT-domain automorphism). Sources and lanes in range.
+/// Blocks of eight: dst[d_s + l] ← src[8s + lanes_s[l]] for each source
+/// block s = (d_s, lanes_s), or dst[d_s + l] + that mod m when `add` is
+/// given (the block form of an NTT-domain automorphism). Blocks in range.
 pub(crate) fn permute_blocks(
     dst: &mut [u64],
     src: &[u64],
@@ -437,9 +437,9 @@ pub(crate) mod scalar {
         add: Option<&Modulus>,
         start: usize,
     ) {
-        for (d, (from, lanes)) in dst.chunks_exact_mut(8).zip(blocks).skip(start / 8) {
-            for (x, &l) in d.iter_mut().zip(lanes) {
-                let v = src[*from as usize + l as usize];
+        for (s, (to, lanes)) in blocks.iter().enumerate().skip(start / 8) {
+            for (l, &from) in lanes.iter().enumerate() {
+                let (x, v) = (&mut dst[*to as usize + l], src[8 * s + from as usize]);
                 *x = match add {
                     Some(m) => m.add(*x, v),
                     None => v,
