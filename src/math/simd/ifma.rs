@@ -11,7 +11,8 @@ use core::arch::x86_64::*;
 
 /// [`dot_products`] for p < 2^50 with AVX-512 IFMA: the 52-bit halves of
 /// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
-/// hi·2^52 + lo is reduced with two 52-bit Shoup multiplications.
+/// t·2^52 + l is reduced as t·(2^52 mod p) + l with the two Shoup
+/// quotients subtracted together.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn dot_products_ifma<const T: usize>(
     out: [&mut [u64]; T],
@@ -41,15 +42,17 @@ pub(super) fn dot_products_ifma<const T: usize>(
             // value = t·2^52 + l with t < 2^52, l < 2^52.
             let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
             let l = _mm512_and_si512(lo, mask52);
-            let qt = _mm512_madd52hi_epu64(zero, t, vc52_s);
-            let rt = _mm512_sub_epi64(
-                _mm512_madd52lo_epu64(zero, t, vc52),
-                _mm512_madd52lo_epu64(zero, qt, vp),
+            // t·c52 + l − (qt + ql)·p: both Shoup remainders at once, in
+            // [0, 4p) (< 2^52), so exact modulo 2^52.
+            let q = _mm512_add_epi64(
+                _mm512_madd52hi_epu64(zero, t, vc52_s),
+                _mm512_madd52hi_epu64(zero, l, vone_s),
             );
-            let ql = _mm512_madd52hi_epu64(zero, l, vone_s);
-            let rl = _mm512_sub_epi64(l, _mm512_madd52lo_epu64(zero, ql, vp));
-            // Both remainders are in [0, 2p) modulo 2^52.
-            let s = _mm512_add_epi64(_mm512_and_si512(rt, mask52), _mm512_and_si512(rl, mask52));
+            let s = _mm512_sub_epi64(
+                _mm512_madd52lo_epu64(l, t, vc52),
+                _mm512_madd52lo_epu64(zero, q, vp),
+            );
+            let s = _mm512_and_si512(s, mask52);
             store(
                 o,
                 c,
