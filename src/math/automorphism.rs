@@ -10,7 +10,6 @@
 //! walk the source in order and scatter whole blocks (stores do not wait
 //! for a cache miss the way loads do).
 
-use super::modular::Modulus;
 use super::ntt::bitrev;
 use super::poly::{Ntt, RnsPoly};
 use super::simd;
@@ -110,38 +109,10 @@ impl Automorphism {
                     .zip(&self.perm)
                     .for_each(|(d, &p)| *d = src[p as usize]);
             } else {
-                simd::permute_blocks(dst, src, &self.blocks, None);
+                simd::permute_blocks(dst, src, &self.blocks);
             }
         }
         out
-    }
-
-    /// acc ← acc + σ(poly) over the first `moduli.len()` limbs.
-    pub fn add_apply_assign(
-        &self,
-        acc: &mut RnsPoly<Ntt>,
-        poly: &RnsPoly<Ntt>,
-        moduli: &[Modulus],
-    ) {
-        let n = self.n();
-        assert!(
-            acc.n() == n && poly.n() == n,
-            "automorphism and polynomial sizes"
-        );
-        for ((dst, src), m) in acc
-            .data
-            .chunks_exact_mut(n)
-            .zip(poly.data.chunks_exact(n))
-            .zip(moduli)
-        {
-            if self.blocks.is_empty() {
-                dst.iter_mut()
-                    .zip(&self.perm)
-                    .for_each(|(d, &p)| *d = m.add(*d, src[p as usize]));
-            } else {
-                simd::permute_blocks(dst, src, &self.blocks, Some(m));
-            }
-        }
     }
 }
 
@@ -179,15 +150,7 @@ mod tests {
                 assert_eq!(auto.blocks.is_empty(), n < BLOCK);
                 let poly = RnsPoly::<Ntt>::from_raw(n, fa).unwrap();
                 assert_eq!(auto.apply(&poly).limb(0), &mapped[..], "n={n} g={g}");
-                let mut acc = poly.clone();
-                auto.add_apply_assign(&mut acc, &poly, std::slice::from_ref(m));
-                let want: Vec<u64> = poly
-                    .limb(0)
-                    .iter()
-                    .zip(&mapped)
-                    .map(|(&x, &y)| m.add(x, y))
-                    .collect();
-                assert_eq!(acc.limb(0), &want[..]);
+                assert_eq!(auto.inverse().apply(&auto.apply(&poly)), poly);
             }
         }
     }

@@ -343,22 +343,11 @@ pub(super) fn dot_products<const T: usize>(
 /// [`super::permute_blocks`]: one load, one lane permute and one store per
 /// block. Returns the coefficients done (every whole block).
 #[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn permute_blocks(
-    dst: &mut [u64],
-    src: &[u64],
-    blocks: &[(u32, [u8; 8])],
-    add: Option<&Modulus>,
-) -> usize {
-    let p = add.map(|m| splat(m.value()));
+pub(super) fn permute_blocks(dst: &mut [u64], src: &[u64], blocks: &[(u32, [u8; 8])]) -> usize {
     let mut done = 0;
     for (s, (to, lanes)) in blocks.iter().enumerate().take(src.len() / LANES) {
         let v = _mm512_permutexvar_epi64(block_lanes(lanes), load(src, s * LANES));
-        let to = *to as usize;
-        let v = match p {
-            Some(p) => add_mod(load(dst, to), v, p),
-            None => v,
-        };
-        store(dst, to, v);
+        store(dst, *to as usize, v);
         done += LANES;
     }
     done

@@ -298,16 +298,11 @@ fn dot_products_chunk<const T: usize>(
 }
 
 /// Blocks of eight: dst[d_s + l] ← src[8s + lanes_s[l]] for each source
-/// block s = (d_s, lanes_s), or dst[d_s + l] + that mod m when `add` is
-/// given (the block form of an NTT-domain automorphism). Blocks in range.
-pub(crate) fn permute_blocks(
-    dst: &mut [u64],
-    src: &[u64],
-    blocks: &[(u32, [u8; 8])],
-    add: Option<&Modulus>,
-) {
-    let done = vector_prefix!(permute_blocks(dst, src, blocks, add));
-    scalar::permute_blocks(dst, src, blocks, add, done);
+/// block s = (d_s, lanes_s) (the block form of an NTT-domain automorphism).
+/// Blocks in range.
+pub(crate) fn permute_blocks(dst: &mut [u64], src: &[u64], blocks: &[(u32, [u8; 8])]) {
+    let done = vector_prefix!(permute_blocks(dst, src, blocks));
+    scalar::permute_blocks(dst, src, blocks, done);
 }
 
 /// The portable kernels: the reference for the vector ones and the fallback.
@@ -434,16 +429,11 @@ pub(crate) mod scalar {
         dst: &mut [u64],
         src: &[u64],
         blocks: &[(u32, [u8; 8])],
-        add: Option<&Modulus>,
         start: usize,
     ) {
         for (s, (to, lanes)) in blocks.iter().enumerate().skip(start / 8) {
             for (l, &from) in lanes.iter().enumerate() {
-                let (x, v) = (&mut dst[*to as usize + l], src[8 * s + from as usize]);
-                *x = match add {
-                    Some(m) => m.add(*x, v),
-                    None => v,
-                };
+                dst[*to as usize + l] = src[8 * s + from as usize];
             }
         }
     }

@@ -98,7 +98,7 @@ proptest! {
                 y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
             }
             let mut expect = vec![0u64; n];
-            permute_blocks(&mut expect, &y, sigma.blocks(), None);
+            permute_blocks(&mut expect, &y, sigma.blocks());
             let mut got = vec![0u64; n];
             if add {
                 combine_mul_shoup_permuted::<true>(&mut got, &x, &d, c, &m, ws, sigma.blocks());
