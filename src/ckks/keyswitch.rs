@@ -3,9 +3,11 @@
 //! key), ModUp each digit to Q_ℓ ∪ P by exact basis conversion, take the
 //! inner product with the key, ModDown by P (rounding division).
 //!
-//! All digits are brought up before the inner product, so each output limb
-//! is one pass summing every digit's product with a single reduction
-//! ([`simd::dot_products`]); temporaries come from [`Scratch`].
+//! The inner product runs limb by limb ([`ModUp::dot_into`]): each output
+//! limb is one pass summing every digit's product with a single reduction
+//! ([`simd::dot_products`]); temporaries come from [`Scratch`]. A rotation
+//! also divides and permutes each limb as soon as it is formed
+//! ([`key_switch_permuted`]).
 
 use super::keys::KeySwitchKey;
 use super::params::Params;
@@ -39,86 +41,192 @@ pub(crate) fn key_switch_ext(
     d: &RnsPoly<Ntt>,
     key: &KeySwitchKey,
 ) -> [RnsPoly<Ntt>; 2] {
-    let lc = params.level(level);
-    let part = lc.digits(key.partition);
     let n = params.n();
-    let total = lc.qp_moduli.len();
-    let mut d_coeff = Scratch::take(d.data().len());
-    for ((limb, src), plan) in d_coeff
-        .chunks_exact_mut(n)
-        .zip(d.data().chunks_exact(n))
-        .zip(params.q_plans(level))
-    {
-        plan.inv_into(limb, src);
-    }
-    // Digits of several primes are brought up first, by one basis
-    // conversion each: ups[offsets[j]..] holds, in NTT form, the limbs
-    // outside digit j (in limb order).
-    let wide = |digit: &std::ops::Range<usize>| digit.len() > 1;
-    let mut ups = Scratch::take(
-        part.ranges
-            .iter()
-            .zip(&part.modup)
-            .filter(|(digit, _)| wide(digit))
-            .map(|(_, c)| c.to_len() * n)
-            .sum(),
-    );
-    let mut offsets = Vec::with_capacity(part.ranges.len());
-    let mut at = 0;
-    for (digit, conv) in part.ranges.iter().zip(&part.modup) {
-        offsets.push(at);
-        if !wide(digit) {
-            continue;
-        }
-        let buf = &mut ups[at..at + conv.to_len() * n];
-        conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
-        let outside = (0..total).filter(|k| !digit.contains(k));
-        for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-            lc.qp_plans[k].fwd(limb);
-        }
-        at += conv.to_len() * n;
-    }
-    // Then limb by limb: single-prime digits are lifted to limb k and
-    // transformed just before the inner product reads them (still in cache),
-    // and the inner product with the key sums all digits at once.
-    let mut slots = Scratch::take(part.ranges.len() * n);
+    let total = params.level(level).qp_moduli.len();
+    let mut up = ModUp::new(params, level, d, key);
     let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, total));
     for k in 0..total {
+        up.dot_into(k, [a0.limb_mut(k), a1.limb_mut(k)]);
+    }
+    [a0, a1]
+}
+
+/// σ(KS(d) + (c, 0)) over Q_ℓ for a key from s to σ⁻¹(s): a rotation's key
+/// switch, ModDown, addition of c and automorphism, limb by limb. The
+/// divisor P's limbs of the inner product come first (ModDown needs them in
+/// coefficient form); then each limb of Q_ℓ is formed, divided and
+/// permuted while it is still in cache.
+pub(crate) fn key_switch_permuted(
+    params: &Params,
+    level: usize,
+    d: &RnsPoly<Ntt>,
+    key: &KeySwitchKey,
+    c: &RnsPoly<Ntt>,
+    sigma: &Automorphism,
+) -> [RnsPoly<Ntt>; 2] {
+    let blocks = sigma.blocks();
+    if blocks.is_empty() {
+        // No block form (n < 8): switch, divide, add and permute apart.
+        let [mut k0, k1] = key_switch(params, level, d, key);
+        k0.add_assign(c, params.q_moduli(level));
+        return [sigma.apply(&k0), sigma.apply(&k1)];
+    }
+    let lc = params.level(level);
+    let (n, kept, total) = (params.n(), level + 1, lc.qp_moduli.len());
+    let mut up = ModUp::new(params, level, d, key);
+    let specials = (total - kept) * n;
+    let mut top = [Scratch::take(specials), Scratch::take(specials)];
+    for k in kept..total {
+        let at = (k - kept) * n..(k - kept + 1) * n;
+        let [t0, t1] = &mut top;
+        up.dot_into(k, [&mut t0[at.clone()], &mut t1[at]]);
+    }
+    for t in &mut top {
+        for (limb, plan) in t.chunks_exact_mut(n).zip(&lc.qp_plans[kept..]) {
+            plan.inv(limb);
+        }
+    }
+    // One special prime lifts inside each limb's forward transform;
+    // several are converted to every limb of Q_ℓ at once.
+    let single = (total - kept == 1).then(|| lc.qp_moduli[kept].value());
+    let mut delta = [0, 1].map(|_| Scratch::take(if single.is_some() { n } else { kept * n }));
+    if single.is_none() {
+        for (t, dl) in top.iter().zip(&mut delta) {
+            lc.moddown.convert(t, dl);
+        }
+    }
+    let mut out = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, kept));
+    let mut x = [Scratch::take(n), Scratch::take(n)];
+    for k in 0..kept {
+        let [x0, x1] = &mut x;
+        up.dot_into(k, [&mut x0[..], &mut x1[..]]);
         let plan = &lc.qp_plans[k];
-        for (slot, digit) in slots.chunks_exact_mut(n).zip(&part.ranges) {
-            if !wide(digit) && !digit.contains(&k) {
+        let (m, w) = (plan.modulus(), lc.p_inv[k]);
+        for (i, ((xi, t), (dl, o))) in x
+            .iter_mut()
+            .zip(&top)
+            .zip(delta.iter_mut().zip(&mut out))
+            .enumerate()
+        {
+            let dk = match single {
+                Some(p) => {
+                    plan.fwd_lifted(dl, t, p);
+                    &dl[..]
+                }
+                None => {
+                    let dk = &mut dl[k * n..(k + 1) * n];
+                    plan.fwd(dk);
+                    &dk[..]
+                }
+            };
+            let ck = (i == 0).then(|| c.limb(k));
+            simd::combine_mul_shoup_permuted(o.limb_mut(k), xi, dk, ck, m, w, blocks);
+        }
+    }
+    out
+}
+
+/// c1 brought up to Q_ℓ ∪ P digit by digit, for the inner product with a
+/// key one limb at a time ([`ModUp::dot_into`]).
+struct ModUp<'a> {
+    params: &'a Params,
+    level: usize,
+    d: &'a RnsPoly<Ntt>,
+    key: &'a KeySwitchKey,
+    /// d in coefficient form (every limb of Q_ℓ).
+    d_coeff: Scratch,
+    /// Digits of several primes, brought up by one basis conversion each:
+    /// ups[offsets[j]..] holds, in NTT form, the limbs outside digit j.
+    ups: Scratch,
+    offsets: Vec<usize>,
+    /// One limb per digit for the single-prime digits lifted to limb k.
+    slots: Scratch,
+}
+
+impl<'a> ModUp<'a> {
+    fn new(params: &'a Params, level: usize, d: &'a RnsPoly<Ntt>, key: &'a KeySwitchKey) -> Self {
+        let lc = params.level(level);
+        let part = lc.digits(key.partition);
+        let (n, total) = (params.n(), lc.qp_moduli.len());
+        let mut d_coeff = Scratch::take(d.data().len());
+        for ((limb, src), plan) in d_coeff
+            .chunks_exact_mut(n)
+            .zip(d.data().chunks_exact(n))
+            .zip(params.q_plans(level))
+        {
+            plan.inv_into(limb, src);
+        }
+        let mut ups = Scratch::take(
+            part.ranges
+                .iter()
+                .zip(&part.modup)
+                .filter(|(digit, _)| digit.len() > 1)
+                .map(|(_, c)| c.to_len() * n)
+                .sum(),
+        );
+        let mut offsets = Vec::with_capacity(part.ranges.len());
+        let mut at = 0;
+        for (digit, conv) in part.ranges.iter().zip(&part.modup) {
+            offsets.push(at);
+            if digit.len() == 1 {
+                continue;
+            }
+            let buf = &mut ups[at..at + conv.to_len() * n];
+            conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
+            let outside = (0..total).filter(|k| !digit.contains(k));
+            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+                lc.qp_plans[k].fwd(limb);
+            }
+            at += conv.to_len() * n;
+        }
+        ModUp {
+            params,
+            level,
+            d,
+            key,
+            d_coeff,
+            ups,
+            offsets,
+            slots: Scratch::take(part.ranges.len() * n),
+        }
+    }
+
+    /// Limb k of the inner product with the key, (a0, a1) into `out`:
+    /// single-prime digits are lifted to limb k and transformed just before
+    /// it reads them (still in cache), and all digits are summed at once.
+    fn dot_into(&mut self, k: usize, out: [&mut [u64]; 2]) {
+        let lc = self.params.level(self.level);
+        let part = lc.digits(self.key.partition);
+        let n = self.params.n();
+        let plan = &lc.qp_plans[k];
+        for (slot, digit) in self.slots.chunks_exact_mut(n).zip(&part.ranges) {
+            if digit.len() == 1 && !digit.contains(&k) {
                 let q = lc.qp_moduli[digit.start].value();
-                plan.fwd_lifted(slot, &d_coeff[digit.start * n..digit.end * n], q);
+                plan.fwd_lifted(slot, &self.d_coeff[digit.start * n..digit.end * n], q);
             }
         }
         let src: Vec<&[u64]> = part
             .ranges
             .iter()
-            .zip(&offsets)
-            .zip(slots.chunks_exact(n))
+            .zip(&self.offsets)
+            .zip(self.slots.chunks_exact(n))
             .map(|((digit, &off), slot)| {
                 if digit.contains(&k) {
-                    d.limb(k)
-                } else if !wide(digit) {
+                    self.d.limb(k)
+                } else if digit.len() == 1 {
                     slot
                 } else {
                     let t = if k < digit.start { k } else { k - digit.len() };
-                    &ups[off + t * n..off + (t + 1) * n]
+                    &self.ups[off + t * n..off + (t + 1) * n]
                 }
             })
             .collect();
-        let g = params.qp_global(level, k);
-        let digits = &key.digits[..src.len()];
+        let g = self.params.qp_global(self.level, k);
+        let digits = &self.key.digits[..src.len()];
         let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
         let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
-        simd::dot_products(
-            [a0.limb_mut(k), a1.limb_mut(k)],
-            &src,
-            [&kb, &ka],
-            &lc.qp_moduli[k],
-        );
+        simd::dot_products(out, &src, [&kb, &ka], &lc.qp_moduli[k]);
     }
-    [a0, a1]
 }
 
 /// round((x + e)/P) over Q_ℓ for x over Q_ℓ ∪ P (NTT form) and an optional
@@ -130,7 +238,7 @@ pub(crate) fn mod_down(
     e: Option<&[i64]>,
 ) -> RnsPoly<Ntt> {
     let lc = params.level(level);
-    divide_round(&lc.qp_plans, x, level + 1, &lc.moddown, &lc.p_inv, e, None)
+    divide_round(&lc.qp_plans, x, level + 1, &lc.moddown, &lc.p_inv, e)
 }
 
 /// round(x/(q_ℓ·P)) over Q_{ℓ−1} for x over Q_ℓ ∪ P (NTT form): ModDown
@@ -142,15 +250,7 @@ pub(crate) fn mod_down_rescale(
 ) -> Option<RnsPoly<Ntt>> {
     let lc = params.level(level);
     let conv = lc.moddown_rescale.as_ref()?;
-    Some(divide_round(
-        &lc.qp_plans,
-        x,
-        level,
-        conv,
-        &lc.qp_inv,
-        None,
-        None,
-    ))
+    Some(divide_round(&lc.qp_plans, x, level, conv, &lc.qp_inv, None))
 }
 
 /// round(x/q_ℓ) over Q_{ℓ−1} for x over Q_ℓ (NTT form). `None` at level 0.
@@ -164,45 +264,13 @@ pub(crate) fn rescale(params: &Params, level: usize, x: RnsPoly<Ntt>) -> Option<
         conv,
         &lc.rescale_inv,
         None,
-        None,
     ))
-}
-
-/// σ(round(x/P) + c) over Q_ℓ for x over Q_ℓ ∪ P (NTT form): a
-/// rotation's ModDown, with the addition of c (optional) and the
-/// automorphism folded into its last pass.
-pub(crate) fn mod_down_permuted(
-    params: &Params,
-    level: usize,
-    x: RnsPoly<Ntt>,
-    c: Option<&RnsPoly<Ntt>>,
-    sigma: &Automorphism,
-) -> RnsPoly<Ntt> {
-    let lc = params.level(level);
-    let finish = Finish { sigma, c };
-    divide_round(
-        &lc.qp_plans,
-        x,
-        level + 1,
-        &lc.moddown,
-        &lc.p_inv,
-        None,
-        Some(finish),
-    )
-}
-
-/// What a rotation adds to ModDown's last pass.
-struct Finish<'a> {
-    sigma: &'a Automorphism,
-    c: Option<&'a RnsPoly<Ntt>>,
 }
 
 /// Divides x (NTT form; limbs `kept..` are the divisor D's primes, `plans`
 /// covers every limb) by D with rounding: x_i ← (x_i + e_i − [x + e]_D)·D^{-1}
 /// over the first `kept` limbs, with [·]_D the centered residue modulo D,
-/// brought to the kept limbs by `conv`; `d_inv[i]` = D^{-1} mod q_i. With
-/// `finish`, the result also gains c and is permuted, written to a new
-/// polynomial by the same pass.
+/// brought to the kept limbs by `conv`; `d_inv[i]` = D^{-1} mod q_i.
 fn divide_round(
     plans: &[NttPlan],
     mut x: RnsPoly<Ntt>,
@@ -210,7 +278,6 @@ fn divide_round(
     conv: &BasisConverter,
     d_inv: &[ShoupConst],
     e: Option<&[i64]>,
-    finish: Option<Finish<'_>>,
 ) -> RnsPoly<Ntt> {
     let n = x.n();
     let (lo, hi) = x.data.split_at_mut(kept * n);
@@ -229,14 +296,10 @@ fn divide_round(
     if single.is_none() {
         conv.convert(hi, &mut delta);
     }
-    // Vector kernels permute by blocks; without them, finish afterwards.
-    let fused = finish.as_ref().filter(|f| !f.sigma.blocks().is_empty());
-    let mut out = fused.map(|_| RnsPoly::<Ntt>::for_overwrite(n, kept));
-    for (i, ((xl, dl), (plan, &w))) in lo
+    for ((xl, dl), (plan, &w)) in lo
         .chunks_exact_mut(n)
         .zip(delta.chunks_exact_mut(n))
         .zip(plans.iter().zip(d_inv))
-        .enumerate()
     {
         let m = plan.modulus();
         match (e, single) {
@@ -245,42 +308,18 @@ fn divide_round(
                     .zip(e)
                     .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
                 plan.fwd(dl);
+                simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
             }
-            (None, Some(d)) => plan.fwd_lifted(dl, hi, d),
-            (None, None) => plan.fwd(dl),
-        }
-        let add = e.is_some();
-        match (&mut out, fused) {
-            (Some(out), Some(f)) => {
-                let (o, c) = (out.limb_mut(i), f.c.map(|c| c.limb(i)));
-                let blocks = f.sigma.blocks();
-                if add {
-                    simd::combine_mul_shoup_permuted::<true>(o, xl, dl, c, m, w, blocks);
-                } else {
-                    simd::combine_mul_shoup_permuted::<false>(o, xl, dl, c, m, w, blocks);
-                }
+            (None, Some(d)) => {
+                plan.fwd_lifted(dl, hi, d);
+                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
             }
-            _ if add => simd::combine_mul_shoup_assign::<true>(xl, dl, m, w),
-            _ => simd::combine_mul_shoup_assign::<false>(xl, dl, m, w),
+            (None, None) => {
+                plan.fwd(dl);
+                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
+            }
         }
-    }
-    if let Some(out) = out {
-        return out;
     }
     x.truncate(kept);
-    match finish {
-        Some(Finish { sigma, c }) => {
-            if let Some(c) = c {
-                x.add_assign(
-                    c,
-                    &plans[..kept]
-                        .iter()
-                        .map(|p| *p.modulus())
-                        .collect::<Vec<_>>(),
-                );
-            }
-            sigma.apply(&x)
-        }
-        None => x,
-    }
+    x
 }

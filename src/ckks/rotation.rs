@@ -6,7 +6,7 @@ use super::ciphertext::Ciphertext;
 use super::error::CkksError;
 use super::evaluator::Evaluator;
 use super::keys::GaloisKey;
-use super::keyswitch::{key_switch_ext, mod_down_permuted};
+use super::keyswitch::key_switch_permuted;
 
 impl Evaluator {
     /// Left rotation by `step` slots (slot j receives slot j + step mod N/2);
@@ -42,9 +42,7 @@ impl Evaluator {
         // c1·s, so (σ(c0 + b0), σ(b1)) decrypts under s to σ(c0 + c1·s).
         // σ rides on ModDown's last pass.
         let (p, l, sigma) = (&self.params, a.level, &key.automorphism);
-        let [b0, b1] = key_switch_ext(p, l, &a.parts[1], &key.key);
-        let k0 = mod_down_permuted(p, l, b0, Some(&a.parts[0]), sigma);
-        let k1 = mod_down_permuted(p, l, b1, None, sigma);
+        let [k0, k1] = key_switch_permuted(p, l, &a.parts[1], &key.key, &a.parts[0], sigma);
         Ciphertext {
             parts: vec![k0, k1],
             level: a.level,

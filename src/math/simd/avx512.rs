@@ -363,7 +363,7 @@ pub(super) fn block_lanes(lanes: &[u8; 8]) -> __m512i {
 /// [`super::combine_mul_shoup_permuted`]; returns the coefficients done.
 #[allow(clippy::too_many_arguments)] // mirrors the dispatcher
 #[target_feature(enable = "avx512f,avx512dq")]
-pub(super) fn combine_mul_shoup_permuted<const ADD: bool>(
+pub(super) fn combine_mul_shoup_permuted(
     out: &mut [u64],
     x: &[u64],
     d: &[u64],
@@ -377,11 +377,7 @@ pub(super) fn combine_mul_shoup_permuted<const ADD: bool>(
     for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
         let i = b * LANES;
         let (a, dv) = (load(x, i), load(d, i));
-        let t = if ADD {
-            add_mod(a, dv, s.p)
-        } else {
-            sub_mod(a, dv, s.p)
-        };
+        let t = sub_mod(a, dv, s.p);
         let y = s.mul(t);
         let y = match c {
             Some(c) => add_mod(y, load(c, i), s.p),

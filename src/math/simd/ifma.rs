@@ -258,7 +258,7 @@ pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
 /// [`super::combine_mul_shoup_permuted`] for p < 2^50, with IFMA.
 #[allow(clippy::too_many_arguments)] // mirrors the dispatcher
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
+pub(super) fn combine_mul_shoup_permuted_ifma(
     out: &mut [u64],
     x: &[u64],
     d: &[u64],
@@ -272,11 +272,7 @@ pub(super) fn combine_mul_shoup_permuted_ifma<const ADD: bool>(
     for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
         let i = b * LANES;
         let (a, dv) = (load(x, i), load(d, i));
-        let t = if ADD {
-            add_mod(a, dv, s.p)
-        } else {
-            sub_mod(a, dv, s.p)
-        };
+        let t = sub_mod(a, dv, s.p);
         let y = s.mul(t);
         let y = match c {
             Some(c) => add_mod(y, load(c, i), s.p),

@@ -112,11 +112,11 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
     scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
 }
 
-/// [`combine_mul_shoup_assign`] into `out` with a rotation's last steps:
-/// y = (x ± d)·w + c mod p (c optional; x, d, c < p), then out[d_s + l] =
-/// y[8s + L_s[l]] for each source block s = (d_s, L_s) of an automorphism.
+/// A rotation's last steps in one pass: y = (x − d)·w + c mod p (c
+/// optional; x, d, c < p), then out[d_s + l] = y[8s + L_s[l]] for each
+/// source block s = (d_s, L_s) of an automorphism.
 #[allow(clippy::too_many_arguments)] // one fused pass over four slices
-pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
+pub(crate) fn combine_mul_shoup_permuted(
     out: &mut [u64],
     x: &[u64],
     d: &[u64],
@@ -129,9 +129,9 @@ pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
     let done = ifma_or_vector_prefix!(
         ok,
         combine_mul_shoup_permuted_ifma,
-        combine_mul_shoup_permuted::<ADD>(out, x, d, c, m, w, blocks)
+        combine_mul_shoup_permuted(out, x, d, c, m, w, blocks)
     );
-    scalar::combine_mul_shoup_permuted::<ADD>(out, x, d, c, m, w, blocks, done);
+    scalar::combine_mul_shoup_permuted(out, x, d, c, m, w, blocks, done);
 }
 
 /// out ← (x − q·[x > q/2]) mod b for x < q: the centered residue of x
@@ -352,7 +352,7 @@ pub(crate) mod scalar {
     }
 
     #[allow(clippy::too_many_arguments)] // mirrors the vector kernel
-    pub(crate) fn combine_mul_shoup_permuted<const ADD: bool>(
+    pub(crate) fn combine_mul_shoup_permuted(
         out: &mut [u64],
         x: &[u64],
         d: &[u64],
@@ -362,16 +362,11 @@ pub(crate) mod scalar {
         blocks: &[(u32, [u8; 8])],
         start: usize,
     ) {
-        for (o, (from, lanes)) in out.chunks_exact_mut(8).zip(blocks).skip(start / 8) {
-            for (ol, &l) in o.iter_mut().zip(lanes) {
-                let i = *from as usize + l as usize;
-                let t = if ADD {
-                    m.add(x[i], d[i])
-                } else {
-                    m.sub(x[i], d[i])
-                };
-                let y = m.mul_shoup(t, w);
-                *ol = c.map_or(y, |c| m.add(y, c[i]));
+        for (s, (to, lanes)) in blocks.iter().enumerate().skip(start / 8) {
+            for (l, &from) in lanes.iter().enumerate() {
+                let i = 8 * s + from as usize;
+                let y = m.mul_shoup(m.sub(x[i], d[i]), w);
+                out[*to as usize + l] = c.map_or(y, |c| m.add(y, c[i]));
             }
         }
     }

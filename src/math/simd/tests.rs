@@ -87,26 +87,27 @@ proptest! {
         let sigma = crate::math::automorphism::Automorphism::new(n, (2 * g as usize + 1) % (2 * n));
         let (x, d, c) = (values(p, n, seed), values(p, n, seed ^ 1), values(p, n, seed ^ 2));
         let c = with_c.then_some(&c[..]);
-        for add in [false, true] {
-            let mut y = x.clone();
-            if add {
-                combine_mul_shoup_assign::<true>(&mut y, &d, &m, ws);
-            } else {
-                combine_mul_shoup_assign::<false>(&mut y, &d, &m, ws);
-            }
-            if let Some(c) = c {
-                y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
-            }
-            let mut expect = vec![0u64; n];
-            permute_blocks(&mut expect, &y, sigma.blocks());
-            let mut got = vec![0u64; n];
-            if add {
-                combine_mul_shoup_permuted::<true>(&mut got, &x, &d, c, &m, ws, sigma.blocks());
-            } else {
-                combine_mul_shoup_permuted::<false>(&mut got, &x, &d, c, &m, ws, sigma.blocks());
-            }
-            prop_assert_eq!(&got, &expect);
+        let mut y = x.clone();
+        combine_mul_shoup_assign::<false>(&mut y, &d, &m, ws);
+        if let Some(c) = c {
+            y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
         }
+        let mut expect = vec![0u64; n];
+        permute_blocks(&mut expect, &y, sigma.blocks());
+        let mut got = vec![0u64; n];
+        combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks());
+        prop_assert_eq!(&got, &expect);
+        // The portable kernels on their own (the vector ones take every
+        // block on AVX-512 machines).
+        let mut got = vec![0u64; n];
+        scalar::combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks(), 0);
+        prop_assert_eq!(&got, &expect);
+        let mut moved = vec![0u64; n];
+        scalar::permute_blocks(&mut moved, &y, sigma.blocks(), 0);
+        prop_assert_eq!(&moved, &expect);
+        let poly = crate::math::poly::RnsPoly::<crate::math::poly::Ntt>::from_raw(n, y.clone()).unwrap();
+        let applied = sigma.apply(&poly);
+        prop_assert_eq!(applied.limb(0), &expect[..]);
     }
 
     #[test]
