@@ -11,3 +11,4 @@ pub mod rns;
 pub mod sampler;
 pub(crate) mod scratch;
 pub(crate) mod simd;
+pub(crate) mod words;

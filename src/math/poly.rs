@@ -12,6 +12,7 @@ use super::modular::{Modulus, ShoupConst};
 use super::ntt::NttPlan;
 use super::scratch::{self, Scratch};
 use super::simd;
+use super::words::Words;
 use std::marker::PhantomData;
 
 /// Coefficient representation (marker).
@@ -25,14 +26,14 @@ pub struct Ntt;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RnsPoly<R> {
     pub(crate) n: usize,
-    pub(crate) data: Vec<u64>,
+    pub(crate) data: Words,
     _repr: PhantomData<R>,
 }
 
 /// The storage goes back to the thread's scratch pool, for the next output.
 impl<R> Drop for RnsPoly<R> {
     fn drop(&mut self) {
-        scratch::recycle(std::mem::take(&mut self.data));
+        scratch::recycle(std::mem::take(&mut self.data).into_buffer());
     }
 }
 
@@ -43,7 +44,7 @@ impl<R> RnsPoly<R> {
     pub(crate) fn for_overwrite(n: usize, limbs: usize) -> Self {
         RnsPoly {
             n,
-            data: Scratch::take(n * limbs).into_vec(),
+            data: Scratch::take(n * limbs).into_words(),
             _repr: PhantomData,
         }
     }
@@ -52,7 +53,7 @@ impl<R> RnsPoly<R> {
     pub fn zero(n: usize, limbs: usize) -> Self {
         RnsPoly {
             n,
-            data: vec![0; n * limbs],
+            data: Words::zeroed(n * limbs),
             _repr: PhantomData,
         }
     }
@@ -60,6 +61,16 @@ impl<R> RnsPoly<R> {
     /// Wraps raw limb-major data; `None` unless n > 0 divides its length.
     /// The caller vouches that entries are reduced and in representation R.
     pub fn from_raw(n: usize, data: Vec<u64>) -> Option<Self> {
+        (n > 0 && data.len().is_multiple_of(n)).then(|| RnsPoly {
+            n,
+            data: Words::from_vec(data),
+            _repr: PhantomData,
+        })
+    }
+
+    /// [`RnsPoly::from_raw`] for words built on [`Words::padded_vec`].
+    pub(crate) fn from_padded(n: usize, data: Vec<u64>, off: usize) -> Option<Self> {
+        let data = Words::from_padded(data, off);
         (n > 0 && data.len().is_multiple_of(n)).then_some(RnsPoly {
             n,
             data,
@@ -98,7 +109,7 @@ impl<R> RnsPoly<R> {
         let limbs = limbs.min(self.limb_count());
         RnsPoly {
             n: self.n,
-            data: self.data[..limbs * self.n].to_vec(),
+            data: Words::copy_of(&self.data[..limbs * self.n]),
             _repr: std::marker::PhantomData,
         }
     }
@@ -140,17 +151,19 @@ impl<R> RnsPoly<R> {
     /// clone and a second pass).
     pub fn mul_scalar(&self, c: &[ShoupConst], moduli: &[Modulus]) -> Self {
         let n = self.n;
-        let mut data = Vec::with_capacity(self.data.len());
-        for ((limb, m), &w) in self.data.chunks_exact(n).zip(moduli).zip(c) {
-            let at = data.len();
-            data.extend_from_slice(limb);
-            simd::mul_shoup_assign(&mut data[at..], m, w);
+        let limbs = self.limb_count().min(moduli.len()).min(c.len());
+        let mut out = RnsPoly::for_overwrite(n, limbs);
+        for (((o, limb), m), &w) in out
+            .data
+            .chunks_exact_mut(n)
+            .zip(self.data.chunks_exact(n))
+            .zip(moduli)
+            .zip(c)
+        {
+            o.copy_from_slice(limb);
+            simd::mul_shoup_assign(o, m, w);
         }
-        RnsPoly {
-            n,
-            data,
-            _repr: PhantomData,
-        }
+        out
     }
 
     /// self += c[i]·other on limb i, over the common limbs (e.g. lifting a
@@ -177,20 +190,20 @@ impl<R> RnsPoly<R> {
         f: impl Fn(&Modulus, u64, u64) -> u64,
     ) -> Self {
         let n = a.n;
-        let mut data = Vec::with_capacity(a.data.len().min(b.data.len()));
-        for ((x, y), m) in a
+        let limbs = a.limb_count().min(b.limb_count()).min(moduli.len());
+        let mut out = RnsPoly::for_overwrite(n, limbs);
+        for (((o, x), y), m) in out
             .data
-            .chunks_exact(n)
+            .chunks_exact_mut(n)
+            .zip(a.data.chunks_exact(n))
             .zip(b.data.chunks_exact(n))
             .zip(moduli)
         {
-            data.extend(x.iter().zip(y).map(|(&x, &y)| f(m, x, y)));
+            o.iter_mut()
+                .zip(x.iter().zip(y))
+                .for_each(|(o, (&x, &y))| *o = f(m, x, y));
         }
-        RnsPoly {
-            n,
-            data,
-            _repr: PhantomData,
-        }
+        out
     }
 
     fn zip_apply(
@@ -223,30 +236,26 @@ impl RnsPoly<Coeff> {
     /// Reduces signed coefficients into every limb.
     pub fn from_signed(coeffs: &[i64], moduli: &[Modulus]) -> Self {
         let n = coeffs.len();
-        let mut data = Vec::with_capacity(n * moduli.len());
-        for m in moduli {
-            data.extend(coeffs.iter().map(|&c| m.reduce_i64(c)));
+        let mut out = RnsPoly::for_overwrite(n, moduli.len());
+        for (limb, m) in out.data.chunks_exact_mut(n.max(1)).zip(moduli) {
+            limb.iter_mut()
+                .zip(coeffs)
+                .for_each(|(o, &c)| *o = m.reduce_i64(c));
         }
-        RnsPoly {
-            n,
-            data,
-            _repr: PhantomData,
-        }
+        out
     }
 
     /// Reduces small signed coefficients (|c| < every modulus: errors,
     /// ternary values) into every limb without a division.
     pub fn from_small(coeffs: &[i64], moduli: &[Modulus]) -> Self {
         let n = coeffs.len();
-        let mut data = Vec::with_capacity(n * moduli.len());
-        for m in moduli {
-            data.extend(coeffs.iter().map(|&c| m.reduce_small(c)));
+        let mut out = RnsPoly::for_overwrite(n, moduli.len());
+        for (limb, m) in out.data.chunks_exact_mut(n.max(1)).zip(moduli) {
+            limb.iter_mut()
+                .zip(coeffs)
+                .for_each(|(o, &c)| *o = m.reduce_small(c));
         }
-        RnsPoly {
-            n,
-            data,
-            _repr: PhantomData,
-        }
+        out
     }
 
     /// Forward NTT of every limb.

@@ -2,8 +2,9 @@
 //! conversion), so a call neither allocates nor faults in fresh pages once
 //! the pool is warm. Dropped polynomials give their storage back here too
 //! ([`recycle`]), and outputs that are overwritten in full take it
-//! ([`Scratch::into_vec`]): no zero-fill for memory about to be written.
+//! ([`Scratch::into_words`]): no zero-fill for memory about to be written.
 
+use super::words::{SLACK, Words};
 use std::cell::RefCell;
 use std::ops::{Deref, DerefMut};
 
@@ -19,12 +20,10 @@ thread_local! {
     static POOL: RefCell<Vec<Vec<u64>>> = const { RefCell::new(Vec::new()) };
 }
 
-/// A buffer of words with unspecified contents, returned to this thread's
-/// pool when dropped.
+/// A buffer of words with unspecified contents, 64-byte aligned, returned
+/// to this thread's pool when dropped.
 pub(crate) struct Scratch {
-    /// Never shrunk, so reuse does not zero-fill again.
-    buf: Vec<u64>,
-    len: usize,
+    words: Words,
 }
 
 impl Scratch {
@@ -32,32 +31,26 @@ impl Scratch {
     /// from an earlier use, or zeros). Takes the smallest pooled buffer with
     /// room enough, else allocates (the pool keeps its other sizes).
     pub(crate) fn take(len: usize) -> Self {
+        let need = len + SLACK;
         let buf = POOL
             .try_with(|p| {
                 let mut p = p.borrow_mut();
                 let fit = (0..p.len())
-                    .filter(|&i| p[i].capacity() >= len)
+                    .filter(|&i| p[i].capacity() >= need)
                     .min_by_key(|&i| p[i].capacity());
                 fit.map(|i| p.swap_remove(i))
             })
             .ok()
             .flatten();
-        let mut buf = buf.unwrap_or_default();
-        if buf.len() < len {
-            // Within the capacity when pooled: only the gap is filled.
-            buf.resize(len, 0);
+        Scratch {
+            words: Words::in_buffer(buf.unwrap_or_default(), len),
         }
-        Scratch { buf, len }
     }
-}
 
-impl Scratch {
-    /// The buffer as an owned vector of the asked length (contents still
-    /// unspecified); it returns to the pool only through [`recycle`].
-    pub(crate) fn into_vec(mut self) -> Vec<u64> {
-        let mut v = std::mem::take(&mut self.buf);
-        v.truncate(self.len);
-        v
+    /// The buffer as owned words (contents still unspecified); its storage
+    /// returns to the pool only through [`recycle`].
+    pub(crate) fn into_words(mut self) -> Words {
+        std::mem::take(&mut self.words)
     }
 }
 
@@ -84,20 +77,20 @@ pub(crate) fn recycle(v: Vec<u64>) {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        recycle(std::mem::take(&mut self.buf));
+        recycle(std::mem::take(&mut self.words).into_buffer());
     }
 }
 
 impl Deref for Scratch {
     type Target = [u64];
     fn deref(&self) -> &[u64] {
-        &self.buf[..self.len]
+        &self.words
     }
 }
 
 impl DerefMut for Scratch {
     fn deref_mut(&mut self) -> &mut [u64] {
-        &mut self.buf[..self.len]
+        &mut self.words
     }
 }
 

@@ -6,6 +6,7 @@ use super::error::{ObjectKind, WireError};
 use crate::ckks::Params;
 use crate::math::modular::Modulus;
 use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::words::Words;
 
 /// The four bytes that open every object.
 pub const MAGIC: [u8; 4] = *b"FCKK";
@@ -228,7 +229,8 @@ impl<'a> Reader<'a> {
         moduli: &[Modulus],
         n: usize,
     ) -> Result<RnsPoly<Ntt>, WireError> {
-        let mut data = Vec::with_capacity(n * moduli.len());
+        // Decoded straight into 64-byte aligned storage.
+        let (mut data, off) = Words::padded_vec(n * moduli.len());
         for (limb, m) in moduli.iter().enumerate() {
             let start = self.pos;
             let src = self.take(poly, limb_len(m, n))?;
@@ -248,7 +250,7 @@ impl<'a> Reader<'a> {
                 },
             })?;
         }
-        RnsPoly::from_raw(n.max(1), data).ok_or(WireError::Truncated {
+        RnsPoly::from_padded(n.max(1), data, off).ok_or(WireError::Truncated {
             offset: self.pos,
             what: poly,
             needed: 0,
