@@ -86,42 +86,19 @@ pub(crate) fn key_switch_permuted(
             plan.inv(limb);
         }
     }
-    // One special prime lifts inside each limb's forward transform;
-    // several are converted to every limb of Q_ℓ at once.
-    let single = (total - kept == 1).then(|| lc.qp_moduli[kept].value());
-    let mut delta = [0, 1].map(|_| Scratch::take(if single.is_some() { n } else { kept * n }));
-    if single.is_none() {
-        for (t, dl) in top.iter().zip(&mut delta) {
-            lc.moddown.convert(t, dl);
-        }
-    }
+    let [mut r0, mut r1] = top
+        .each_ref()
+        .map(|t| DivisorResidue::new(t, n, lc.qp_moduli[kept].value(), &lc.moddown, kept, None));
     let mut out = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, kept));
-    let mut x = [Scratch::take(n), Scratch::take(n)];
+    let [mut x0, mut x1] = [Scratch::take(n), Scratch::take(n)];
     for k in 0..kept {
-        let [x0, x1] = &mut x;
         up.dot_into(k, [&mut x0[..], &mut x1[..]]);
         let plan = &lc.qp_plans[k];
         let (m, w) = (plan.modulus(), lc.p_inv[k]);
-        for (i, ((xi, t), (dl, o))) in x
-            .iter_mut()
-            .zip(&top)
-            .zip(delta.iter_mut().zip(&mut out))
-            .enumerate()
-        {
-            let dk = match single {
-                Some(p) => {
-                    plan.fwd_lifted(dl, t, p);
-                    &dl[..]
-                }
-                None => {
-                    let dk = &mut dl[k * n..(k + 1) * n];
-                    plan.fwd(dk);
-                    &dk[..]
-                }
-            };
-            let ck = (i == 0).then(|| c.limb(k));
-            simd::combine_mul_shoup_permuted(o.limb_mut(k), xi, dk, ck, m, w, blocks);
-        }
+        let [o0, o1] = &mut out;
+        let c = Some(c.limb(k));
+        simd::combine_mul_shoup_permuted(o0.limb_mut(k), &x0, r0.ntt(k, plan), c, m, w, blocks);
+        simd::combine_mul_shoup_permuted(o1.limb_mut(k), &x1, r1.ntt(k, plan), None, m, w, blocks);
     }
     out
 }
@@ -290,36 +267,71 @@ fn divide_round(
                 .for_each(|(v, &ei)| *v = m.add(*v, m.reduce_small(ei)));
         }
     }
-    let mut delta = Scratch::take(kept * n);
-    // A one-prime divisor D lifts inside the forward transform.
-    let single = (hi.len() == n && e.is_none()).then(|| plans[kept].modulus().value());
-    if single.is_none() {
-        conv.convert(hi, &mut delta);
-    }
-    for ((xl, dl), (plan, &w)) in lo
+    let mut residue = DivisorResidue::new(hi, n, plans[kept].modulus().value(), conv, kept, e);
+    for (k, (xl, (plan, &w))) in lo
         .chunks_exact_mut(n)
-        .zip(delta.chunks_exact_mut(n))
         .zip(plans.iter().zip(d_inv))
+        .enumerate()
     {
-        let m = plan.modulus();
-        match (e, single) {
-            (Some(e), _) => {
-                dl.iter_mut()
-                    .zip(e)
-                    .for_each(|(v, &ei)| *v = m.sub(m.reduce_small(ei), *v));
-                plan.fwd(dl);
-                simd::combine_mul_shoup_assign::<true>(xl, dl, m, w);
-            }
-            (None, Some(d)) => {
-                plan.fwd_lifted(dl, hi, d);
-                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
-            }
-            (None, None) => {
-                plan.fwd(dl);
-                simd::combine_mul_shoup_assign::<false>(xl, dl, m, w);
-            }
-        }
+        simd::combine_mul_shoup_assign::<false>(xl, residue.ntt(k, plan), plan.modulus(), w);
     }
     x.truncate(kept);
     x
+}
+
+/// What ModDown subtracts before multiplying by D^{-1}: [x + e]_D − e for
+/// the divisor D's limbs of x (coefficient form, e already added), brought
+/// to each kept limb in NTT form on demand. A one-prime D (and no e) lifts
+/// inside each limb's forward transform; otherwise every kept limb is
+/// converted at once up front.
+struct DivisorResidue<'a> {
+    top: &'a [u64],
+    /// D, when it is one prime and there is no e.
+    single: Option<u64>,
+    e: Option<&'a [i64]>,
+    /// One limb (single) or every kept limb (converted).
+    buf: Scratch,
+}
+
+impl<'a> DivisorResidue<'a> {
+    /// `d0` is D's first prime; `conv` brings D's limbs (of n words each)
+    /// to the kept ones.
+    fn new(
+        top: &'a [u64],
+        n: usize,
+        d0: u64,
+        conv: &BasisConverter,
+        kept: usize,
+        e: Option<&'a [i64]>,
+    ) -> Self {
+        let single = (top.len() == n && e.is_none()).then_some(d0);
+        let mut buf = Scratch::take(if single.is_some() { n } else { kept * n });
+        if single.is_none() {
+            conv.convert(top, &mut buf);
+        }
+        DivisorResidue {
+            top,
+            single,
+            e,
+            buf,
+        }
+    }
+
+    /// Limb k of the residue in NTT form (through `plan`, limb k's).
+    fn ntt(&mut self, k: usize, plan: &NttPlan) -> &[u64] {
+        let n = plan.n();
+        if let Some(d) = self.single {
+            plan.fwd_lifted(&mut self.buf, self.top, d);
+            return &self.buf;
+        }
+        let limb = &mut self.buf[k * n..(k + 1) * n];
+        if let Some(e) = self.e {
+            let m = plan.modulus();
+            limb.iter_mut()
+                .zip(e)
+                .for_each(|(v, &ei)| *v = m.sub(*v, m.reduce_small(ei)));
+        }
+        plan.fwd(limb);
+        limb
+    }
 }

@@ -21,6 +21,8 @@ const BLOCK: usize = 8;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Automorphism {
     element: usize,
+    n: usize,
+    /// The permutation itself, kept only where there is no block form.
     perm: Vec<u32>,
     /// Per source block, in order: (first index of its output block, source
     /// lane of each output lane as one byte), so that
@@ -63,7 +65,8 @@ impl Automorphism {
         };
         Automorphism {
             element: g,
-            perm,
+            n,
+            perm: if blocks.is_empty() { perm } else { Vec::new() },
             blocks,
         }
     }
@@ -75,7 +78,7 @@ impl Automorphism {
 
     /// The polynomial size it acts on.
     pub fn n(&self) -> usize {
-        self.perm.len()
+        self.n
     }
 
     /// σ⁻¹: X → X^(g⁻¹ mod 2n).

@@ -31,6 +31,12 @@ impl Scratch {
     /// from an earlier use, or zeros). Takes the smallest pooled buffer with
     /// room enough, else allocates (the pool keeps its other sizes).
     pub(crate) fn take(len: usize) -> Self {
+        if len == 0 {
+            // Nothing to hold: leave the pool's buffers to others.
+            return Scratch {
+                words: Words::default(),
+            };
+        }
         let need = len + SLACK;
         let buf = POOL
             .try_with(|p| {

@@ -63,8 +63,58 @@ pub(super) fn dot_products_ifma<const T: usize>(
     end
 }
 
-/// [`super::scale_and_count`] with IFMA: sources below 2^50 multiply by
-/// 52-bit Shoup, wider ones by the 64-bit kernel's.
+/// Multiplication by one constant modulo b, by the cheapest exact route for
+/// operands below a known bound (a source modulus): 52-bit Shoup when both
+/// the operand and b fit, [`VShoup52::mul_lazy_wide`] when only the operand does, else
+/// the 64-bit kernel's. Chosen once per term, outside the loops.
+#[derive(Clone, Copy)]
+enum ConstMul {
+    Narrow(VShoup52),
+    Wide52(VShoup52),
+    Wide64(VShoup),
+}
+
+impl ConstMul {
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn new(b: &Modulus, w: ShoupConst, bound: u64) -> Self {
+        match (bound <= 1 << 52, b.value() < super::IFMA_MODULUS) {
+            (true, true) => ConstMul::Narrow(VShoup52::new(b, w.w)),
+            (true, false) => ConstMul::Wide52(VShoup52::new(b, w.w)),
+            (false, _) => ConstMul::Wide64(VShoup::new(b, w)),
+        }
+    }
+
+    /// x·w mod b in [0, b), for x below the bound.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul(&self, x: __m512i) -> __m512i {
+        match self {
+            ConstMul::Narrow(s) => s.mul(x),
+            ConstMul::Wide52(s) => reduce_once(s.mul_lazy_wide(x), s.p),
+            ConstMul::Wide64(s) => s.mul(x),
+        }
+    }
+}
+
+/// One [`ConstMul`] per term i < k (the rest unused), for b_i = `moduli(i)`
+/// and operands below `bound(i)`.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+fn const_muls<'m>(
+    k: usize,
+    w: &[ShoupConst],
+    moduli: impl Fn(usize) -> &'m Modulus,
+    bound: impl Fn(usize) -> u64,
+) -> [ConstMul; super::MAX_DOT_TERMS] {
+    let mut ms = [ConstMul::Wide64(VShoup::new(moduli(0), w[0])); super::MAX_DOT_TERMS];
+    for (i, m) in ms.iter_mut().enumerate().take(k) {
+        *m = ConstMul::new(moduli(i), w[i], bound(i));
+    }
+    ms
+}
+
+/// [`super::scale_and_count`] with IFMA quotients where the source fits.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn scale_and_count_ifma(
     x: &[u64],
@@ -81,29 +131,16 @@ pub(super) fn scale_and_count_ifma(
         .min(w.len())
         .min(inv.len())
         .min(super::MAX_DOT_TERMS);
-    let small = |m: &Modulus| m.value() < super::IFMA_MODULUS;
-    let wide = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
-        let i = i.min(k - 1);
-        VShoup::new(&from[i], w[i])
-    });
-    let narrow = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
-        let i = i.min(k - 1);
-        VShoup52::new(&from[i], if small(&from[i]) { w[i].w } else { 0 })
-    });
+    if k == 0 {
+        return 0;
+    }
+    let ms = const_muls(k, w, |i| &from[i], |i| from[i].value());
     for c in (0..end).step_by(LANES) {
         let mut f = _mm512_setzero_pd();
-        for i in 0..k {
-            let xv = load(x, i * n + c);
-            let yv = if small(&from[i]) {
-                narrow[i].mul(xv)
-            } else {
-                wide[i].mul(xv)
-            };
+        for (i, (m, &qi)) in ms[..k].iter().zip(inv).enumerate() {
+            let yv = m.mul(load(x, i * n + c));
             store(y, i * n + c, yv);
-            f = _mm512_add_pd(
-                f,
-                _mm512_mul_pd(_mm512_cvtepu64_pd(yv), _mm512_set1_pd(inv[i])),
-            );
+            f = _mm512_add_pd(f, _mm512_mul_pd(_mm512_cvtepu64_pd(yv), _mm512_set1_pd(qi)));
         }
         let r = _mm512_cvt_roundpd_epu64::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(f);
         store(v, c, r);
@@ -111,9 +148,7 @@ pub(super) fn scale_and_count_ifma(
     end
 }
 
-/// [`super::dot_sub`] with IFMA: terms from sources below 2^52 take a
-/// one-multiply-add quotient (52-bit Shoup when b < 2^50, else
-/// [`ShoupWide52`]), wider ones the 64-bit kernel's multiplication.
+/// [`super::dot_sub`] with IFMA quotients for the terms whose source fits.
 #[allow(clippy::too_many_arguments)] // mirrors the dispatcher
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn dot_sub_ifma(
@@ -133,26 +168,11 @@ pub(super) fn dot_sub_ifma(
     if k == 0 {
         return 0;
     }
-    let term = |i: usize| w[i.min(k - 1)];
-    let short = |i: usize| from[i.min(k - 1)].value() <= 1 << 52;
-    let narrow = b.value() < super::IFMA_MODULUS;
-    let n52 = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
-        VShoup52::new(b, if narrow { term(i).w } else { 0 })
-    });
-    let w52 = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| {
-        ShoupWide52::new(b, term(i).w % b.value())
-    });
-    let wide = std::array::from_fn::<_, { super::MAX_DOT_TERMS }, _>(|i| VShoup::new(b, term(i)));
+    let ms = const_muls(k, w, |_| b, |i| from[i].value());
     for c in (0..end).step_by(LANES) {
         let mut acc = _mm512_setzero_si512();
-        for i in 0..k {
-            let yv = load(y, i * n + c);
-            let t = match (short(i), narrow) {
-                (true, true) => n52[i].mul(yv),
-                (true, false) => reduce_once(w52[i].mul_lazy(yv), p),
-                (false, _) => wide[i].mul(yv),
-            };
-            acc = add_mod(acc, t, p);
+        for (i, m) in ms[..k].iter().enumerate() {
+            acc = add_mod(acc, m.mul(load(y, i * n + c)), p);
         }
         let t = _mm512_permutex2var_epi64(vq_lo, load(v, c), vq_hi);
         store(out, c, sub_mod(acc, t, p));
@@ -160,8 +180,9 @@ pub(super) fn dot_sub_ifma(
     end
 }
 
-/// A Shoup constant for p < 2^50 in 52-bit form (w' = floor(w·2^52/p)), for
-/// IFMA multiplication of values < 2^52.
+/// A Shoup constant in 52-bit form (w' = floor(w·2^52/p)), for IFMA
+/// multiplication of values < 2^52: modulo p < 2^50 entirely by
+/// multiply-adds, modulo wider p with the remainder from 64-bit multiplies.
 #[derive(Clone, Copy)]
 struct VShoup52 {
     w: __m512i,
@@ -201,6 +222,15 @@ impl VShoup52 {
     #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
     fn mul(&self, x: __m512i) -> __m512i {
         reduce_once(self.mul_lazy(x), self.p)
+    }
+
+    /// (x · w) mod p in [0, 2p) for x < 2^52 and any p < 2^62: the same
+    /// one-multiply-add quotient, the remainder from two 64-bit multiplies.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn mul_lazy_wide(&self, x: __m512i) -> __m512i {
+        let q = _mm512_madd52hi_epu64(_mm512_setzero_si512(), x, self.w_shoup);
+        _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p))
     }
 }
 
@@ -353,7 +383,7 @@ fn lift_centered_folded(out: &mut [u64], x: &[u64], q: u64, b: &Modulus, c51: u6
 /// (A0 + A1·2^52 + A2·2^104) by seven multiply-adds instead of four 32-bit
 /// multiplies plus carry handling. The sum is reduced in the same radix:
 /// with carries folded up (A0, A1 < 2^52), it is A0 + A1·(2^52 mod p) +
-/// A2·(2^104 mod p), each product by [`ShoupWide52`].
+/// A2·(2^104 mod p), each product by [`VShoup52::mul_lazy_wide`].
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn dot_products_ifma_wide<const T: usize>(
     out: [&mut [u64]; T],
@@ -364,8 +394,8 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
     let len = common_len(&out, a, &b);
     let end = len - len % LANES;
     let p = m.value();
-    let r52 = ShoupWide52::new(m, ((1u128 << 52) % p as u128) as u64);
-    let r104 = ShoupWide52::new(m, ((1u128 << 104) % p as u128) as u64);
+    let r52 = VShoup52::new(m, ((1u128 << 52) % p as u128) as u64);
+    let r104 = VShoup52::new(m, ((1u128 << 104) % p as u128) as u64);
     let (vp, two_p, mask52) = (splat(p), splat(2 * p), splat((1 << 52) - 1));
     let zero = _mm512_setzero_si512();
     // The multiply-adds read only bits 0..52 of their operands, so the low
@@ -396,44 +426,12 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
             // A0 < 2^52 ≤ 4p; each product is reduced below p first, so no
             // sum reaches 2p (< 2^63).
             let t0 = reduce_once(reduce_once(a0, two_p), vp);
-            let t1 = reduce_once(r52.mul_lazy(a1), vp);
-            let t2 = reduce_once(r104.mul_lazy(a2), vp);
+            let t1 = reduce_once(r52.mul_lazy_wide(a1), vp);
+            let t2 = reduce_once(r104.mul_lazy_wide(a2), vp);
             store(o, c, add_mod(add_mod(t0, t1, vp), t2, vp));
         }
     }
     end
-}
-
-/// Shoup multiplication by a constant w < p for 2^50 ≤ p < 2^62 and
-/// multipliers x < 2^52: the quotient ⌊x·w'/2^52⌋ with w' = ⌊w·2^52/p⌋ is
-/// one multiply-add (off by at most one), the remainder two 64-bit
-/// multiplies.
-#[derive(Clone, Copy)]
-struct ShoupWide52 {
-    w: __m512i,
-    w_shoup: __m512i,
-    p: __m512i,
-}
-
-impl ShoupWide52 {
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-    fn new(m: &Modulus, w: u64) -> Self {
-        let p = m.value();
-        ShoupWide52 {
-            w: splat(w),
-            w_shoup: splat((((w as u128) << 52) / p as u128) as u64),
-            p: splat(p),
-        }
-    }
-
-    /// x·w mod p in [0, 2p), for x < 2^52.
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-    fn mul_lazy(&self, x: __m512i) -> __m512i {
-        let q = _mm512_madd52hi_epu64(_mm512_setzero_si512(), x, self.w_shoup);
-        _mm512_sub_epi64(_mm512_mullo_epi64(x, self.w), _mm512_mullo_epi64(q, self.p))
-    }
 }
 
 /// Lemire's exact map (see `sampler`) on 48-bit candidates, p < 2^42:
