@@ -22,7 +22,8 @@
 //!
 //! Outputs are canonical, so with the same ψ and order they equal
 //! tfhe-ntt's bit for bit. Layers whose span fits in L1 run block by block;
-//! the last three (forward) or first three (inverse) run in registers.
+//! the last three (forward) or first three (inverse), whose partners share
+//! a vector, regroup lanes by permutation ([`registers`]).
 
 mod registers;
 
@@ -238,7 +239,8 @@ fn reduce(x: __m512i, m: __m512i) -> __m512i {
 }
 
 /// y·w mod p lazily in [0, 4p) for any y < 2^64 (see the module doc);
-/// `wq_hi` holds w' with its 32-bit halves swapped.
+/// `wq_hi` holds the high half of w' in its low 32 bits (halves swapped or
+/// shifted: only those bits are read).
 #[inline]
 #[target_feature(enable = "avx512f,avx512dq,avx512bw")]
 fn mul_lazy(y: __m512i, w: __m512i, wq: __m512i, wq_hi: __m512i, p: __m512i) -> __m512i {

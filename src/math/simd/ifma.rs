@@ -9,6 +9,67 @@ use super::avx512::{
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
 
+/// Calls `$f::<T, K>` with K = `$k` (1 to [`super::DOT_PRODUCT_CHUNK`]),
+/// so the loop over the terms unrolls and every operand's pointer stays in
+/// a register; other term counts are left to the caller's fallback (0).
+macro_rules! by_terms {
+    ($k:expr, $f:ident::<$t:ident>($($arg:expr),*)) => {
+        match $k {
+            1 => $f::<$t, 1>($($arg),*),
+            2 => $f::<$t, 2>($($arg),*),
+            3 => $f::<$t, 3>($($arg),*),
+            4 => $f::<$t, 4>($($arg),*),
+            5 => $f::<$t, 5>($($arg),*),
+            6 => $f::<$t, 6>($($arg),*),
+            7 => $f::<$t, 7>($($arg),*),
+            8 => $f::<$t, 8>($($arg),*),
+            _ => 0,
+        }
+    };
+}
+
+/// An inner product's operands as raw pointers, with the vector-aligned
+/// length every one of them covers: the kernels check bounds once per call
+/// instead of once per load.
+struct DotOperands<const T: usize, const K: usize> {
+    a: [*const u64; K],
+    b: [[*const u64; K]; T],
+    out: [*mut u64; T],
+    end: usize,
+}
+
+impl<const T: usize, const K: usize> DotOperands<T, K> {
+    /// `a` and every `b[t]` hold exactly K slices (the dispatcher's match).
+    fn new(out: &mut [&mut [u64]; T], a: &[&[u64]], b: &[&[&[u64]]; T]) -> Self {
+        let len = common_len(out, a, b);
+        DotOperands {
+            a: std::array::from_fn(|j| a[j].as_ptr()),
+            b: std::array::from_fn(|t| std::array::from_fn(|j| b[t][j].as_ptr())),
+            out: std::array::from_fn(|t| out[t].as_mut_ptr()),
+            end: len - len % LANES,
+        }
+    }
+
+    /// Lanes c..c + 8 of `a[j]` and of `b[t][j]`, for c + 8 ≤ `end`.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn load(&self, t: Option<usize>, j: usize, c: usize) -> __m512i {
+        debug_assert!(c + LANES <= self.end);
+        let ptr = t.map_or(self.a[j], |t| self.b[t][j]);
+        // SAFETY: every operand holds at least `end` ≥ c + 8 words (`new`).
+        unsafe { _mm512_loadu_si512(ptr.add(c).cast()) }
+    }
+
+    /// Writes lanes c..c + 8 of output t, for c + 8 ≤ `end`.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    fn store(&self, t: usize, c: usize, v: __m512i) {
+        debug_assert!(c + LANES <= self.end);
+        // SAFETY: as in `load`; the outputs are distinct `&mut` slices.
+        unsafe { _mm512_storeu_si512(self.out[t].add(c).cast(), v) }
+    }
+}
+
 /// [`dot_products`] for p < 2^50 with AVX-512 IFMA: the 52-bit halves of
 /// each product are accumulated by `madd52lo`/`madd52hi` directly; the sum
 /// t·2^52 + l is reduced as t·(2^52 mod p) + l with the two Shoup
@@ -20,47 +81,54 @@ pub(super) fn dot_products_ifma<const T: usize>(
     b: [&[&[u64]]; T],
     m: &Modulus,
 ) -> usize {
-    let len = common_len(&out, a, &b);
-    let end = len - len % LANES;
+    by_terms!(a.len(), narrow_dot::<T>(out, a, b, m))
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+fn narrow_dot<const T: usize, const K: usize>(
+    mut out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) -> usize {
+    let ops = DotOperands::<T, K>::new(&mut out, a, &b);
     let p = m.value();
     let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
     let c52 = (1u64 << 52) % p;
     let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
     let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
-    let mut out = out;
-    for c in (0..end).step_by(LANES) {
+    for c in (0..ops.end).step_by(LANES) {
         let mut acc = [[zero; 2]; T];
-        for (j, aj) in a.iter().enumerate() {
-            let x = load(aj, c);
+        for j in 0..K {
+            let x = ops.load(None, j, c);
             for (t, acc_t) in acc.iter_mut().enumerate() {
-                let y = load(b[t][j], c);
+                let y = ops.load(Some(t), j, c);
                 acc_t[0] = _mm512_madd52lo_epu64(acc_t[0], x, y);
                 acc_t[1] = _mm512_madd52hi_epu64(acc_t[1], x, y);
             }
         }
-        for (o, [lo, hi]) in out.iter_mut().zip(acc) {
+        for (t, [lo, hi]) in acc.into_iter().enumerate() {
             // value = t·2^52 + l with t < 2^52, l < 2^52.
-            let t = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
+            let th = _mm512_add_epi64(hi, _mm512_srli_epi64::<52>(lo));
             let l = _mm512_and_si512(lo, mask52);
             // t·c52 + l − (qt + ql)·p: both Shoup remainders at once, in
             // [0, 4p) (< 2^52), so exact modulo 2^52.
+            // (The two quotients side by side: a shorter dependency chain.)
             let q = _mm512_add_epi64(
-                _mm512_madd52hi_epu64(zero, t, vc52_s),
+                _mm512_madd52hi_epu64(zero, th, vc52_s),
                 _mm512_madd52hi_epu64(zero, l, vone_s),
             );
             let s = _mm512_sub_epi64(
-                _mm512_madd52lo_epu64(l, t, vc52),
+                _mm512_madd52lo_epu64(l, th, vc52),
                 _mm512_madd52lo_epu64(zero, q, vp),
             );
             let s = _mm512_and_si512(s, mask52);
-            store(
-                o,
-                c,
-                reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp),
-            );
+            let r = reduce_once(reduce_once(s, _mm512_slli_epi64::<1>(vp)), vp);
+            ops.store(t, c, r);
         }
     }
-    end
+    ops.end
 }
 
 /// Multiplication by one constant modulo b, by the cheapest exact route for
@@ -383,7 +451,7 @@ fn lift_centered_folded(out: &mut [u64], x: &[u64], q: u64, b: &Modulus, c51: u6
 /// (A0 + A1·2^52 + A2·2^104) by seven multiply-adds instead of four 32-bit
 /// multiplies plus carry handling. The sum is reduced in the same radix:
 /// with carries folded up (A0, A1 < 2^52), it is A0 + A1·(2^52 mod p) +
-/// A2·(2^104 mod p), each product by [`VShoup52::mul_lazy_wide`].
+/// A2·(2^104 mod p), the two products with one summed Shoup quotient.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn dot_products_ifma_wide<const T: usize>(
     out: [&mut [u64]; T],
@@ -391,23 +459,36 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
     b: [&[&[u64]]; T],
     m: &Modulus,
 ) -> usize {
-    let len = common_len(&out, a, &b);
-    let end = len - len % LANES;
+    by_terms!(a.len(), wide_dot::<T>(out, a, b, m))
+}
+
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+fn wide_dot<const T: usize, const K: usize>(
+    mut out: [&mut [u64]; T],
+    a: &[&[u64]],
+    b: [&[&[u64]]; T],
+    m: &Modulus,
+) -> usize {
+    let ops = DotOperands::<T, K>::new(&mut out, a, &b);
     let p = m.value();
-    let r52 = VShoup52::new(m, ((1u128 << 52) % p as u128) as u64);
-    let r104 = VShoup52::new(m, ((1u128 << 104) % p as u128) as u64);
-    let (vp, two_p, mask52) = (splat(p), splat(2 * p), splat((1 << 52) - 1));
+    let (c52, c104) = (
+        ((1u128 << 52) % p as u128) as u64,
+        ((1u128 << 104) % p as u128) as u64,
+    );
+    let shoup52 = |w: u64| splat((((w as u128) << 52) / p as u128) as u64);
+    let (vc52, vc52_s, vc104, vc104_s) = (splat(c52), shoup52(c52), splat(c104), shoup52(c104));
+    let (vp, two_p, four_p, mask52) = (splat(p), splat(2 * p), splat(4 * p), splat((1 << 52) - 1));
     let zero = _mm512_setzero_si512();
     // The multiply-adds read only bits 0..52 of their operands, so the low
     // half of the split is the word itself: no mask.
     let split = |v: __m512i| (v, _mm512_srli_epi64::<52>(v));
-    let mut out = out;
-    for c in (0..end).step_by(LANES) {
+    for c in (0..ops.end).step_by(LANES) {
         let mut acc = [[zero; 3]; T];
-        for (j, aj) in a.iter().enumerate() {
-            let (x0, x1) = split(load(aj, c));
+        for j in 0..K {
+            let (x0, x1) = split(ops.load(None, j, c));
             for (t, [a0, a1, a2]) in acc.iter_mut().enumerate() {
-                let (y0, y1) = split(load(b[t][j], c));
+                let (y0, y1) = split(ops.load(Some(t), j, c));
                 *a0 = _mm512_madd52lo_epu64(*a0, x0, y0);
                 *a1 = _mm512_madd52hi_epu64(*a1, x0, y0);
                 *a1 = _mm512_madd52lo_epu64(*a1, x0, y1);
@@ -417,21 +498,29 @@ pub(super) fn dot_products_ifma_wide<const T: usize>(
                 *a2 = _mm512_madd52lo_epu64(*a2, x1, y1);
             }
         }
-        for (o, [a0, a1, a2]) in out.iter_mut().zip(acc) {
-            // At most 16 terms: A0 < 2^56, A1 < 2^58, A2 < 2^26, so the
+        for (t, [a0, a1, a2]) in acc.into_iter().enumerate() {
+            // At most 8 terms: A0 < 2^55, A1 < 2^57, A2 < 2^25, so the
             // carries fit and A0, A1 end below 2^52.
             let a1 = _mm512_add_epi64(a1, _mm512_srli_epi64::<52>(a0));
             let a2 = _mm512_add_epi64(a2, _mm512_srli_epi64::<52>(a1));
             let (a0, a1) = (_mm512_and_si512(a0, mask52), _mm512_and_si512(a1, mask52));
-            // A0 < 2^52 ≤ 4p; each product is reduced below p first, so no
-            // sum reaches 2p (< 2^63).
-            let t0 = reduce_once(reduce_once(a0, two_p), vp);
-            let t1 = reduce_once(r52.mul_lazy_wide(a1), vp);
-            let t2 = reduce_once(r104.mul_lazy_wide(a2), vp);
-            store(o, c, add_mod(add_mod(t0, t1, vp), t2, vp));
+            // Each 52-bit Shoup quotient is at most one short, so
+            // A1·c52 + A2·c104 − (q1 + q2)·p lies in [0, 4p), exact modulo
+            // 2^64; adding A0 < 2^52 ≤ 4p stays below 8p.
+            let q = _mm512_add_epi64(
+                _mm512_madd52hi_epu64(zero, a1, vc52_s),
+                _mm512_madd52hi_epu64(zero, a2, vc104_s),
+            );
+            let s = _mm512_add_epi64(
+                _mm512_mullo_epi64(a1, vc52),
+                _mm512_sub_epi64(_mm512_mullo_epi64(a2, vc104), _mm512_mullo_epi64(q, vp)),
+            );
+            let s = _mm512_add_epi64(s, a0);
+            let r = reduce_once(reduce_once(reduce_once(s, four_p), two_p), vp);
+            ops.store(t, c, r);
         }
     }
-    end
+    ops.end
 }
 
 /// Lemire's exact map (see `sampler`) on 48-bit candidates, p < 2^42:

@@ -228,9 +228,10 @@ pub(crate) fn dot_sub(
     scalar::dot_sub(out, y, n, w, vq, v, b, done);
 }
 
-/// Most terms one pass of [`dot_products`] accumulates exactly (16 products
-/// of values < 2^62 stay below 2^128).
-const DOT_PRODUCT_CHUNK: usize = 16;
+/// Most terms one pass of [`dot_products`] accumulates before reducing (the
+/// IFMA kernels are unrolled for each count up to it; 16 products of values
+/// < 2^62 would still stay below 2^128).
+const DOT_PRODUCT_CHUNK: usize = 8;
 
 /// T inner products sharing the reads of `a` (T = 2 in key switching):
 /// out_t ← Σ_j a_j·b_t[j] mod p, all inputs < p (common length; any

@@ -234,8 +234,9 @@ mod without_ifma {
     }
 }
 
-/// Long random inner products (16 and 17 terms, full-range values): rare
-/// carries in the wide accumulations do occur here.
+/// Inner products of every term count the IFMA kernels unroll, at the
+/// largest operands, and long random ones (16 and 17 terms, full-range
+/// values): rare carries in the wide accumulations do occur here.
 #[test]
 fn long_dot_products_match_u128() {
     for p in [
@@ -246,10 +247,22 @@ fn long_dot_products_match_u128() {
         998_244_353,
     ] {
         let m = Modulus::new(p).unwrap();
-        for terms in [16, 17] {
+        // Every unrolled term count at the largest operands (p − 1 in every
+        // lane: the accumulators' worst case), then longer sums in chunks.
+        for (terms, edge) in (1..=DOT_PRODUCT_CHUNK)
+            .map(|k| (k, true))
+            .chain([(16, false), (17, false)])
+        {
             let len = 2048;
-            let a: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, 11 + j as u64)).collect();
-            let b: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, 97 + j as u64)).collect();
+            let operand = |seed: u64| {
+                if edge {
+                    vec![p - 1; len]
+                } else {
+                    values(p, len, seed)
+                }
+            };
+            let a: Vec<Vec<u64>> = (0..terms).map(|j| operand(11 + j as u64)).collect();
+            let b: Vec<Vec<u64>> = (0..terms).map(|j| operand(97 + j as u64)).collect();
             let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
             let br: Vec<&[u64]> = b.iter().map(|v| v.as_slice()).collect();
             let mut o = vec![0u64; len];
