@@ -5,12 +5,13 @@
 //! `fwd(a)[j] = a(ψ^(2·bitrev(j)+1))` for one primitive 2n-th root ψ, so
 //! Galois automorphisms act on NTT vectors as fixed permutations.
 //!
-//! For 2^50 ≤ p < 2^61 on AVX-512 CPUs the transforms run on
-//! [`shoup60`] instead (tfhe-ntt's IFMA path covers p < 2^50); its outputs
-//! equal tfhe-ntt's bit for bit.
+//! For p < 2^61 on CPUs with AVX-512 IFMA the transforms run on our own
+//! kernel, [`harvey`], instead: its outputs equal tfhe-ntt's bit for bit,
+//! and it lifts a single-prime source inside the first forward layer and
+//! reads an out-of-place inverse's source in its first pass.
 
 #[cfg(target_arch = "x86_64")]
-mod shoup60;
+mod harvey;
 
 use super::modular::Modulus;
 use std::sync::Arc;
@@ -24,16 +25,16 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
     }
 }
 
-/// The faster kernel for 2^50 ≤ p < 2^61, if it applies on this CPU.
+/// Our kernel for p < 2^61, if it applies on this CPU.
 #[cfg(target_arch = "x86_64")]
-type Wide = Option<Box<shoup60::Shoup60>>;
+type Own = Option<Box<harvey::Harvey>>;
 #[cfg(not(target_arch = "x86_64"))]
-type Wide = Option<std::convert::Infallible>;
+type Own = Option<std::convert::Infallible>;
 
 enum Engine {
-    /// tfhe-ntt (always kept: it also serves `mul_acc`), and optionally the
-    /// 60-bit kernel that replaces its transforms.
-    Fast(tfhe_ntt::prime64::Plan, Wide),
+    /// tfhe-ntt (always kept: it also serves `mul_acc`), and optionally our
+    /// kernel that replaces its transforms.
+    Fast(tfhe_ntt::prime64::Plan, Own),
     /// Powers ψ^0..ψ^(2n−1) for the O(n²) transform.
     Reference(Vec<u64>),
 }
@@ -82,7 +83,7 @@ impl NttPlan {
             return Some(NttPlan {
                 n,
                 psi,
-                engine: Arc::new(Engine::Fast(plan, wide_kernel(n, &modulus, psi))),
+                engine: Arc::new(Engine::Fast(plan, own_kernel(n, &modulus, psi))),
                 modulus,
             });
         }
@@ -125,12 +126,13 @@ impl NttPlan {
     }
 
     /// out ← fwd(lift(x)), lift(x) the centered residue of x < q brought to
-    /// this prime: a ModUp or ModDown step for a single-prime source. The
-    /// 60-bit kernel lifts inside its first layer when q/2 < p.
+    /// this prime: a ModUp or ModDown step for a single-prime source. Our
+    /// kernel lifts inside its first pass (for q/2 < p, and a 60-bit q on
+    /// a 41-bit prime).
     pub fn fwd_lifted(&self, out: &mut [u64], x: &[u64], q: u64) {
         #[cfg(target_arch = "x86_64")]
         if let Engine::Fast(_, Some(k)) = &*self.engine
-            && q / 2 < self.modulus.value()
+            && k.lifts(q)
         {
             return k.fwd_lifted(out, x, q);
         }
@@ -138,7 +140,7 @@ impl NttPlan {
         self.fwd(out);
     }
 
-    /// out ← inv(src), leaving src as it is: the 60-bit kernel reads it in
+    /// out ← inv(src), leaving src as it is: our kernel reads it in
     /// its first pass instead of after a copy.
     pub fn inv_into(&self, out: &mut [u64], src: &[u64]) {
         #[cfg(target_arch = "x86_64")]
@@ -191,17 +193,14 @@ impl NttPlan {
     }
 }
 
-/// The 60-bit kernel when p is in its range and the CPU has AVX-512.
+/// Our kernel when p is in its range and the CPU has AVX-512 IFMA.
 #[cfg(target_arch = "x86_64")]
-fn wide_kernel(n: usize, m: &Modulus, psi: u64) -> Wide {
-    if m.value() < 1 << 50 {
-        return None;
-    }
-    shoup60::Shoup60::new(n, m, psi).map(Box::new)
+fn own_kernel(n: usize, m: &Modulus, psi: u64) -> Own {
+    harvey::Harvey::new(n, m, psi).map(Box::new)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn wide_kernel(_: usize, _: &Modulus, _: u64) -> Wide {
+fn own_kernel(_: usize, _: &Modulus, _: u64) -> Own {
     None
 }
 
@@ -300,12 +299,14 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]
         /// The fused lift equals lift-then-transform, for sources smaller and
-        /// larger than the target prime (the 60-bit kernel's fused path and
-        /// the fallback), including the values around q/2 and q − 1.
+        /// larger than the target prime (our kernel's conditional addition,
+        /// its fold for a wide source on a narrow prime, and the fallback),
+        /// at every number of outer passes, including the values around q/2
+        /// and q − 1.
         #[test]
         fn fwd_lifted_is_lift_then_fwd(
-            log_n in 4u32..12,
-            bits in 40u32..62,
+            log_n in 4u32..16,
+            bits in 30u32..62,
             from_bits in 30u32..62,
             seed in any::<u64>(),
         ) {
@@ -324,21 +325,22 @@ mod tests {
         }
     }
 
-    /// Whether the 60-bit kernel runs this plan's transforms.
+    /// Whether our kernel runs this plan's transforms.
     #[cfg(target_arch = "x86_64")]
-    fn uses_wide_kernel(plan: &NttPlan) -> bool {
+    fn uses_own_kernel(plan: &NttPlan) -> bool {
         matches!(&*plan.engine, Engine::Fast(_, Some(_)))
     }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(40))]
         /// Galois permutations and seeded ciphertexts depend on the exact
-        /// output, so the 60-bit kernel must equal tfhe-ntt bit for bit
-        /// (including on all-(p − 1) inputs, the lazy ranges' worst case).
+        /// output, so our kernel must equal tfhe-ntt bit for bit in both
+        /// widths (including on all-(p − 1) inputs, the lazy ranges' worst
+        /// case).
         #[test]
-        fn wide_primes_match_tfhe_bit_for_bit(
+        fn own_kernel_matches_tfhe_bit_for_bit(
             log_n in 4u32..16,
-            bits in 50u32..62,
+            bits in 30u32..62,
             which in 0usize..4,
             seed in any::<u64>(),
             extreme in any::<bool>(),
@@ -348,10 +350,11 @@ mod tests {
             let plan = NttPlan::new(n, p).unwrap();
             #[cfg(target_arch = "x86_64")]
             prop_assert_eq!(
-                uses_wide_kernel(&plan),
-                (1u64 << 50..1 << 61).contains(&p)
+                uses_own_kernel(&plan),
+                p < 1 << 61
                     && crate::math::simd::avx512_available()
                     && std::is_x86_feature_detected!("avx512bw")
+                    && std::is_x86_feature_detected!("avx512ifma")
             );
             let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
             let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
