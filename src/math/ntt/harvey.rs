@@ -162,26 +162,26 @@ impl Harvey {
     }
 
     /// The layers too wide for a cache block, as (half-size of the pass's
-    /// widest layer, layers in the pass), widest first: the top three
-    /// together, then the rest in threes. At least the first layer, so a
+    /// widest layer, layers in the pass), widest first, three per pass
+    /// ([`WIDE_K`] for the 64-bit width). At least the first layer, so a
     /// lifted input always has a pass to ride on.
     fn outer_passes(&self) -> impl DoubleEndedIterator<Item = (usize, u32)> {
         let (n, narrow) = (self.n, self.narrow);
-        let mut left = n
-            .trailing_zeros()
-            .saturating_sub(BLOCK.trailing_zeros())
-            .max(1);
-        let mut t = n / 2;
-        std::iter::from_fn(move || {
-            (left > 0).then(|| {
-                let k = left.min(if narrow { 3 } else { WIDE_K });
-                let pass = (t, k);
-                (t, left) = (t >> k, left - k);
-                pass
-            })
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
+        let most = if narrow { 3 } else { WIDE_K };
+        let mut passes = [(0, 0); usize::BITS as usize];
+        let (mut t, mut left, mut count) = (
+            n / 2,
+            n.trailing_zeros()
+                .saturating_sub(BLOCK.trailing_zeros())
+                .max(1),
+            0,
+        );
+        while left > 0 {
+            let k = left.min(most);
+            passes[count] = (t, k);
+            (t, left, count) = (t >> k, left - k, count + 1);
+        }
+        passes.into_iter().take(count)
     }
 
     /// The forward transform of `a`, or of lift(x) into `a` when `lifted`

@@ -116,7 +116,7 @@ impl VShoup {
 
     /// ⌊x·w'/2^64⌋ − {0, 1, 2}: three of the four 32×32 products, without
     /// the low one and the carries (their sum is below 3, see
-    /// `math/ntt/shoup60.rs`), so x·w − q̃·p ∈ [0, 4p) (< 2^64 for p < 2^62).
+    /// `math/ntt/harvey.rs`), so x·w − q̃·p ∈ [0, 4p) (< 2^64 for p < 2^62).
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq")]
     fn quotient(&self, x: __m512i) -> __m512i {
