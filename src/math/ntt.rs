@@ -7,8 +7,9 @@
 //!
 //! For p < 2^61 on CPUs with AVX-512 IFMA the transforms run on our own
 //! kernel, [`harvey`], instead: its outputs equal tfhe-ntt's bit for bit,
-//! and it lifts a single-prime source inside the first forward layer and
-//! reads an out-of-place inverse's source in its first pass.
+//! and it lifts a single-prime source inside the first forward pass and
+//! reads an out-of-place inverse's source in its first pass. tfhe-ntt
+//! remains the portable path and, in the tests, the kernel's oracle.
 
 #[cfg(target_arch = "x86_64")]
 mod harvey;
