@@ -134,8 +134,8 @@ impl Harvey {
         q / 2 < self.p || (self.narrow && q < 1 << 62 && self.fold(q).is_some())
     }
 
-    /// 2^51 mod p when x < q folds to x mod 2^51 + (x >> 51)·(2^51 mod p)
-    /// below 2^51.
+    /// 2^51 mod p, when every x < q folds to x mod 2^51 + (x >> 51)·(2^51
+    /// mod p) with the product below 2^51 (so the sum stays below 2^52).
     fn fold(&self, q: u64) -> Option<u64> {
         let c51 = (1u64 << 51) % self.p;
         (((q >> 51) as u128) * (c51 as u128) < 1 << 51).then_some(c51)
@@ -169,13 +169,8 @@ impl Harvey {
         let (n, narrow) = (self.n, self.narrow);
         let most = if narrow { 3 } else { WIDE_K };
         let mut passes = [(0, 0); usize::BITS as usize];
-        let (mut t, mut left, mut count) = (
-            n / 2,
-            n.trailing_zeros()
-                .saturating_sub(BLOCK.trailing_zeros())
-                .max(1),
-            0,
-        );
+        let wide_layers = n.trailing_zeros().saturating_sub(BLOCK.trailing_zeros());
+        let (mut t, mut left, mut count) = (n / 2, wide_layers.max(1), 0);
         while left > 0 {
             let k = left.min(most);
             passes[count] = (t, k);
