@@ -36,6 +36,7 @@
 mod registers;
 
 use crate::math::modular::Modulus;
+use crate::math::simd::FoldedLift;
 use core::arch::x86_64::*;
 use registers::{fwd_last3, inv_first3};
 
@@ -98,10 +99,13 @@ impl Harvey {
         let bits = n.trailing_zeros();
         let psi_inv = m.inv(psi)?;
         let n_inv = m.inv(n as u64)?;
+        // root^bitrev(k): the powers in order, then permuted (n products,
+        // not n exponentiations).
         let table = |root: u64| -> Vec<u64> {
-            (0..n)
-                .map(|k| m.pow(root, super::bitrev(k, bits) as u64))
-                .collect()
+            let pows: Vec<u64> = std::iter::successors(Some(1), |&x| Some(m.mul(x, root)))
+                .take(n)
+                .collect();
+            (0..n).map(|k| pows[super::bitrev(k, bits)]).collect()
         };
         let shoup = |w: u64| (((w as u128) << if narrow { 52 } else { 64 }) / p as u128) as u64;
         let fwd_w = table(psi);
@@ -126,27 +130,30 @@ impl Harvey {
         by_width!(self, fwd_avx512(a, None))
     }
 
-    /// Whether [`Harvey::fwd_lifted`] takes residues modulo q: q/2 < p (the
-    /// lift is a conditional addition), or, for the 52-bit width, q < 2^62
-    /// with (q >> 51)·(2^51 mod p) < 2^51 (one fold and one Shoup step, as
-    /// for a 60-bit prime brought to a 41-bit one).
-    pub(super) fn lifts(&self, q: u64) -> bool {
-        q / 2 < self.p || (self.narrow && q < 1 << 62 && self.fold(q).is_some())
+    /// How the first pass brings residues modulo q to p, if it can: q/2 < p
+    /// (a conditional addition), or, for the 52-bit width, a [`FoldedLift`].
+    fn lift_from(&self, q: u64) -> Option<Lift> {
+        if q / 2 < self.p {
+            Some(Lift::Add { q })
+        } else if self.narrow {
+            FoldedLift::new(q, self.p).map(Lift::Fold)
+        } else {
+            None
+        }
     }
 
-    /// 2^51 mod p, when every x < q folds to x mod 2^51 + (x >> 51)·(2^51
-    /// mod p) with the product below 2^51 (so the sum stays below 2^52).
-    fn fold(&self, q: u64) -> Option<u64> {
-        let c51 = (1u64 << 51) % self.p;
-        (((q >> 51) as u128) * (c51 as u128) < 1 << 51).then_some(c51)
+    /// Whether [`Harvey::fwd_lifted`] takes residues modulo q.
+    pub(super) fn lifts(&self, q: u64) -> bool {
+        self.lift_from(q).is_some()
     }
 
     /// out ← fwd(lift(x)) for residues x < q ([`Harvey::lifts`]), where
     /// lift is the centered residue brought to p: the lift runs inside the
     /// first pass instead of as its own.
     pub(super) fn fwd_lifted(&self, out: &mut [u64], x: &[u64], q: u64) {
-        assert!(out.len() == self.n && x.len() == self.n && self.lifts(q));
-        by_width!(self, fwd_avx512(out, Some((x, q))))
+        let lift = self.lift_from(q).expect("fwd_lifted needs `lifts(q)`");
+        assert!(out.len() == self.n && x.len() == self.n);
+        by_width!(self, fwd_avx512(out, Some((x, lift))))
     }
 
     /// Evaluations (< p, bit-reversed) → coefficients divided by n, canonical.
@@ -180,9 +187,9 @@ impl Harvey {
     }
 
     /// The forward transform of `a`, or of lift(x) into `a` when `lifted`
-    /// is (x, q).
+    /// is (x, how).
     #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512ifma")]
-    fn fwd_avx512<const N: bool>(&self, a: &mut [u64], mut lifted: Option<(&[u64], u64)>) {
+    fn fwd_avx512<const N: bool>(&self, a: &mut [u64], mut lifted: Option<(&[u64], Lift)>) {
         let (n, c) = (self.n, &Arith::<N>::new(self.p));
         let mut t = n / 2;
         for (top, k) in self.outer_passes() {
@@ -227,7 +234,7 @@ impl Harvey {
     /// The `k` ≤ 3 layers of half-size `top`, top/2, …, top/2^(k−1) as one
     /// pass over `a` (radix 2^k): each 2^k vectors spaced by the narrowest
     /// half-size go through all of them in registers. Forward from `top`
-    /// down, reading lift(x) when `lifted` is (x, q); inverse up to `top`,
+    /// down, reading lift(x) when `lifted` is (x, how); inverse up to `top`,
     /// and when that is n/2, with n⁻¹ folded in and canonical outputs.
     #[inline]
     #[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512ifma")]
@@ -236,7 +243,7 @@ impl Harvey {
         a: &mut [u64],
         top: usize,
         k: u32,
-        lifted: Option<(&[u64], u64)>,
+        lifted: Option<(&[u64], Lift)>,
         c: &Arith<N>,
     ) {
         macro_rules! by_k {
@@ -252,7 +259,7 @@ impl Harvey {
         match lifted {
             // The lifted first pass: values above q/2 gain p − q (wrapping:
             // q may exceed p) …
-            Some((x, q)) if q / 2 < p => {
+            Some((x, Lift::Add { q })) => {
                 let (half, shift) = (splat(q / 2), splat(p.wrapping_sub(q)));
                 by_k!(true, x, |v| _mm512_mask_add_epi64(
                     v,
@@ -261,24 +268,13 @@ impl Harvey {
                     shift
                 ))
             }
-            // … or fold to s = x mod 2^51 + (x >> 51)·(2^51 mod p) < 2^52,
-            // take s − ⌊s·⌊2^52/p⌋/2^52⌋·p ∈ [0, 2p) and, above q/2, add
+            // … or fold ([`FoldedLift`]: [0, 2p)) and, above q/2, add
             // 2p − (q mod p): in [0, 4p), the forward's lazy range.
-            Some((x, q)) => {
-                let c51 = self.fold(q).unwrap_or(0);
-                let (vc, one_s, mask51) =
-                    (splat(c51), splat((1u64 << 52) / p), splat((1 << 51) - 1));
-                let (half, up) = (splat(q / 2), splat(2 * p - q % p));
-                let zero = _mm512_setzero_si512();
+            Some((x, Lift::Fold(f))) => {
+                let up = splat(2 * p - f.q() % p);
                 by_k!(true, x, |v| {
-                    let s = _mm512_madd52lo_epu64(
-                        _mm512_and_si512(v, mask51),
-                        _mm512_srli_epi64::<51>(v),
-                        vc,
-                    );
-                    let qs = _mm512_madd52hi_epu64(zero, s, one_s);
-                    let r = _mm512_sub_epi64(s, _mm512_madd52lo_epu64(zero, qs, c.p));
-                    _mm512_mask_add_epi64(r, _mm512_cmpgt_epu64_mask(v, half), r, up)
+                    let (r, big) = f.partial(v);
+                    _mm512_mask_add_epi64(r, big, r, up)
                 })
             }
             None if !FWD && 2 * top == self.n => by_k!(true, &[], |v| v),
@@ -363,6 +359,15 @@ impl Harvey {
             }
         }
     }
+}
+
+/// How a forward first pass lifts a single-prime source (x < q) to p.
+#[derive(Clone, Copy)]
+enum Lift {
+    /// q/2 < p: values above q/2 gain p − q.
+    Add { q: u64 },
+    /// A wide q onto the 52-bit width.
+    Fold(FoldedLift),
 }
 
 /// A twiddle broadcast with its Shoup constant; `wq_hi` (64-bit width

@@ -147,14 +147,105 @@ impl VShoup {
     }
 }
 
+/// The kernels that multiply by one constant, written once for both Shoup
+/// widths: `mul` is x ↦ x·w mod p (canonical) for the caller's constant w
+/// ([`VShoup`] here, the 52-bit one on IFMA). Each returns the
+/// coefficients done.
+pub(super) struct ByConst<F> {
+    pub(super) p: __m512i,
+    pub(super) mul: F,
+}
+
+impl<F: Fn(__m512i) -> __m512i> ByConst<F> {
+    /// x ← x·w.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn mul_assign(&self, x: &mut [u64]) -> usize {
+        let end = x.len() - x.len() % LANES;
+        for i in (0..end).step_by(LANES) {
+            store(x, i, (self.mul)(load(x, i)));
+        }
+        end
+    }
+
+    /// acc ← acc + y·w.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn add_mul_assign(&self, acc: &mut [u64], y: &[u64]) -> usize {
+        let len = acc.len().min(y.len());
+        let end = len - len % LANES;
+        for i in (0..end).step_by(LANES) {
+            store(
+                acc,
+                i,
+                add_mod(load(acc, i), (self.mul)(load(y, i)), self.p),
+            );
+        }
+        end
+    }
+
+    /// x ← (x ± d)·w.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn combine_assign<const ADD: bool>(&self, x: &mut [u64], d: &[u64]) -> usize {
+        let len = x.len().min(d.len());
+        let end = len - len % LANES;
+        for i in (0..end).step_by(LANES) {
+            let (a, b) = (load(x, i), load(d, i));
+            let t = if ADD {
+                add_mod(a, b, self.p)
+            } else {
+                sub_mod(a, b, self.p)
+            };
+            store(x, i, (self.mul)(t));
+        }
+        end
+    }
+
+    /// out ← σ((x − d)·w + c) ([`super::combine_mul_shoup_permuted`]).
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) fn combine_permuted(
+        &self,
+        out: &mut [u64],
+        x: &[u64],
+        d: &[u64],
+        c: Option<&[u64]>,
+        blocks: &[(u32, [u8; 8])],
+    ) -> usize {
+        let mut done = 0;
+        for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
+            let i = b * LANES;
+            let y = (self.mul)(sub_mod(load(x, i), load(d, i), self.p));
+            let y = match c {
+                Some(c) => add_mod(y, load(c, i), self.p),
+                None => y,
+            };
+            store(
+                out,
+                *to as usize,
+                _mm512_permutexvar_epi64(block_lanes(lanes), y),
+            );
+            done += LANES;
+        }
+        done
+    }
+}
+
+/// [`ByConst`] with the 64-bit Shoup product.
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq")]
+fn by_shoup(m: &Modulus, w: ShoupConst) -> ByConst<impl Fn(__m512i) -> __m512i> {
+    let s = VShoup::new(m, w);
+    ByConst {
+        p: s.p,
+        mul: move |x| s.mul(x),
+    }
+}
+
 #[target_feature(enable = "avx512f,avx512dq")]
 pub(super) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
-    let s = VShoup::new(m, w);
-    let end = x.len() - x.len() % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(x, i, s.mul(load(x, i)));
-    }
-    end
+    by_shoup(m, w).mul_assign(x)
 }
 
 #[target_feature(enable = "avx512f,avx512dq")]
@@ -164,13 +255,7 @@ pub(super) fn add_mul_shoup_assign(
     m: &Modulus,
     w: ShoupConst,
 ) -> usize {
-    let s = VShoup::new(m, w);
-    let len = acc.len().min(y.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
-    }
-    end
+    by_shoup(m, w).add_mul_assign(acc, y)
 }
 
 #[target_feature(enable = "avx512f,avx512dq")]
@@ -180,19 +265,7 @@ pub(super) fn combine_mul_shoup_assign<const ADD: bool>(
     m: &Modulus,
     w: ShoupConst,
 ) -> usize {
-    let s = VShoup::new(m, w);
-    let len = x.len().min(d.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        let (a, b) = (load(x, i), load(d, i));
-        let t = if ADD {
-            add_mod(a, b, s.p)
-        } else {
-            sub_mod(a, b, s.p)
-        };
-        store(x, i, s.mul(t));
-    }
-    end
+    by_shoup(m, w).combine_assign::<ADD>(x, d)
 }
 
 #[target_feature(enable = "avx512f,avx512dq")]
@@ -372,23 +445,5 @@ pub(super) fn combine_mul_shoup_permuted(
     w: ShoupConst,
     blocks: &[(u32, [u8; 8])],
 ) -> usize {
-    let s = VShoup::new(m, w);
-    let mut done = 0;
-    for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
-        let i = b * LANES;
-        let (a, dv) = (load(x, i), load(d, i));
-        let t = sub_mod(a, dv, s.p);
-        let y = s.mul(t);
-        let y = match c {
-            Some(c) => add_mod(y, load(c, i), s.p),
-            None => y,
-        };
-        store(
-            out,
-            *to as usize,
-            _mm512_permutexvar_epi64(block_lanes(lanes), y),
-        );
-        done += LANES;
-    }
-    done
+    by_shoup(m, w).combine_permuted(out, x, d, c, blocks)
 }

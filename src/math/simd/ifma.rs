@@ -4,7 +4,7 @@
 //! like [`super::avx512`] returns how many leading coefficients it handled.
 
 use super::avx512::{
-    LANES, VShoup, add_mod, block_lanes, common_len, load, reduce_once, splat, store, sub_mod,
+    ByConst, LANES, VShoup, add_mod, common_len, load, reduce_once, splat, store, sub_mod,
 };
 use crate::math::modular::{Modulus, ShoupConst};
 use core::arch::x86_64::*;
@@ -93,11 +93,9 @@ fn narrow_dot<const T: usize, const K: usize>(
     m: &Modulus,
 ) -> usize {
     let ops = DotOperands::<T, K>::new(&mut out, a, &b);
-    let p = m.value();
-    let shoup52 = |w: u64| splat(((w as u128) << 52).div_euclid(p as u128) as u64);
-    let c52 = (1u64 << 52) % p;
-    let (vc52, vc52_s, vone_s) = (splat(c52), shoup52(c52), shoup52(1));
-    let (vp, mask52, zero) = (splat(p), splat((1 << 52) - 1), _mm512_setzero_si512());
+    let (r52, one) = (VShoup52::new(m, 1 << 52), VShoup52::new(m, 1));
+    let (vc52, vc52_s, vone_s) = (r52.w, r52.w_shoup, one.w_shoup);
+    let (vp, mask52, zero) = (r52.p, splat((1 << 52) - 1), _mm512_setzero_si512());
     for c in (0..ops.end).step_by(LANES) {
         let mut acc = [[zero; 2]; T];
         for j in 0..K {
@@ -302,15 +300,21 @@ impl VShoup52 {
     }
 }
 
+/// [`ByConst`] with the 52-bit Shoup product (p < 2^50, operands < 2^52).
+#[inline]
+#[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+fn by_shoup52(m: &Modulus, w: ShoupConst) -> ByConst<impl Fn(__m512i) -> __m512i> {
+    let s = VShoup52::new(m, w.w);
+    ByConst {
+        p: s.p,
+        mul: move |x| s.mul(x),
+    }
+}
+
 /// [`mul_shoup_assign`] for p < 2^50 and x < 2^52, with IFMA.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn mul_shoup_assign_ifma(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let end = x.len() - x.len() % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(x, i, s.mul(load(x, i)));
-    }
-    end
+    by_shoup52(m, w).mul_assign(x)
 }
 
 /// [`add_mul_shoup_assign`] for p < 2^50 and y < 2^52, with IFMA.
@@ -321,13 +325,7 @@ pub(super) fn add_mul_shoup_assign_ifma(
     m: &Modulus,
     w: ShoupConst,
 ) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let len = acc.len().min(y.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
-    }
-    end
+    by_shoup52(m, w).add_mul_assign(acc, y)
 }
 
 /// [`combine_mul_shoup_assign`] for p < 2^50, with IFMA.
@@ -338,19 +336,7 @@ pub(super) fn combine_mul_shoup_assign_ifma<const ADD: bool>(
     m: &Modulus,
     w: ShoupConst,
 ) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let len = x.len().min(d.len());
-    let end = len - len % LANES;
-    for i in (0..end).step_by(LANES) {
-        let (a, b) = (load(x, i), load(d, i));
-        let t = if ADD {
-            add_mod(a, b, s.p)
-        } else {
-            sub_mod(a, b, s.p)
-        };
-        store(x, i, s.mul(t));
-    }
-    end
+    by_shoup52(m, w).combine_assign::<ADD>(x, d)
 }
 
 /// [`super::combine_mul_shoup_permuted`] for p < 2^50, with IFMA.
@@ -365,39 +351,16 @@ pub(super) fn combine_mul_shoup_permuted_ifma(
     w: ShoupConst,
     blocks: &[(u32, [u8; 8])],
 ) -> usize {
-    let s = VShoup52::new(m, w.w);
-    let mut done = 0;
-    for (b, (to, lanes)) in blocks.iter().enumerate().take(out.len() / LANES) {
-        let i = b * LANES;
-        let (a, dv) = (load(x, i), load(d, i));
-        let t = sub_mod(a, dv, s.p);
-        let y = s.mul(t);
-        let y = match c {
-            Some(c) => add_mod(y, load(c, i), s.p),
-            None => y,
-        };
-        store(
-            out,
-            *to as usize,
-            _mm512_permutexvar_epi64(block_lanes(lanes), y),
-        );
-        done += LANES;
-    }
-    done
+    by_shoup52(m, w).combine_permuted(out, x, d, c, blocks)
 }
 
-/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA. When the top
-/// part is small enough — (q >> 51)·(2^51 mod b) < 2^51, as for a 60-bit
-/// prime brought to a 41-bit one — x = x1·2^51 + x0 folds to
-/// s = x0 + x1·(2^51 mod b) < 2^52 with one multiply-add and is reduced by
-/// a single 52-bit Shoup step; otherwise x1·2^52 + x0 reduces as
+/// [`lift_centered`] for b < 2^50 and x < 2^62, with IFMA: by
+/// [`FoldedLift`] where (q, b) fold, otherwise x1·2^52 + x0 reduces as
 /// x1·(2^52 mod b) + x0·1, two 52-bit Shoup products.
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
 pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
-    let bv = b.value();
-    let c51 = (1u64 << 51) % bv;
-    if ((q >> 51) as u128) * (c51 as u128) < 1 << 51 {
-        return lift_centered_folded(out, x, q, b, c51);
+    if let Some(f) = FoldedLift::new(q, b.value()) {
+        return lift_centered_folded(out, x, &f, b);
     }
     let (top, one) = (VShoup52::new(b, 1 << 52), VShoup52::new(b, 1));
     let (half, qb) = (splat(q / 2), splat(b.reduce(q)));
@@ -418,32 +381,63 @@ pub(super) fn lift_centered_ifma(out: &mut [u64], x: &[u64], q: u64, b: &Modulus
     end
 }
 
-/// [`lift_centered_ifma`]'s folded path (the caller checked the bound).
+/// [`lift_centered_ifma`] by a [`FoldedLift`].
 #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
-fn lift_centered_folded(out: &mut [u64], x: &[u64], q: u64, b: &Modulus, c51: u64) -> usize {
-    let bv = b.value();
-    let (vb, vc, one_s) = (splat(bv), splat(c51), splat((1u64 << 52) / bv));
-    let (half, qb, mask51) = (splat(q / 2), splat(b.reduce(q)), splat((1 << 51) - 1));
-    let zero = _mm512_setzero_si512();
+fn lift_centered_folded(out: &mut [u64], x: &[u64], f: &FoldedLift, b: &Modulus) -> usize {
+    let (vb, qb) = (splat(b.value()), splat(f.q % b.value()));
     let len = out.len().min(x.len());
     let end = len - len % LANES;
     for i in (0..end).step_by(LANES) {
-        let xv = load(x, i);
-        let big = _mm512_cmpgt_epu64_mask(xv, half);
-        // s = x0 + x1·c < 2^52, exactly (the product is below 2^51).
-        let s = _mm512_madd52lo_epu64(
-            _mm512_and_si512(xv, mask51),
-            _mm512_srli_epi64::<51>(xv),
-            vc,
-        );
-        // Shoup by 1: q' = ⌊s·⌊2^52/b⌋/2^52⌋ is at most one short, and
-        // q'·b ≤ s < 2^52, so the low half of the product is the product.
-        let qs = _mm512_madd52hi_epu64(zero, s, one_s);
-        let r = _mm512_sub_epi64(s, _mm512_madd52lo_epu64(zero, qs, vb));
+        let (r, big) = f.partial(load(x, i));
         let r = reduce_once(r, vb);
         store(out, i, sub_mod(r, _mm512_maskz_mov_epi64(big, qb), vb));
     }
     end
+}
+
+/// The centered lift of residues x < q to a prime b < 2^50 by one fold and
+/// one Shoup step, for the (q, b) where x = x1·2^51 + x0 folds to
+/// s = x0 + x1·(2^51 mod b) < 2^52 with the product below 2^51 — as for a
+/// 60-bit prime brought to a 41-bit one.
+#[derive(Clone, Copy)]
+pub(crate) struct FoldedLift {
+    q: u64,
+    b: u64,
+    c51: u64,
+}
+
+impl FoldedLift {
+    /// `None` unless b < 2^50, q < 2^62 and (q >> 51)·(2^51 mod b) < 2^51.
+    pub(crate) fn new(q: u64, b: u64) -> Option<Self> {
+        if b >= 1 << 50 || q >= 1 << 62 {
+            return None;
+        }
+        let c51 = (1u64 << 51) % b;
+        (((q >> 51) as u128) * (c51 as u128) < 1 << 51).then_some(FoldedLift { q, b, c51 })
+    }
+
+    /// The source modulus q.
+    pub(crate) fn q(&self) -> u64 {
+        self.q
+    }
+
+    /// (r, big) for x < q: r ≡ x (mod b) in [0, 2b), and the lanes where
+    /// x > q/2, whose centered residue is x − q.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512dq,avx512ifma")]
+    pub(crate) fn partial(&self, x: __m512i) -> (__m512i, __mmask8) {
+        let zero = _mm512_setzero_si512();
+        let s = _mm512_madd52lo_epu64(
+            _mm512_and_si512(x, splat((1 << 51) - 1)),
+            _mm512_srli_epi64::<51>(x),
+            splat(self.c51),
+        );
+        // Shoup by 1: q' = ⌊s·⌊2^52/b⌋/2^52⌋ is at most one short, and
+        // q'·b ≤ s < 2^52, so the low half of the product is the product.
+        let qs = _mm512_madd52hi_epu64(zero, s, splat((1u64 << 52) / self.b));
+        let r = _mm512_sub_epi64(s, _mm512_madd52lo_epu64(zero, qs, splat(self.b)));
+        (r, _mm512_cmpgt_epu64_mask(x, splat(self.q / 2)))
+    }
 }
 
 /// [`dot_products`] for 2^50 ≤ p < 2^62 with IFMA: operands split as
@@ -472,13 +466,10 @@ fn wide_dot<const T: usize, const K: usize>(
 ) -> usize {
     let ops = DotOperands::<T, K>::new(&mut out, a, &b);
     let p = m.value();
-    let (c52, c104) = (
-        ((1u128 << 52) % p as u128) as u64,
-        ((1u128 << 104) % p as u128) as u64,
-    );
-    let shoup52 = |w: u64| splat((((w as u128) << 52) / p as u128) as u64);
-    let (vc52, vc52_s, vc104, vc104_s) = (splat(c52), shoup52(c52), splat(c104), shoup52(c104));
-    let (vp, two_p, four_p, mask52) = (splat(p), splat(2 * p), splat(4 * p), splat((1 << 52) - 1));
+    let r52 = VShoup52::new(m, ((1u128 << 52) % p as u128) as u64);
+    let r104 = VShoup52::new(m, ((1u128 << 104) % p as u128) as u64);
+    let (vc52, vc52_s, vc104, vc104_s) = (r52.w, r52.w_shoup, r104.w, r104.w_shoup);
+    let (vp, two_p, four_p, mask52) = (r52.p, splat(2 * p), splat(4 * p), splat((1 << 52) - 1));
     let zero = _mm512_setzero_si512();
     // The multiply-adds read only bits 0..52 of their operands, so the low
     // half of the split is the word itself: no mask.

@@ -13,6 +13,9 @@ mod ifma;
 #[cfg(test)]
 mod tests;
 
+#[cfg(target_arch = "x86_64")]
+pub(crate) use ifma::FoldedLift;
+
 use super::modular::{Modulus, ShoupConst};
 use super::scratch::Scratch;
 
