@@ -5,10 +5,10 @@
 
 use flatcrypt::closed_loop::LoopConfig;
 use flatcrypt::closed_loop::cloud::Downlink;
+use flatcrypt::closed_loop::output::progress::Progress;
+use flatcrypt::closed_loop::output::record::Recording;
+use flatcrypt::closed_loop::output::report::{final_tracking_error, max_abs_state_diff};
 use flatcrypt::closed_loop::params::{ParamsChoice, choose};
-use flatcrypt::closed_loop::progress::Progress;
-use flatcrypt::closed_loop::record::Recording;
-use flatcrypt::closed_loop::report::{final_tracking_error, max_abs_state_diff};
 use flatcrypt::closed_loop::run::run;
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::Unicycle;

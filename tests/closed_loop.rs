@@ -3,8 +3,8 @@
 //! singularity of eq. (30), and the encrypted-minus-clear error of the
 //! Brunovsky state stays inside the certified sampled radius.
 
+use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::params::ParamsChoice;
-use flatcrypt::closed_loop::record::Recording;
 use flatcrypt::closed_loop::simulate::{Mode, SimulateOptions, Simulation, simulate};
 use flatcrypt::closed_loop::{LoopConfig, LoopError, ObserverInit};
 use flatcrypt::flat::systems::{DoubleIntegrator, Unicycle};

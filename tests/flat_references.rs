@@ -2,7 +2,7 @@
 
 use flatcrypt::control::Chains;
 use flatcrypt::flat::Reference;
-use flatcrypt::scalar::jet::Jet;
+use flatcrypt::flat::jet::Jet;
 
 #[test]
 fn circle_derivatives_are_exact() {

@@ -2,11 +2,11 @@
 //! singularity detection, the registry.
 
 use flatcrypt::control::Chains;
+use flatcrypt::flat::jet::Jet;
 use flatcrypt::flat::systems::{
     self, DoubleIntegrator, KinematicCar, Pvtol, SystemVisitor, Unicycle,
 };
 use flatcrypt::flat::{FlatError, FlatSystem, Reference};
-use flatcrypt::scalar::jet::Jet;
 
 struct SelfCheckAll;
 impl SystemVisitor for SelfCheckAll {
@@ -50,7 +50,7 @@ fn a_wrong_map_fails_the_self_check() {
         fn info(&self) -> flatcrypt::flat::SystemInfo {
             self.0.info()
         }
-        fn dynamics<R: flatcrypt::scalar::jet::Real>(
+        fn dynamics<R: flatcrypt::flat::jet::Real>(
             &self,
             x: &[R],
             u: &[R],
@@ -60,19 +60,19 @@ fn a_wrong_map_fails_the_self_check() {
             }
             .dynamics(x, u)
         }
-        fn flat_outputs<R: flatcrypt::scalar::jet::Real>(
+        fn flat_outputs<R: flatcrypt::flat::jet::Real>(
             &self,
             x: &[R],
         ) -> Result<Vec<R>, FlatError> {
             self.0.flat_outputs(x)
         }
-        fn state_unchecked<R: flatcrypt::scalar::jet::Real>(
+        fn state_unchecked<R: flatcrypt::flat::jet::Real>(
             &self,
             z: &[R],
         ) -> Result<Vec<R>, FlatError> {
             self.0.state_unchecked(z)
         }
-        fn input<R: flatcrypt::scalar::jet::Real>(
+        fn input<R: flatcrypt::flat::jet::Real>(
             &self,
             z: &[R],
             v: &[R],
@@ -82,7 +82,7 @@ fn a_wrong_map_fails_the_self_check() {
         fn singularity(&self, z: &[f64]) -> Result<(), FlatError> {
             self.0.singularity(z)
         }
-        fn state_features<R: flatcrypt::scalar::jet::Real>(
+        fn state_features<R: flatcrypt::flat::jet::Real>(
             &self,
             x: &[R],
         ) -> Result<Vec<R>, FlatError> {

@@ -1,6 +1,8 @@
 //! Figures from synthetic data: files are written, text is really rendered.
 
-use flatcrypt::closed_loop::plot::{Panel, PlotError, Role, Series, path_figure, states_figure};
+use flatcrypt::closed_loop::output::plot::{
+    Panel, PlotError, Role, Series, path_figure, states_figure,
+};
 use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {

@@ -1,6 +1,6 @@
 //! The progress bar stays out of non-terminal output and counts steps.
 
-use flatcrypt::closed_loop::progress::Progress;
+use flatcrypt::closed_loop::output::progress::Progress;
 
 #[test]
 fn quiet_bar_is_hidden_but_counts() {

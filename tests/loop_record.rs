@@ -1,6 +1,6 @@
 //! Recording rows and writing `trajectory.csv`, including after a failed run.
 
-use flatcrypt::closed_loop::record::{Group, RecordError, Recording};
+use flatcrypt::closed_loop::output::record::{Group, RecordError, Recording};
 use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {

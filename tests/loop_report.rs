@@ -1,8 +1,8 @@
 //! report.json layout, the comparison helpers and latency percentiles.
 
-use flatcrypt::closed_loop::latency::{LatencyMs, percentile_sorted};
-use flatcrypt::closed_loop::record::Recording;
-use flatcrypt::closed_loop::report::{
+use flatcrypt::closed_loop::output::latency::{LatencyMs, percentile_sorted};
+use flatcrypt::closed_loop::output::record::Recording;
+use flatcrypt::closed_loop::output::report::{
     BytesPerStep, ErrorBound, ParamsReport, Report, ReportError, final_tracking_error,
     max_abs_state_diff, tracking_pairs,
 };

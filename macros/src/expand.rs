@@ -180,15 +180,15 @@ impl Spec {
                     }
                 }
 
-                fn dynamics<R: #fc::scalar::jet::Real>(&self, #x_src: &[R], #u_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
-                    use #fc::scalar::jet::Real as _;
+                fn dynamics<R: #fc::flat::jet::Real>(&self, #x_src: &[R], #u_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                    use #fc::flat::jet::Real as _;
                     #len_x #len_u #params_bind #bind_x #bind_u
                     let __out: [R; #n] = #dynamics;
                     Ok(::std::vec::Vec::from(__out))
                 }
 
-                fn flat_outputs<R: #fc::scalar::jet::Real>(&self, #x_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
-                    use #fc::scalar::jet::Real as _;
+                fn flat_outputs<R: #fc::flat::jet::Real>(&self, #x_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                    use #fc::flat::jet::Real as _;
                     #len_x #params_bind #bind_x
                     let __out: [R; #p] = #flat_map;
                     Ok(::std::vec::Vec::from(__out))
@@ -200,16 +200,16 @@ impl Spec {
                     Ok(())
                 }
 
-                fn state_unchecked<R: #fc::scalar::jet::Real>(&self, __z: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
-                    use #fc::scalar::jet::Real as _;
+                fn state_unchecked<R: #fc::flat::jet::Real>(&self, __z: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                    use #fc::flat::jet::Real as _;
                     #len_z
                     #params_bind #flat_state
                     let __out: [R; #n] = #state_map;
                     Ok(::std::vec::Vec::from(__out))
                 }
 
-                fn input<R: #fc::scalar::jet::Real>(&self, __z: &[R], #v_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
-                    use #fc::scalar::jet::Real as _;
+                fn input<R: #fc::flat::jet::Real>(&self, __z: &[R], #v_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                    use #fc::flat::jet::Real as _;
                     #len_z #len_v
                     let __values: ::std::vec::Vec<f64> = __z.iter().map(|z| z.value()).collect();
                     self.singularity(&__values)?;
@@ -218,8 +218,8 @@ impl Spec {
                     Ok(::std::vec::Vec::from(__out))
                 }
 
-                fn state_features<R: #fc::scalar::jet::Real>(&self, #x_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
-                    use #fc::scalar::jet::Real as _;
+                fn state_features<R: #fc::flat::jet::Real>(&self, #x_src: &[R]) -> ::std::result::Result<::std::vec::Vec<R>, #fc::flat::FlatError> {
+                    use #fc::flat::jet::Real as _;
                     #len_x #params_bind #bind_x
                     #( let #feat_names: R = #feat_exprs; )*
                     Ok(vec![#(#feat_names),*])

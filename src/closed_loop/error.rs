@@ -1,6 +1,7 @@
 //! Why a closed-loop run stopped.
 
-use super::{ode::OdeError, plot::PlotError, record::RecordError, report::ReportError};
+use super::ode::OdeError;
+use super::output::{plot::PlotError, record::RecordError, report::ReportError};
 use crate::control::ControlError;
 use crate::flat::FlatError;
 use crate::scalar::DomainError;

@@ -5,9 +5,9 @@
 use super::cloud::Downlink;
 use super::config::LoopConfig;
 use super::error::LoopError;
+use super::output::progress::Progress;
+use super::output::record::Recording;
 use super::params::{ParamsChoice, choose, literal};
-use super::progress::Progress;
-use super::record::Recording;
 use super::run::run;
 use crate::ckks::Params;
 use crate::flat::FlatSystem;

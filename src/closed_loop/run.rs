@@ -9,9 +9,9 @@ use super::error::LoopError;
 use super::layout::{
     ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable, tile,
 };
+use super::output::progress::Progress;
+use super::output::record::Recording;
 use super::plant::{Plant, PlantError};
-use super::progress::Progress;
-use super::record::Recording;
 use crate::control::{ChainPoles, CloudGains, Gains, Secret};
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};

@@ -3,13 +3,13 @@
 
 use super::config::LoopConfig;
 use super::error::LoopError;
-use super::latency::LatencyMs;
+use super::output::latency::LatencyMs;
+use super::output::plot::{Panel, Role, Series, path_figure, states_figure};
+use super::output::progress::Progress;
+use super::output::record::Recording;
+use super::output::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
 use super::params::ParamsChoice;
-use super::plot::{Panel, Role, Series, path_figure, states_figure};
 use super::predict::{plan, predict};
-use super::progress::Progress;
-use super::record::Recording;
-use super::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
 use super::run::{RunStats, run};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};

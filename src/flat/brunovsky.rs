@@ -3,7 +3,7 @@
 //! iteration on the ODE with the input held), exact to rounding.
 
 use super::{FlatError, FlatSystem};
-use crate::scalar::jet::Jet;
+use crate::flat::jet::Jet;
 
 /// z = (z₁, ż₁, …, z₁^(γ₁−1), z₂, …) at state `x` with input `u` held.
 pub fn brunovsky_state<Sys: FlatSystem>(

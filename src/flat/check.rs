@@ -4,7 +4,7 @@
 //! reproduce Ψ. Derivatives are exact (jets), so residuals are rounding only.
 
 use super::{FlatError, FlatSystem};
-use crate::scalar::jet::{Jet, Real};
+use crate::flat::jet::{Jet, Real};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

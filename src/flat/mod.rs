@@ -4,6 +4,7 @@
 pub mod brunovsky;
 pub mod check;
 pub mod error;
+pub mod jet;
 pub mod references;
 pub mod system;
 pub mod systems;

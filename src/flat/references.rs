@@ -4,7 +4,7 @@
 
 use super::FlatError;
 use crate::control::Chains;
-use crate::scalar::jet::{Jet, Real};
+use crate::flat::jet::{Jet, Real};
 
 /// A planar or general flat-output trajectory.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -4,8 +4,8 @@
 
 use super::FlatError;
 use crate::control::{Chains, ControlError};
+use crate::flat::jet::Real;
 use crate::scalar::Scalar;
-use crate::scalar::jet::Real;
 
 /// Names and sizes of a flat system: what the CLI lists and the loop wires.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]

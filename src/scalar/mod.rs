@@ -20,7 +20,6 @@ mod domain;
 
 pub use cipher::Cipher;
 pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized, Traffic};
-pub mod jet;
 
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};
