@@ -8,7 +8,7 @@ use flatcrypt::closed_loop::cloud::Downlink;
 use flatcrypt::closed_loop::output::progress::Progress;
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::output::report::{final_tracking_error, max_abs_state_diff};
-use flatcrypt::closed_loop::params::{ParamsChoice, choose};
+use flatcrypt::closed_loop::params::ParamsChoice;
 use flatcrypt::closed_loop::run::run;
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::Unicycle;
@@ -60,7 +60,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         ..paper.clone()
     };
     let generous = NoiseModel::from_params(
-        &choose(ParamsChoice::Seed, 6, 40)?,
+        &ParamsChoice::Seed.params(6, 40)?,
         FreshEncryption::SecretKey,
     )?;
     let mut depth = 0.0f64;
@@ -73,7 +73,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         &quiet,
         |d| depth = depth.max(worst(d, |b| b.levels_needed().ok().map(|l| l as f64))),
     )?;
-    let params = choose(ParamsChoice::Seed, depth as usize, 40)?;
+    let params = ParamsChoice::Seed.params(depth as usize, 40)?;
     println!(
         "depth {depth} per sample -> N = 2^{}, {} primes, {} bits secure",
         params.literal().log_n,

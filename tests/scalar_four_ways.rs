@@ -110,7 +110,7 @@ fn an_euler_sample_does_no_key_switch() {
 
 #[test]
 fn bound_reports_the_depth_of_each_integrator() {
-    let params = Params::new(flatcrypt::closed_loop::params::literal(15, 8, 40)).unwrap();
+    let params = Params::new(flatcrypt::ckks::ParamsLiteral::for_depth(15, 8, 40)).unwrap();
     let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap();
     for (integrator, expected) in [
         (Integrator::Euler, 1),

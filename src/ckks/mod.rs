@@ -60,6 +60,7 @@ mod keys;
 mod keyswitch;
 mod levels;
 mod params;
+mod presets;
 mod products;
 mod rotation;
 mod security;
@@ -75,5 +76,6 @@ pub use evaluator::{
 };
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
+pub use presets::SECURE_LOG_N;
 pub use security::{SecurityLevel, max_log_qp};
 pub use wire::{EvaluationKeys, WireError};

@@ -263,36 +263,6 @@ impl Params {
         })))
     }
 
-    /// The parameters of the paper: N = 2^14, q = 60, 40, 40 bits, one
-    /// 60-bit special prime, Δ = 2^40, 128-bit secure (log2 QP ≈ 200 ≤ 438).
-    pub fn paper() -> Params {
-        Params::new(ParamsLiteral {
-            log_n: 14,
-            moduli: ModuliSpec::Bits(vec![60, 40, 40]),
-            special: ModuliSpec::Bits(vec![60]),
-            log_scale: 40,
-            secret: SecretDistribution::UniformTernary,
-            security: SecurityLevel::Bits128,
-            dnum: None,
-        })
-        .expect("the paper preset is valid and secure") // checked by a unit test
-    }
-
-    /// INSECURE small parameters for fast tests: N = 2^11, q = 55, 40, 40, 40
-    /// bits (depth 3), special 55 bits, Δ = 2^40. Never use for real data.
-    pub fn insecure_test() -> Params {
-        Params::new(ParamsLiteral {
-            log_n: 11,
-            moduli: ModuliSpec::Bits(vec![55, 40, 40, 40]),
-            special: ModuliSpec::Bits(vec![55]),
-            log_scale: 40,
-            secret: SecretDistribution::UniformTernary,
-            security: SecurityLevel::Insecure,
-            dnum: None,
-        })
-        .expect("the insecure test preset is consistent") // checked by a unit test
-    }
-
     /// Ring degree N.
     pub fn n(&self) -> usize {
         self.0.n

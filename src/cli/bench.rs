@@ -3,9 +3,10 @@
 
 use super::simulate::params_choice;
 use crate::ckks::Params;
+use crate::ckks::ParamsLiteral;
 use crate::ckks::bench;
 use crate::closed_loop::LoopConfig;
-use crate::closed_loop::params::{ParamsChoice, literal};
+use crate::closed_loop::params::ParamsChoice;
 use crate::closed_loop::simulate::{Mode, SimulateOptions, simulate};
 
 /// What to time.
@@ -55,7 +56,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             json,
             only,
         } => {
-            let params = Params::new(literal(log_n, depth, 40))?;
+            let params = Params::new(ParamsLiteral::for_depth(log_n, depth, 40))?;
             let rows = bench::run(&params, reps, only.as_deref())?;
             if json {
                 let obj: serde_json::Map<String, serde_json::Value> = rows

@@ -7,9 +7,10 @@ use super::config::LoopConfig;
 use super::error::LoopError;
 use super::output::progress::Progress;
 use super::output::record::Recording;
-use super::params::{ParamsChoice, choose, literal};
+use super::params::ParamsChoice;
 use super::run::run;
 use crate::ckks::Params;
+use crate::ckks::ParamsLiteral;
 use crate::flat::FlatSystem;
 use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted};
 
@@ -81,11 +82,11 @@ pub fn plan<Sys: FlatSystem>(
     choice: ParamsChoice,
     log_scale: u32,
 ) -> Result<(Params, usize), LoopError> {
-    let generous = Params::new(literal(15, 12, log_scale))?;
+    let generous = Params::new(ParamsLiteral::for_depth(15, 12, log_scale))?;
     let one_sample = LoopConfig {
         horizon: cfg.period,
         ..cfg.clone()
     };
     let depth = predict(system, &one_sample, &generous)?.depth;
-    Ok((choose(choice, depth, log_scale)?, depth))
+    Ok((choice.params(depth, log_scale)?, depth))
 }
