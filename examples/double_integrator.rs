@@ -1,43 +1,48 @@
 //! A point mass in the plane through the one-call API:
-//! `closed_loop::simulate::simulate` runs clear, fixed point, CKKS and the
-//! `Bound` dry run side by side, writes the trajectory, figures and report,
-//! and returns the report.
-//! Run: `cargo run --release --example double_integrator` (about half a minute).
+//! `closed_loop::simulate` plans the loop once, runs clear, fixed point and
+//! CKKS side by side, writes the trajectory, figures and report, and returns
+//! the report.
+//! Run: `cargo run --release --example double_integrator` (a few seconds).
 
-use flatcrypt::closed_loop::LoopConfig;
 use flatcrypt::closed_loop::params::ParamsChoice;
-use flatcrypt::closed_loop::simulate::{Mode, SimulateOptions, simulate};
+use flatcrypt::closed_loop::{
+    CkksOptions, LoopConfig, Mode, PlanOptions, SimulateOptions, simulate,
+};
 use flatcrypt::flat::Reference;
+use flatcrypt::flat::systems::DoubleIntegrator;
 use std::error::Error;
 
 fn main() -> Result<(), Box<dyn Error>> {
     // The double integrator is its own Brunovsky form: no features, the
     // cloud returns v itself. Start 0.5 off the reference in x and y (the
     // loop's default for systems other than the unicycle), track a
-    // figure eight, and keep the horizon short: each encrypted sample costs
-    // ~0.1 s.
+    // figure eight over 2 s.
     let out = std::env::temp_dir().join("flatcrypt-double-integrator");
     let opts = SimulateOptions {
-        system: "double-integrator".into(),
         mode: Mode::All,
-        config: LoopConfig {
-            horizon: 2.0,
-            reference: Reference::FigureEight {
-                center: [0.0, 0.0],
-                size: 1.0,
-                rate: 0.5,
+        plan: PlanOptions {
+            config: LoopConfig {
+                horizon: 2.0,
+                reference: Reference::FigureEight {
+                    center: [0.0, 0.0],
+                    size: 1.0,
+                    rate: 0.5,
+                },
+                ..LoopConfig::default()
             },
-            ..LoopConfig::default()
+            // The smallest 128-bit-secure ring for the depth the dry run finds.
+            ckks: CkksOptions {
+                ring: ParamsChoice::Auto,
+                ..CkksOptions::default()
+            },
+            ..PlanOptions::default()
         },
-        // The smallest 128-bit-secure ring for the depth the dry run finds.
-        params: ParamsChoice::Auto,
-        log_scale: 40,
         out,
         quiet: true,
         // Reproducible keys: INSECURE, for examples and tests only.
         seed: Some([2; 32]),
     };
-    let sim = simulate(&opts)?;
+    let sim = simulate(&DoubleIntegrator::default(), &opts)?;
     let r = &sim.report;
     println!(
         "{}: {} samples of {} s, N = 2^{}, {} bits secure, depth {} per sample",
@@ -56,10 +61,12 @@ fn main() -> Result<(), Box<dyn Error>> {
         "predicted per-sample error bound: {:?}",
         r.predicted_error_bound
     );
-    println!(
-        "encrypted step p50 {:.1} ms; {} B up, {} B down per sample",
-        r.latency_ms.p50, r.bytes_per_step.up, r.bytes_per_step.down
-    );
+    if let (Some(latency), Some(bytes)) = (&r.latency_ms, &r.bytes_per_step) {
+        println!(
+            "encrypted step p50 {:.1} ms; {} B up, {} B down per sample",
+            latency.p50, bytes.up, bytes.down
+        );
+    }
     for f in &sim.files {
         println!("wrote {}", f.display());
     }

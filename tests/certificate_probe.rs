@@ -3,11 +3,11 @@
 //! certificate's own model of the sampled loop, for every integrator: the
 //! certificate describes the code that runs.
 
+use flatcrypt::closed_loop::Design;
 use flatcrypt::closed_loop::LoopConfig;
 use flatcrypt::closed_loop::certify::probe_error_matrix;
-use flatcrypt::closed_loop::run::design_gains;
-use flatcrypt::control::Integrator;
 use flatcrypt::control::certificate::{self, chain_system, sampled_error_system};
+use flatcrypt::control::{CloudGains, Integrator};
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::{Pvtol, Unicycle};
 use nalgebra::DMatrix;
@@ -24,7 +24,9 @@ fn agree<Sys: FlatSystem>(system: &Sys) {
             integrator: ours,
             ..LoopConfig::default()
         };
-        let gains = design_gains(system, &cfg).unwrap();
+        let chains = system.info().chains().unwrap();
+        let designed = Design::DefaultPoles.gains(&chains).unwrap();
+        let gains = CloudGains::design(&chains, &designed, cfg.period, cfg.integrator).unwrap();
         let probed = probe_error_matrix(&gains, &orders, cfg.period).unwrap();
         let probed = DMatrix::from_fn(2 * n, 2 * n, |i, j| probed[i][j]);
         let k: Vec<Vec<f64>> = gains.per_chain.iter().map(|c| c.k.clone()).collect();

@@ -4,9 +4,10 @@
 //! Brunovsky state stays inside the certified sampled radius.
 
 use flatcrypt::closed_loop::output::record::Recording;
-use flatcrypt::closed_loop::params::ParamsChoice;
-use flatcrypt::closed_loop::simulate::{Mode, SimulateOptions, Simulation, simulate};
-use flatcrypt::closed_loop::{LoopConfig, LoopError, ObserverInit};
+use flatcrypt::closed_loop::{
+    CkksOptions, LoopConfig, LoopError, Mode, ObserverInit, PlanOptions, SimulateOptions,
+    Simulation, simulate_builtin as simulate,
+};
 use flatcrypt::flat::systems::{DoubleIntegrator, Unicycle};
 use flatcrypt::flat::{FlatSystem, brunovsky_state};
 use std::path::PathBuf;
@@ -17,14 +18,18 @@ fn out(name: &str) -> PathBuf {
 
 fn options(system: &str, mode: Mode, horizon: f64, log_scale: u32) -> SimulateOptions {
     SimulateOptions {
-        system: system.into(),
         mode,
-        config: LoopConfig {
-            horizon,
-            ..LoopConfig::default()
+        plan: PlanOptions {
+            config: LoopConfig {
+                horizon,
+                ..LoopConfig::default()
+            },
+            ckks: CkksOptions {
+                log_scale,
+                ..CkksOptions::default()
+            },
+            ..PlanOptions::default()
         },
-        params: ParamsChoice::Seed,
-        log_scale,
         out: out(&format!("{system}-{horizon}-{log_scale}")),
         quiet: true,
         seed: Some([3; 32]), // reproducible test keys (insecure by construction)
@@ -60,7 +65,7 @@ fn certified_radius(sim: &Simulation) -> f64 {
 
 #[test]
 fn encrypted_loop_tracks_the_clear_one_at_the_papers_parameters() {
-    let sim = simulate(&options("unicycle", Mode::All, 15.0, 40)).unwrap();
+    let sim = simulate("unicycle", &options("unicycle", Mode::All, 15.0, 40)).unwrap();
     let r = &sim.report;
     assert_eq!((r.params.log_n, r.params.log_scale), (14, 40));
     assert!(r.params.security_bits >= 128);
@@ -85,26 +90,35 @@ fn encrypted_loop_tracks_the_clear_one_at_the_papers_parameters() {
 #[test]
 fn the_papers_zero_initialization_hits_the_singularity() {
     let mut opts = options("unicycle", Mode::Clear, 1.0, 40);
-    opts.config.observer_init = ObserverInit::Zero;
+    opts.plan.config.observer_init = ObserverInit::Zero;
     opts.out = out("zero-init");
-    match simulate(&opts) {
-        Err(LoopError::Singular { t, reason, .. }) => {
+    // The plan's dry run runs the same loop, so the singularity is reported
+    // before anything is encrypted or written.
+    match simulate("unicycle", &opts) {
+        Err(LoopError::Singular {
+            t, reason, mode, ..
+        }) => {
+            assert_eq!(mode, "bound");
             assert!((0.05..0.12).contains(&t), "hit at t = {t}");
             assert!(reason.contains("v = 0"), "{reason}");
         }
         other => panic!("expected the singularity, got {other:?}"),
     }
-    // What was recorded before the failure is on disk.
-    let csv = std::fs::read_to_string(opts.out.join("trajectory.csv")).unwrap();
-    assert!(csv.starts_with("mode,t,x,y,theta,v,"), "{}", &csv[..40]);
-    assert!(csv.lines().count() > 5);
-    let _ = std::fs::remove_dir_all(&opts.out);
+    assert!(!opts.out.join("trajectory.csv").exists());
 }
 
 #[test]
 fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
-    let fine = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 40)).unwrap();
-    let coarse = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 26)).unwrap();
+    let fine = simulate(
+        "double-integrator",
+        &options("double-integrator", Mode::Encrypted, 3.0, 40),
+    )
+    .unwrap();
+    let coarse = simulate(
+        "double-integrator",
+        &options("double-integrator", Mode::Encrypted, 3.0, 26),
+    )
+    .unwrap();
     let (r_fine, r_coarse) = (certified_radius(&fine), certified_radius(&coarse));
     assert!(r_coarse > 100.0 * r_fine, "{r_coarse:e} vs {r_fine:e}");
     for sim in [&fine, &coarse] {

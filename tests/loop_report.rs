@@ -89,14 +89,14 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         depth_per_step: 2,
         steps: 5,
         period: 0.1,
-        latency_ms: LatencyMs {
+        latency_ms: Some(LatencyMs {
             p50: 12.5,
             p99: 20.0,
-        },
-        bytes_per_step: BytesPerStep {
+        }),
+        bytes_per_step: Some(BytesPerStep {
             up: 1000,
             down: 2000,
-        },
+        }),
         max_abs_encrypted_minus_clear: max_abs_state_diff(&rec, "encrypted", "clear").unwrap(),
         max_abs_quantized_minus_clear: BTreeMap::new(),
         predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),

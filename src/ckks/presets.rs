@@ -72,3 +72,6 @@ impl Params {
         Err(last.unwrap_or(ParamsError::EmptyModuli { what: "ring" }))
     }
 }
+
+/// log2 of the default scale Δ: the paper's 2^40.
+pub const DEFAULT_LOG_SCALE: u32 = 40;

@@ -1,13 +1,11 @@
 //! `flatcrypt bench`: single-threaded timings for side-by-side runs with
-//! ../shared/bench/ (compare ratios in one session, never absolute times).
+//! the peer libraries (compare ratios in one session, never absolute times).
 
-use super::simulate::params_choice;
+use super::loop_args::LoopArgs;
 use crate::ckks::Params;
 use crate::ckks::ParamsLiteral;
 use crate::ckks::bench;
-use crate::closed_loop::LoopConfig;
-use crate::closed_loop::params::ParamsChoice;
-use crate::closed_loop::simulate::{Mode, SimulateOptions, simulate};
+use crate::closed_loop::{Mode, SimulateOptions, simulate_builtin};
 
 /// What to time.
 #[derive(Debug, clap::Subcommand)]
@@ -32,9 +30,9 @@ pub enum Which {
     },
     /// Median and p99 ms of one encrypted closed-loop sample (plant + cloud).
     Loop {
-        /// seed (N = 2^14) or auto.
-        #[arg(long, default_value = "seed")]
-        params: String,
+        /// The loop (its horizon is replaced by `--steps` samples).
+        #[command(flatten)]
+        run: Box<LoopArgs>,
         /// System.
         #[arg(long, default_value = "unicycle")]
         system: String,
@@ -72,41 +70,38 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         Which::Loop {
-            params,
+            run,
             system,
             steps,
             json,
         } => {
-            let choice: ParamsChoice = params_choice(&params)?;
-            let period = 0.01;
+            let info = crate::flat::systems::by_name(&system)?;
+            let mut plan = run.plan_options(info.orders, info.flat_outputs.len());
+            plan.config.horizon = plan.config.period * steps as f64;
             let opts = SimulateOptions {
-                system: system.clone(),
                 mode: Mode::Encrypted,
-                config: LoopConfig {
-                    horizon: period * steps as f64,
-                    period,
-                    ..LoopConfig::default()
-                },
-                params: choice,
-                log_scale: 40,
+                plan,
                 out: std::env::temp_dir().join(format!("flatcrypt-bench-{}", std::process::id())),
                 quiet: true,
                 seed: None,
             };
-            let sim = simulate(&opts)?;
+            let sim = simulate_builtin(&system, &opts);
             let _ = std::fs::remove_dir_all(&opts.out);
-            let r = sim.report;
+            let r = sim?.report;
+            let (Some(latency), Some(bytes)) = (r.latency_ms, r.bytes_per_step) else {
+                return Err("the encrypted run measured no sample".into());
+            };
             if json {
                 println!(
                     "{}",
                     serde_json::json!({"system": system, "log_n": r.params.log_n, "steps": r.steps,
-                        "p50_ms": r.latency_ms.p50, "p99_ms": r.latency_ms.p99,
-                        "bytes_up": r.bytes_per_step.up, "bytes_down": r.bytes_per_step.down})
+                        "p50_ms": latency.p50, "p99_ms": latency.p99,
+                        "bytes_up": bytes.up, "bytes_down": bytes.down})
                 );
             } else {
                 println!(
                     "{system} encrypted loop, N = 2^{}, {} samples: p50 {:.2} ms, p99 {:.2} ms per sample",
-                    r.params.log_n, r.steps, r.latency_ms.p50, r.latency_ms.p99
+                    r.params.log_n, r.steps, latency.p50, latency.p99
                 );
             }
         }

@@ -2,6 +2,7 @@
 
 mod bench;
 mod certify;
+mod loop_args;
 mod params;
 mod simulate;
 

@@ -5,30 +5,26 @@
 
 use super::config::LoopConfig;
 use super::error::LoopError;
-use super::params::ParamsChoice;
-use super::run::design_gains;
+use super::plan::{Plan, PlanOptions};
 use crate::control::certificate::{
     Certificate, CertificateInput, Disturbance, SampledInput, SampledNoise, certify, zoh_chains,
 };
 use crate::control::{CloudGains, Integrator, certificate};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{FreshEncryption, NoiseModel};
 
 /// What `flatcrypt certify` needs.
 #[derive(Debug, Clone)]
 pub struct CertifyOptions {
     /// Built-in system.
     pub system: String,
-    /// CKKS parameter choice.
-    pub params: ParamsChoice,
-    /// Sample period.
-    pub period: f64,
-    /// Cloud observer integrator.
-    pub integrator: Integrator,
-    /// log2 Δ (40 for the presets).
-    pub log_scale: u32,
+    /// The loop to certify (its horizon is the stretch of reference the
+    /// flatness Lipschitz constant is taken over).
+    pub plan: PlanOptions,
 }
+
+/// The horizon `certify` plans over unless told otherwise, seconds.
+pub const CERTIFY_HORIZON: f64 = 2.0;
 
 /// The certificate of a built-in system.
 pub fn certify_system(opts: &CertifyOptions) -> Result<Certificate, LoopError> {
@@ -40,52 +36,25 @@ struct V<'a>(&'a CertifyOptions);
 impl SystemVisitor for V<'_> {
     type Output = Result<Certificate, LoopError>;
     fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
-        let cfg = LoopConfig {
-            period: self.0.period,
-            integrator: self.0.integrator,
-            horizon: 2.0,
-            ..LoopConfig::default()
-        };
-        certificate_for(system, &cfg, self.0.params, self.0.log_scale)
+        certificate(system, &Plan::new(system, &self.0.plan)?)
     }
 }
 
-/// The certificate for the encrypted-minus-clear error of `system`'s loop
-/// under `cfg`: both loops start equal, so only the CKKS noise drives it.
-pub fn certificate_for<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    choice: ParamsChoice,
-    log_scale: u32,
-) -> Result<Certificate, LoopError> {
-    let (params, _) = super::predict::plan(system, cfg, choice, log_scale)?;
-    let delta = super::predict::predict(system, cfg, &params)?.error;
-    certificate_at(system, cfg, &params, delta)
-}
-
-/// The certificate at `params` for a per-sample error bound `delta` on
-/// every value the cloud returns (what the `Bound` dry run predicts).
-pub fn certificate_at<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    params: &crate::ckks::Params,
-    delta: f64,
-) -> Result<Certificate, LoopError> {
-    let info = system.info();
-    let fresh = NoiseModel::from_params(params, FreshEncryption::SecretKey)
-        .map_err(|e| LoopError::Crypto(e.to_string()))?
-        .fresh_error();
-    let design = design_gains(system, cfg)?;
-    let chains = info.chains()?;
-    let (k, l): (Vec<Vec<f64>>, Vec<Vec<f64>>) = {
-        let poles: Vec<_> = chains
-            .orders()
-            .iter()
-            .map(|&g| super::config::default_poles(g))
-            .collect();
-        let g = crate::control::Gains::per_chain(&chains, &poles)?;
-        g.chains.into_iter().map(|c| (c.k, c.l)).unzip()
-    };
+/// The certificate for the encrypted-minus-clear error of `plan`'s loop:
+/// both loops start equal, so only the CKKS noise drives it. The per-sample
+/// error bound δ on every value the cloud returns is the plan's `Bound`
+/// prediction.
+pub fn certificate<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Certificate, LoopError> {
+    let cfg = &plan.config;
+    let delta = plan.prediction.error;
+    let fresh = plan.noise.fresh_error();
+    let chains = system.info().chains()?;
+    let (k, l): (Vec<Vec<f64>>, Vec<Vec<f64>>) = plan
+        .gains
+        .chains
+        .iter()
+        .map(|c| (c.k.clone(), c.l.clone()))
+        .unzip();
     let p = chains.count() as f64;
     let n = chains.dim() as f64;
     let input = CertificateInput {
@@ -112,11 +81,15 @@ pub fn certificate_at<Sys: FlatSystem>(
                 y: fresh * p.sqrt(),
             },
             reference: None,
-            a_d: Some(probe_error_matrix(&design, chains.orders(), cfg.period)?),
+            a_d: Some(probe_error_matrix(
+                &plan.step_gains,
+                chains.orders(),
+                cfg.period,
+            )?),
             margin: 0.1,
         }),
     };
-    let mut cert = certify(&input).map_err(|e| LoopError::Crypto(format!("certificate: {e}")))?;
+    let mut cert = certify(&input)?;
     let lipschitz = flatness_lipschitz(system, cfg)?;
     cert.flatness_lipschitz = Some(lipschitz);
     cert.radius_state = cert.radius_sampled.map(|r| lipschitz * r);

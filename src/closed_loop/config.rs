@@ -5,7 +5,7 @@ use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
 
 /// How the observer starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ObserverInit {
     /// ẑ(0) = (z(0), 0, …): the first measurement, zero derivatives (default).
     Measured,

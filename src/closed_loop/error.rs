@@ -62,9 +62,46 @@ pub enum LoopError {
     /// A flat-system error outside the loop (setup).
     #[error(transparent)]
     Setup(#[from] FlatError),
-    /// An option out of range.
-    #[error("invalid option: {0}")]
-    Option(String),
+    /// Horizon and period must be positive and finite.
+    #[error("horizon ({horizon}) and period ({period}) must be positive and finite")]
+    BadTiming {
+        /// The horizon asked for, seconds.
+        horizon: f64,
+        /// The period asked for, seconds.
+        period: f64,
+    },
+    /// A gain of the design is NaN or infinite.
+    #[error("gain {value} is not finite")]
+    NonFiniteGain {
+        /// The offending entry.
+        value: f64,
+    },
+    /// The packed layout needs chains of one order, one lane per chain and
+    /// cloud output.
+    #[error(
+        "a domain of {lanes} lanes packs chains of one order, one per lane and cloud output \
+         ({blocks}); the chains have orders {orders:?}"
+    )]
+    Packing {
+        /// Lanes of the domain.
+        lanes: usize,
+        /// Cloud outputs.
+        blocks: usize,
+        /// Chain orders.
+        orders: Vec<usize>,
+    },
+    /// Clear gains multiply every lane alike, so packed chains must share them.
+    #[error("clear gains with packed chains need the same gains on every chain")]
+    UnevenClearGains,
+    /// The system has no chains to pack.
+    #[error("the system has no Brunovsky chains")]
+    NoChains,
+    /// A public plan that does not match what the receiver computes.
+    #[error("plan mismatch: {what}")]
+    PlanMismatch {
+        /// What differs.
+        what: &'static str,
+    },
     /// Recording.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -85,7 +122,16 @@ pub enum LoopError {
     /// The CKKS parameters could not be built.
     #[error(transparent)]
     Params(#[from] crate::ckks::ParamsError),
-    /// Keys or noise model could not be built.
-    #[error("{0}")]
-    Crypto(String),
+    /// The noise model of the parameters could not be built.
+    #[error(transparent)]
+    NoiseModel(#[from] crate::scalar::NoiseModelError),
+    /// Keys could not be generated.
+    #[error("key generation: {0}")]
+    Keys(DomainError),
+    /// The certificate could not be computed.
+    #[error("certificate: {0}")]
+    Certificate(#[from] crate::control::certificate::CertError),
+    /// A report or certificate could not be turned into JSON.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
 }

@@ -8,6 +8,7 @@ pub mod layout;
 pub mod ode;
 pub mod output;
 pub mod params;
+pub mod plan;
 pub mod plant;
 pub mod predict;
 pub mod run;
@@ -16,3 +17,5 @@ pub mod transport;
 
 pub use config::{LoopConfig, ObserverInit};
 pub use error::LoopError;
+pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicPlan};
+pub use simulate::{Mode, SimulateOptions, Simulation, simulate, simulate_builtin};

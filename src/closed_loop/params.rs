@@ -4,7 +4,7 @@ use crate::ckks::{Params, ParamsError, ParamsLiteral};
 
 /// The ring a plan asks for; the chain for the loop's depth comes from
 /// [`ParamsLiteral::for_depth`] either way.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum ParamsChoice {
     /// The paper's ring, N = 2^14.
     #[default]

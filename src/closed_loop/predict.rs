@@ -1,21 +1,17 @@
 //! The dry run with `Bound`: the depth a loop consumes per sample and the
-//! error it can accumulate, before anything is encrypted — and from the
-//! depth, the CKKS parameters.
+//! error it can accumulate, before anything is encrypted.
 
 use super::cloud::Downlink;
-use super::config::LoopConfig;
 use super::error::LoopError;
 use super::output::progress::Progress;
 use super::output::record::Recording;
-use super::params::ParamsChoice;
+use super::plan::Plan;
 use super::run::run;
-use crate::ckks::Params;
-use crate::ckks::ParamsLiteral;
 use crate::flat::FlatSystem;
-use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted};
+use crate::scalar::{Bound, Predicted};
 
 /// What the dry run predicts.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Prediction {
     /// Levels one sample needs: the most any value the cloud returns
     /// consumed, plus one if it is a pending product.
@@ -26,26 +22,11 @@ pub struct Prediction {
     pub magnitude: f64,
 }
 
-/// The loop run with `Bound` values under the noise model of `params`.
-pub fn predict<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    params: &Params,
-) -> Result<Prediction, LoopError> {
-    let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
-        .map_err(|e| LoopError::Crypto(e.to_string()))?;
-    // The dry run takes the layout the encrypted run will take.
-    let lanes = super::layout::lanes_for(
-        cfg.pack_chains,
-        system.info().orders,
-        system.info().cloud_outputs.len(),
-    );
-    let mut domain = Predicted::with_lanes(model, lanes);
-    let mut out = Prediction {
-        depth: 0,
-        error: 0.0,
-        magnitude: 0.0,
-    };
+/// `plan`'s loop run with `Bound` values under its noise model, in the
+/// layout the encrypted run takes.
+pub fn predict<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Prediction, LoopError> {
+    let mut domain = Predicted::with_lanes(plan.noise.clone(), plan.lanes);
+    let mut out = Prediction::default();
     let mut inspect = |d: &Downlink<Bound>| {
         for b in d.z_hat.iter().chain(&d.input) {
             if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.error(), b.magnitude()) {
@@ -64,7 +45,7 @@ pub fn predict<Sys: FlatSystem>(
     let hidden = Progress::new(0, "", true);
     run(
         system,
-        cfg,
+        plan,
         &mut domain,
         "bound",
         &mut scratch,
@@ -72,21 +53,4 @@ pub fn predict<Sys: FlatSystem>(
         &mut inspect,
     )?;
     Ok(out)
-}
-
-/// The parameters for `cfg`: one sample dry-run on a generous chain gives
-/// the depth, then `choice` picks the ring for it. Returns them with the depth.
-pub fn plan<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    choice: ParamsChoice,
-    log_scale: u32,
-) -> Result<(Params, usize), LoopError> {
-    let generous = Params::new(ParamsLiteral::for_depth(15, 12, log_scale))?;
-    let one_sample = LoopConfig {
-        horizon: cfg.period,
-        ..cfg.clone()
-    };
-    let depth = predict(system, &one_sample, &generous)?.depth;
-    Ok((choice.params(depth, log_scale)?, depth))
 }

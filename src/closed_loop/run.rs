@@ -4,15 +4,16 @@
 //! applies the input over the next sample.
 
 use super::cloud::Downlink;
-use super::config::{LoopConfig, ObserverInit, default_poles};
+use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
 use super::layout::{
     ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable, tile,
 };
 use super::output::progress::Progress;
 use super::output::record::Recording;
+use super::plan::Plan;
 use super::plant::{Plant, PlantError};
-use crate::control::{ChainPoles, CloudGains, Gains, Secret};
+use crate::control::Secret;
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
@@ -29,23 +30,6 @@ pub struct RunStats {
     pub bytes_up: usize,
     /// Payload bytes cloud → plant in a sample (the last one).
     pub bytes_down: usize,
-}
-
-/// The design-time gains of `system` for a run: per chain, the default
-/// poles of its order, T and the integrator folded in.
-pub fn design_gains<Sys: FlatSystem>(
-    system: &Sys,
-    cfg: &LoopConfig,
-) -> Result<CloudGains<f64>, LoopError> {
-    let chains = system.info().chains()?;
-    let poles: Vec<ChainPoles> = chains.orders().iter().map(|&g| default_poles(g)).collect();
-    let gains = Gains::per_chain(&chains, &poles)?;
-    Ok(CloudGains::design(
-        &chains,
-        &gains,
-        cfg.period,
-        cfg.integrator,
-    )?)
 }
 
 /// The initial plant state: the configured one, the paper's for the
@@ -91,23 +75,24 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
 #[allow(clippy::too_many_arguments)]
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
-    cfg: &LoopConfig,
+    plan: &Plan,
     domain: &mut D,
     mode: &str,
     rec: &mut Recording,
     progress: &Progress,
     mut inspect: impl FnMut(&Downlink<D::Value>),
 ) -> Result<RunStats, LoopError> {
-    let design = design_gains(system, cfg)?;
+    let (cfg, design) = (&plan.config, &plan.step_gains);
     let orders = design.chains.orders().to_vec();
     let lanes = domain.lanes();
     let packed = lanes > 1;
     let blocks = system.info().cloud_outputs.len().max(1);
     if packed && !(packable(&orders) && lanes == orders.len() * blocks) {
-        return Err(LoopError::Option(format!(
-            "a domain of {lanes} lanes packs chains of one order, one per lane and cloud output \
-             ({blocks}); the chains have orders {orders:?}"
-        )));
+        return Err(LoopError::Packing {
+            lanes,
+            blocks,
+            orders,
+        });
     }
     let (chains, order) = (orders.len(), orders.first().copied().unwrap_or(0));
     // Encrypted gains are encoded once, at setup (off the per-sample clock).
@@ -133,7 +118,9 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     }
     match (packed, cfg.encrypted_gains) {
         (false, false) => {
-            let layout = PerValue { gains: design };
+            let layout = PerValue {
+                gains: design.clone(),
+            };
             run_in!(layout)
         }
         (false, true) => {
@@ -146,9 +133,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
             // Plain gains multiply every lane alike: the chains must share them.
             let first = design.per_chain[0].clone();
             if design.per_chain.iter().any(|g| *g != first) {
-                return Err(LoopError::Option(
-                    "clear gains with packed chains need the same gains on every chain".into(),
-                ));
+                return Err(LoopError::UnevenClearGains);
             }
             let layout = Packed {
                 gains: first,
@@ -160,10 +145,10 @@ pub fn run<Sys: FlatSystem, D: Domain>(
         }
         (true, true) => {
             let gains = secret_gains(domain, |encode| {
-                pack_gains(&design, |lanes| encode(&tile(lanes, blocks)))
+                pack_gains(design, |lanes| encode(&tile(lanes, blocks)))
             })
             .map_err(setup)?
-            .ok_or_else(|| LoopError::Option("no chains to pack".into()))?;
+            .ok_or(LoopError::NoChains)?;
             let layout = Packed {
                 gains,
                 chains,

@@ -1,14 +1,12 @@
 //! `flatcrypt simulate`: the loop in every requested mode, side by side,
 //! with the trajectory, Figure 2 and a report written to one directory.
 
-use super::config::LoopConfig;
 use super::error::LoopError;
 use super::output::latency::LatencyMs;
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::output::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
-use super::params::ParamsChoice;
-use super::predict::{plan, predict};
+use super::plan::{Plan, PlanOptions};
 use super::run::{RunStats, run};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
@@ -17,7 +15,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// Which runs `simulate` performs (the `Bound` dry run always runs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Mode {
     /// f64 only.
     Clear,
@@ -26,22 +24,26 @@ pub enum Mode {
     /// f64 and CKKS.
     Encrypted,
     /// All of them.
+    #[default]
     All,
 }
 
-/// Everything `simulate` needs.
+impl Mode {
+    fn quantized(self) -> bool {
+        matches!(self, Mode::Quantized | Mode::All)
+    }
+    fn encrypted(self) -> bool {
+        matches!(self, Mode::Encrypted | Mode::All)
+    }
+}
+
+/// Everything `simulate` needs besides the system.
 #[derive(Debug, Clone)]
 pub struct SimulateOptions {
-    /// Built-in system name.
-    pub system: String,
     /// Runs to perform.
     pub mode: Mode,
-    /// Loop options.
-    pub config: LoopConfig,
-    /// CKKS parameter choice.
-    pub params: ParamsChoice,
-    /// log2 of the CKKS scale Δ (40 in the paper).
-    pub log_scale: u32,
+    /// The loop to plan.
+    pub plan: PlanOptions,
     /// Output directory.
     pub out: PathBuf,
     /// No progress bar.
@@ -50,9 +52,24 @@ pub struct SimulateOptions {
     pub seed: Option<[u8; 32]>,
 }
 
+impl SimulateOptions {
+    /// The paper's experiment in every mode, written to `out`.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        SimulateOptions {
+            mode: Mode::default(),
+            plan: PlanOptions::default(),
+            out: out.into(),
+            quiet: false,
+            seed: None,
+        }
+    }
+}
+
 /// What `simulate` wrote and measured.
 #[derive(Debug)]
 pub struct Simulation {
+    /// The plan every mode ran.
+    pub plan: Plan,
     /// The report (also in `report.json`).
     pub report: Report,
     /// The recorded trajectories of every mode.
@@ -61,33 +78,27 @@ pub struct Simulation {
     pub files: Vec<PathBuf>,
 }
 
-/// Runs the simulation, writing what was recorded even when a run fails.
-pub fn simulate(opts: &SimulateOptions) -> Result<Simulation, LoopError> {
-    visit(&opts.system, Visitor(opts))?
-}
-
-struct Visitor<'a>(&'a SimulateOptions);
-
-impl SystemVisitor for Visitor<'_> {
-    type Output = Result<Simulation, LoopError>;
-    fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
-        simulate_system(system, self.0)
+/// [`simulate`] for a built-in system, by name (`flatcrypt systems`).
+pub fn simulate_builtin(name: &str, opts: &SimulateOptions) -> Result<Simulation, LoopError> {
+    struct Visitor<'a>(&'a SimulateOptions);
+    impl SystemVisitor for Visitor<'_> {
+        type Output = Result<Simulation, LoopError>;
+        fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
+            simulate(system, self.0)
+        }
     }
+    visit(name, Visitor(opts))?
 }
 
-fn simulate_system<Sys: FlatSystem>(
+/// Plans `system`'s loop once, runs it in every requested mode, and writes
+/// `trajectory.csv`, `report.json` (with the certificate) and the figures
+/// to `opts.out` — what was recorded is written even when a run fails.
+pub fn simulate<Sys: FlatSystem>(
     system: &Sys,
     opts: &SimulateOptions,
 ) -> Result<Simulation, LoopError> {
     let info = system.info();
-    let cfg = &opts.config;
-    if !(cfg.period > 0.0 && cfg.horizon > 0.0 && cfg.period.is_finite() && cfg.horizon.is_finite())
-    {
-        return Err(LoopError::Option(format!(
-            "horizon ({}) and period ({}) must be positive and finite",
-            cfg.horizon, cfg.period
-        )));
-    }
+    let plan = Plan::new(system, &opts.plan)?;
     std::fs::create_dir_all(&opts.out).map_err(|e| LoopError::Io {
         path: opts.out.display().to_string(),
         source: e,
@@ -99,7 +110,7 @@ fn simulate_system<Sys: FlatSystem>(
         info.inputs.iter().copied(),
     )?;
     let csv = opts.out.join("trajectory.csv");
-    let outcome = run_modes(system, opts, &mut rec);
+    let outcome = run_modes(system, &plan, opts, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
     files.extend(super::output::figures::write(system, &rec, &opts.out)?);
@@ -107,6 +118,7 @@ fn simulate_system<Sys: FlatSystem>(
     report.write_json(&json)?;
     files.push(json);
     Ok(Simulation {
+        plan,
         report,
         recording: rec,
         files,
@@ -115,42 +127,60 @@ fn simulate_system<Sys: FlatSystem>(
 
 fn run_modes<Sys: FlatSystem>(
     system: &Sys,
+    plan: &Plan,
     opts: &SimulateOptions,
     rec: &mut Recording,
 ) -> Result<Report, LoopError> {
-    let cfg = &opts.config;
-    let info = system.info();
-    let (params, depth) = plan(system, cfg, opts.params, opts.log_scale)?;
-
-    let bar = |label: &str| Progress::new(cfg.steps() as u64, label, opts.quiet);
+    let bar = |label: &str| Progress::new(plan.steps() as u64, label, opts.quiet);
     let p = bar("clear");
-    run(system, cfg, &mut Clear::default(), "clear", rec, &p, |_| ())?;
+    run(
+        system,
+        plan,
+        &mut Clear::default(),
+        "clear",
+        rec,
+        &p,
+        |_| (),
+    )?;
     p.finish();
-    let prediction = predict(system, cfg, &params)?;
-    let predicted = prediction.error;
 
-    let mut stats = RunStats::default();
-    if matches!(opts.mode, Mode::Quantized | Mode::All) {
+    let mut stats = None;
+    if opts.mode.quantized() {
         let p = bar("quantized");
-        let mut q = Quantized::new(cfg.frac_bits);
-        run(system, cfg, &mut q, "quantized", rec, &p, |_| ())?;
+        let mut q = Quantized::new(plan.config.frac_bits);
+        run(system, plan, &mut q, "quantized", rec, &p, |_| ())?;
         p.finish();
     }
-    if matches!(opts.mode, Mode::Encrypted | Mode::All) {
-        let lanes =
-            super::layout::lanes_for(cfg.pack_chains, info.orders, info.cloud_outputs.len());
+    if opts.mode.encrypted() {
         let mut domain = match opts.seed {
-            Some(seed) => Encrypted::from_seed_insecure(&params, seed, lanes, &[]),
-            None => Encrypted::generate(&params, lanes, &[]),
+            Some(seed) => Encrypted::from_seed_insecure(&plan.params, seed, plan.lanes, &[]),
+            None => Encrypted::generate(&plan.params, plan.lanes, &[]),
         }
-        .map_err(|e| LoopError::Crypto(e.to_string()))?;
+        .map_err(LoopError::Keys)?;
         // The dry run bounds every value the cloud returns.
-        domain.compact_downlink(prediction.magnitude);
+        domain.compact_downlink(plan.prediction.magnitude);
         let p = bar("encrypted");
-        stats = run(system, cfg, &mut domain, "encrypted", rec, &p, |_| ())?;
+        stats = Some(run(
+            system,
+            plan,
+            &mut domain,
+            "encrypted",
+            rec,
+            &p,
+            |_| (),
+        )?);
         p.finish();
     }
+    report(system, plan, rec, stats.as_ref())
+}
 
+/// The report of `plan`'s runs in `rec`; `stats` of the encrypted run, if any.
+fn report<Sys: FlatSystem>(
+    system: &Sys,
+    plan: &Plan,
+    rec: &Recording,
+    stats: Option<&RunStats>,
+) -> Result<Report, LoopError> {
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
         if rec.modes().contains(&mode) {
             Ok(max_abs_state_diff(rec, mode, "clear")?)
@@ -162,7 +192,7 @@ fn run_modes<Sys: FlatSystem>(
     for mode in rec.modes() {
         tracking.insert(mode.to_string(), final_tracking_error(system, rec, mode)?);
     }
-    let lit = params.literal();
+    let params = &plan.params;
     // Nominal sizes: the primes sit within 2^-20 of 2^bits (a "40-bit"
     // prime may be just above 2^40).
     let bits = |p: &[u64]| {
@@ -170,34 +200,29 @@ fn run_modes<Sys: FlatSystem>(
             .map(|&q| (q as f64).log2().round() as u32)
             .collect::<Vec<u32>>()
     };
+    let certificate = super::certify::certificate(system, plan)?;
     Ok(Report {
-        system: info.name.to_string(),
+        system: plan.system.to_string(),
         params: ParamsReport {
-            log_n: lit.log_n,
+            log_n: params.literal().log_n,
             moduli_bits: bits(params.q()),
             special_bits: bits(params.special_primes()),
-            log_scale: lit.log_scale,
+            log_scale: params.literal().log_scale,
             security_bits: params.security_bits(),
         },
-        depth_per_step: depth as u32,
-        steps: cfg.steps(),
-        period: cfg.period,
-        latency_ms: LatencyMs::from_durations(&stats.latencies)
-            .unwrap_or(LatencyMs { p50: 0.0, p99: 0.0 }),
-        bytes_per_step: BytesPerStep {
-            up: stats.bytes_up as u64,
-            down: stats.bytes_down as u64,
-        },
+        depth_per_step: plan.depth as u32,
+        steps: plan.steps(),
+        period: plan.config.period,
+        latency_ms: stats.and_then(|s| LatencyMs::from_durations(&s.latencies)),
+        bytes_per_step: stats.map(|s| BytesPerStep {
+            up: s.bytes_up as u64,
+            down: s.bytes_down as u64,
+        }),
         max_abs_encrypted_minus_clear: diff("encrypted")?,
         max_abs_quantized_minus_clear: diff("quantized")?,
-        predicted_error_bound: Some(ErrorBound::Uniform(predicted)),
+        predicted_error_bound: Some(ErrorBound::Uniform(plan.prediction.error)),
         final_tracking_error: tracking,
-        certificate: Some(
-            serde_json::to_value(super::certify::certificate_at(
-                system, cfg, &params, predicted,
-            )?)
-            .map_err(|e| LoopError::Crypto(format!("certificate: {e}")))?,
-        ),
+        certificate: Some(serde_json::to_value(certificate)?),
     })
 }
 

@@ -22,7 +22,9 @@ use crate::scalar::Scalar;
 use std::str::FromStr;
 
 /// Explicit scheme integrating the observer over one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 pub enum Integrator {
     /// Explicit Euler: order 1, depth 1.
     Euler,

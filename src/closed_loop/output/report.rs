@@ -58,10 +58,14 @@ pub struct Report {
     pub steps: usize,
     /// Sampling period T in seconds.
     pub period: f64,
-    /// Per-sample round-trip latency of the encrypted loop.
-    pub latency_ms: LatencyMs,
-    /// Wire traffic per sample of the encrypted loop.
-    pub bytes_per_step: BytesPerStep,
+    /// Per-sample round-trip latency of the encrypted loop (absent without
+    /// an encrypted run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latency_ms: Option<LatencyMs>,
+    /// Wire traffic per sample of the encrypted loop (absent without an
+    /// encrypted run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bytes_per_step: Option<BytesPerStep>,
     /// Max over samples of |encrypted − clear|, per state.
     pub max_abs_encrypted_minus_clear: BTreeMap<String, f64>,
     /// Max over samples of |quantized − clear|, per state (empty if no

@@ -1,0 +1,174 @@
+//! The loop options every loop-running subcommand shares (`simulate`,
+//! `certify`, `bench loop`), turned into the library's [`PlanOptions`]. The
+//! defaults are the library's own.
+
+use crate::ckks::DEFAULT_LOG_SCALE;
+use crate::closed_loop::params::ParamsChoice;
+use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
+use crate::control::{ChainPoles, Integrator, real_poles};
+use crate::flat::Reference;
+
+fn defaults() -> LoopConfig {
+    LoopConfig::default()
+}
+
+/// The reference trajectories the command line offers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReferenceArg {
+    /// The paper's circle.
+    Circle,
+    /// A figure eight.
+    Eight,
+    /// Rest to rest, 0 → 1 in every flat output over 10 s.
+    Rest,
+}
+
+/// Options of the loop, shared by the subcommands that plan one.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LoopArgs {
+    /// Simulated time in seconds.
+    #[arg(long, default_value_t = defaults().horizon)]
+    pub horizon: f64,
+    /// Sample period in seconds.
+    #[arg(long, default_value_t = defaults().period)]
+    pub period: f64,
+    /// Observer integrator on the cloud.
+    #[arg(long, value_enum, default_value_t = defaults().integrator)]
+    pub integrator: Integrator,
+    /// Observer start.
+    #[arg(long, value_enum, default_value_t = defaults().observer_init)]
+    pub observer_init: ObserverInit,
+    /// CKKS ring: the paper's N = 2^14, or the smallest secure one for the depth.
+    #[arg(long, value_enum, default_value_t = ParamsChoice::default())]
+    pub params: ParamsChoice,
+    /// Flat-output reference.
+    #[arg(long, value_enum, default_value_t = ReferenceArg::Circle)]
+    pub reference: ReferenceArg,
+    /// log2 of the CKKS scale Δ (scaling primes of as many bits).
+    #[arg(long, default_value_t = DEFAULT_LOG_SCALE)]
+    pub scale: u32,
+    /// Gains known to the cloud in the clear instead of encrypted.
+    #[arg(long)]
+    pub clear_gains: bool,
+    /// One value per ciphertext instead of the chains packed into slots.
+    #[arg(long)]
+    pub no_packing: bool,
+    /// Fractional bits of the quantized run.
+    #[arg(long, default_value_t = defaults().frac_bits)]
+    pub frac_bits: u32,
+    /// Feedback poles: one list as long as a chain's order for every chain
+    /// (e.g. `--controller-poles=-1,-3`), or one list per chain separated by
+    /// `;`. Default: −1,−3 for order 2, −1,…,−γ otherwise.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_pole_lists)]
+    pub controller_poles: Option<PoleLists>,
+    /// Observer poles, as `--controller-poles`. Default: −4,−6 for order 2,
+    /// −4,…,−(3+γ) otherwise.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_pole_lists)]
+    pub observer_poles: Option<PoleLists>,
+    /// Initial plant state, comma-separated in the system's state order
+    /// (`flatcrypt systems`). Default: the system's own.
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
+    pub x0: Option<Vec<f64>>,
+}
+
+/// Real pole lists, one per chain or one for all.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoleLists(pub Vec<Vec<f64>>);
+
+fn parse_pole_lists(s: &str) -> Result<PoleLists, String> {
+    let lists = s
+        .split(';')
+        .map(|list| {
+            list.split(',')
+                .map(|p| {
+                    let p = p.trim();
+                    match p.parse::<f64>() {
+                        Ok(x) if x.is_finite() => Ok(x),
+                        _ => Err(format!("{p:?} is not a finite real pole")),
+                    }
+                })
+                .collect::<Result<Vec<f64>, String>>()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(PoleLists(lists))
+}
+
+impl LoopArgs {
+    /// The plan options these arguments describe; `orders` are the chain
+    /// orders of the system (for the default poles of a chain whose other
+    /// list was given).
+    pub fn plan_options(&self, orders: &[usize], flat_outputs: usize) -> PlanOptions {
+        PlanOptions {
+            config: LoopConfig {
+                horizon: self.horizon,
+                period: self.period,
+                integrator: self.integrator,
+                observer_init: self.observer_init,
+                reference: reference(self.reference, flat_outputs),
+                initial_state: self.x0.clone(),
+                encrypted_gains: !self.clear_gains,
+                frac_bits: self.frac_bits,
+                pack_chains: !self.no_packing,
+                ..defaults()
+            },
+            design: self.design(orders),
+            ckks: CkksOptions {
+                ring: self.params,
+                log_scale: self.scale,
+            },
+        }
+    }
+
+    fn design(&self, orders: &[usize]) -> Design {
+        if self.controller_poles.is_none() && self.observer_poles.is_none() {
+            return Design::DefaultPoles;
+        }
+        // The list for chain i: its own, the shared one, or the default.
+        let pick = |lists: &Option<PoleLists>, i: usize, default: &dyn Fn() -> Vec<f64>| match lists
+        {
+            Some(PoleLists(l)) if l.len() == 1 => l[0].clone(),
+            Some(PoleLists(l)) => l.get(i).cloned().unwrap_or_default(),
+            None => default(),
+        };
+        let chains = match (&self.controller_poles, &self.observer_poles) {
+            (Some(PoleLists(a)), _) if a.len() > 1 => a.len(),
+            (_, Some(PoleLists(b))) if b.len() > 1 => b.len(),
+            _ => orders.len(),
+        };
+        Design::Poles(
+            (0..chains)
+                .map(|i| {
+                    let order = orders.get(i).copied().unwrap_or(0);
+                    let default = crate::closed_loop::config::default_poles(order);
+                    let re = |p: &[crate::control::Pole]| p.iter().map(|z| z.re).collect();
+                    ChainPoles {
+                        feedback: real_poles(&pick(&self.controller_poles, i, &|| {
+                            re(&default.feedback)
+                        })),
+                        observer: real_poles(&pick(&self.observer_poles, i, &|| {
+                            re(&default.observer)
+                        })),
+                    }
+                })
+                .collect(),
+        )
+    }
+}
+
+fn reference(r: ReferenceArg, flat_outputs: usize) -> Reference {
+    match r {
+        ReferenceArg::Circle => Reference::paper_circle(),
+        ReferenceArg::Eight => Reference::FigureEight {
+            center: [0.0, 0.0],
+            size: 1.0,
+            rate: 0.5,
+        },
+        ReferenceArg::Rest => Reference::RestToRest {
+            from: vec![0.0; flat_outputs],
+            to: vec![1.0; flat_outputs],
+            start: 0.0,
+            duration: 10.0,
+            smoothness: 4,
+        },
+    }
+}

@@ -1,0 +1,292 @@
+//! A loop planned once, run many times.
+//!
+//! [`Plan::new`] turns a flat system and the user's choices into everything a
+//! run needs, each computed exactly once: the gains (designed from poles or
+//! given), the step gains with T and the integrator folded in, the slot
+//! layout, the depth one sample consumes (a one-sample `Bound` dry run on a
+//! generous chain), the CKKS parameters for that depth, their noise model, and
+//! the `Bound` prediction over the whole horizon. `simulate`, `certify` and the
+//! network programs all start from a `Plan`; [`Plan::public`] is the part a
+//! plant may tell a cloud.
+
+use super::config::{LoopConfig, default_poles};
+use super::error::LoopError;
+use super::layout::lanes_for;
+use super::params::ParamsChoice;
+use super::predict::{Prediction, predict};
+use crate::ckks::{DEFAULT_LOG_SCALE, Params, ParamsLiteral};
+use crate::control::{ChainPoles, Chains, CloudGains, Gains, Integrator};
+use crate::flat::FlatSystem;
+use crate::scalar::{FreshEncryption, NoiseModel};
+use serde::{Deserialize, Serialize};
+
+/// Where the loop's gains come from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Design {
+    /// The default poles of each chain's order (the paper's −1, −3 feedback
+    /// and −4, −6 observer for order 2; see [`default_poles`]).
+    #[default]
+    DefaultPoles,
+    /// Poles per chain; a single entry is used for every chain.
+    Poles(Vec<ChainPoles>),
+    /// Explicit K and L per chain (from `place`, `acker`, `lqr` or by hand).
+    Gains(Gains<f64>),
+}
+
+impl Design {
+    /// The gains of every chain of `chains`.
+    pub fn gains(&self, chains: &Chains) -> Result<Gains<f64>, LoopError> {
+        let gains = match self {
+            Design::DefaultPoles => {
+                let poles: Vec<ChainPoles> =
+                    chains.orders().iter().map(|&g| default_poles(g)).collect();
+                Gains::per_chain(chains, &poles)?
+            }
+            Design::Poles(poles) if poles.len() == 1 => Gains::uniform(chains, &poles[0])?,
+            Design::Poles(poles) => Gains::per_chain(chains, poles)?,
+            Design::Gains(g) => g.clone(),
+        };
+        check_gain_lengths(&gains, chains)?;
+        Ok(gains)
+    }
+}
+
+fn check_gain_lengths(gains: &Gains<f64>, chains: &Chains) -> Result<(), LoopError> {
+    let wrong = |what, expected, got| {
+        LoopError::Control(crate::control::ControlError::Dimension {
+            what,
+            expected,
+            got,
+        })
+    };
+    if gains.chains.len() != chains.count() {
+        return Err(wrong(
+            "gains (one per chain)",
+            chains.count(),
+            gains.chains.len(),
+        ));
+    }
+    for (g, &order) in gains.chains.iter().zip(chains.orders()) {
+        if g.k.len() != order {
+            return Err(wrong("feedback gain K (chain order)", order, g.k.len()));
+        }
+        if g.l.len() != order {
+            return Err(wrong("observer gain L (chain order)", order, g.l.len()));
+        }
+        if let Some(bad) = g.k.iter().chain(&g.l).find(|x| !x.is_finite()) {
+            return Err(LoopError::NonFiniteGain { value: *bad });
+        }
+    }
+    Ok(())
+}
+
+/// How the CKKS parameters are chosen: the ring and the scale, one value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CkksOptions {
+    /// The ring (the paper's N = 2^14, or the smallest secure one).
+    pub ring: ParamsChoice,
+    /// log2 of the scale Δ (and of the size of the scaling primes).
+    pub log_scale: u32,
+}
+
+impl Default for CkksOptions {
+    fn default() -> Self {
+        CkksOptions {
+            ring: ParamsChoice::Seed,
+            log_scale: DEFAULT_LOG_SCALE,
+        }
+    }
+}
+
+/// Everything a user chooses about a loop.
+#[derive(Debug, Clone, Default)]
+pub struct PlanOptions {
+    /// Horizon, period, integrator, reference, initial state, ...
+    pub config: LoopConfig,
+    /// Where the gains come from.
+    pub design: Design,
+    /// CKKS ring and scale.
+    pub ckks: CkksOptions,
+}
+
+/// A planned loop: computed once, shared by every run of every mode.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The system's name.
+    pub system: &'static str,
+    /// The loop options it was planned for.
+    pub config: LoopConfig,
+    /// K and L of every chain (design time).
+    pub gains: Gains<f64>,
+    /// The gains of one sample of the chosen integrator (T folded in).
+    pub step_gains: CloudGains<f64>,
+    /// Lanes one encrypted value carries (1: one value per ciphertext).
+    pub lanes: usize,
+    /// Levels one sample consumes.
+    pub depth: usize,
+    /// The CKKS parameters for that depth.
+    pub params: Params,
+    /// The noise model of `params` (fresh symmetric encryption).
+    pub noise: NoiseModel,
+    /// The `Bound` dry run over the whole horizon at `params`.
+    pub prediction: Prediction,
+}
+
+impl Plan {
+    /// Plans `system`'s loop under `opts`.
+    pub fn new<Sys: FlatSystem>(system: &Sys, opts: &PlanOptions) -> Result<Plan, LoopError> {
+        let cfg = &opts.config;
+        let finite_positive = |x: f64| x > 0.0 && x.is_finite();
+        if !(finite_positive(cfg.period) && finite_positive(cfg.horizon)) {
+            return Err(LoopError::BadTiming {
+                horizon: cfg.horizon,
+                period: cfg.period,
+            });
+        }
+        let info = system.info();
+        let chains = info.chains()?;
+        let gains = opts.design.gains(&chains)?;
+        let step_gains = CloudGains::design(&chains, &gains, cfg.period, cfg.integrator)?;
+        let lanes = lanes_for(cfg.pack_chains, info.orders, info.cloud_outputs.len());
+
+        // The depth: one sample dry-run on a chain deep enough for any loop.
+        let generous = Params::new(ParamsLiteral::for_depth(15, 12, opts.ckks.log_scale))?;
+        let mut plan = Plan {
+            system: info.name,
+            config: LoopConfig {
+                horizon: cfg.period,
+                ..cfg.clone()
+            },
+            gains,
+            step_gains,
+            lanes,
+            depth: 0,
+            noise: noise_model(&generous)?,
+            params: generous,
+            prediction: Prediction::default(),
+        };
+        plan.depth = predict(system, &plan)?.depth;
+
+        // Then the parameters for that depth, and the whole horizon's bound.
+        plan.params = opts.ckks.ring.params(plan.depth, opts.ckks.log_scale)?;
+        plan.noise = noise_model(&plan.params)?;
+        plan.config = cfg.clone();
+        plan.prediction = predict(system, &plan)?;
+        Ok(plan)
+    }
+
+    /// Number of samples over the horizon.
+    pub fn steps(&self) -> usize {
+        self.config.steps()
+    }
+
+    /// What the plant may tell the cloud at session setup.
+    pub fn public(&self, system: &impl FlatSystem) -> PublicPlan {
+        let info = system.info();
+        let lit = self.params.literal();
+        PublicPlan {
+            system: self.system.to_string(),
+            orders: info.orders.to_vec(),
+            cloud_outputs: info.cloud_outputs.len(),
+            period: self.config.period,
+            integrator: self.config.integrator,
+            log_n: lit.log_n,
+            q: self.params.q().to_vec(),
+            special: self.params.special_primes().to_vec(),
+            log_scale: lit.log_scale,
+            params_fingerprint: self.params.fingerprint(),
+            depth: self.depth,
+            lanes: self.lanes,
+            clear_gains: (!self.config.encrypted_gains).then(|| self.step_gains.clone().into()),
+        }
+    }
+}
+
+fn noise_model(params: &Params) -> Result<NoiseModel, LoopError> {
+    Ok(NoiseModel::from_params(params, FreshEncryption::SecretKey)?)
+}
+
+/// The public part of a [`Plan`]: the system's structure, the CKKS
+/// parameters, the depth and the slot layout — what a cloud may know. Gains
+/// are included only when the plan declares them public (`encrypted_gains:
+/// false`); encrypted gains and references travel as ciphertexts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PublicPlan {
+    /// The system's name.
+    pub system: String,
+    /// Brunovsky chain orders.
+    pub orders: Vec<usize>,
+    /// Outputs of the cloud polynomial.
+    pub cloud_outputs: usize,
+    /// Sample period T (a plain constant of the cloud's circuit).
+    pub period: f64,
+    /// Observer integrator on the cloud.
+    pub integrator: Integrator,
+    /// log2 N.
+    pub log_n: u32,
+    /// Ciphertext primes q_0..q_L.
+    pub q: Vec<u64>,
+    /// Special primes P.
+    pub special: Vec<u64>,
+    /// log2 of the scale Δ.
+    pub log_scale: u32,
+    /// `Params::fingerprint` of those parameters.
+    pub params_fingerprint: u64,
+    /// Levels one sample consumes.
+    pub depth: usize,
+    /// Lanes per value.
+    pub lanes: usize,
+    /// The step gains, when they are public.
+    pub clear_gains: Option<PublicGains>,
+}
+
+/// Step gains in a serializable form (per chain: K, T·K, T·L, Horner factors).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PublicGains {
+    /// One entry per chain: [K, T·K, T·L, (T/m)·L...].
+    pub per_chain: Vec<Vec<Vec<f64>>>,
+}
+
+impl From<CloudGains<f64>> for PublicGains {
+    fn from(g: CloudGains<f64>) -> Self {
+        PublicGains {
+            per_chain: g
+                .per_chain
+                .into_iter()
+                .map(|s| {
+                    let mut rows = vec![s.k, s.t_k, s.t_l];
+                    rows.extend(s.horner_l);
+                    rows
+                })
+                .collect(),
+        }
+    }
+}
+
+impl PublicPlan {
+    /// A 64-bit fingerprint of everything in the public plan (FNV-1a over
+    /// its canonical JSON): a message carries it, and a receiver that
+    /// planned otherwise refuses it.
+    pub fn fingerprint(&self) -> u64 {
+        // Serializing plain numbers and strings cannot fail.
+        let bytes = serde_json::to_vec(self).unwrap_or_default();
+        bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x100000001b3)
+        })
+    }
+
+    /// The CKKS parameters the plan names, rebuilt and checked (security
+    /// and the fingerprint included).
+    pub fn params(&self) -> Result<Params, LoopError> {
+        let mut lit = ParamsLiteral::for_depth(self.log_n, 0, self.log_scale);
+        lit.moduli = crate::ckks::ModuliSpec::Primes(self.q.clone());
+        lit.special = crate::ckks::ModuliSpec::Primes(self.special.clone());
+        let params = Params::new(lit)?;
+        if params.fingerprint() != self.params_fingerprint {
+            return Err(LoopError::PlanMismatch {
+                what: "CKKS parameters fingerprint",
+            });
+        }
+        Ok(params)
+    }
+}
