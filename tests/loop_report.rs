@@ -3,8 +3,8 @@
 use flatcrypt::closed_loop::output::latency::{LatencyMs, percentile_sorted};
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::output::report::{
-    BytesPerStep, ErrorBound, ParamsReport, Report, ReportError, final_tracking_error,
-    max_abs_state_diff, tracking_pairs,
+    BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, ReportError,
+    final_tracking_error, max_abs_state_diff, tracking_pairs,
 };
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -101,6 +101,7 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         max_abs_quantized_minus_clear: BTreeMap::new(),
         predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),
         final_tracking_error: [("clear".to_string(), 0.0)].into(),
+        deviation_check: Some(DeviationCheck::of(&rec, "encrypted", "clear", 1.0).unwrap()),
         certificate: None,
     };
     let value = serde_json::to_value(&report).unwrap();
@@ -165,4 +166,19 @@ proptest::proptest! {
         let b = percentile_sorted(&v, hi).unwrap();
         proptest::prop_assert!(v[0] <= a && a <= b && b <= v[v.len() - 1]);
     }
+}
+
+#[test]
+fn the_deviation_check_names_the_first_sample_outside_the_radius() {
+    let rec = two_modes();
+    let worst = max_abs_state_diff(&rec, "encrypted", "clear").unwrap();
+    let largest = worst.values().fold(0.0f64, |a, &b| a.max(b));
+    // A radius above every deviation is never left...
+    let inside = DeviationCheck::of(&rec, "encrypted", "clear", 1e3).unwrap();
+    assert_eq!(inside.bound_violated, None);
+    assert!(inside.measured >= largest);
+    // ...one below the largest is, at a recorded sample time.
+    let outside = DeviationCheck::of(&rec, "encrypted", "clear", largest / 2.0).unwrap();
+    let t = outside.bound_violated.expect("violated");
+    assert!(rec.mode_rows("encrypted").any(|r| r.t == t));
 }

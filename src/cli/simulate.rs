@@ -56,5 +56,21 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     for f in &sim.files {
         println!("wrote {}", f.display());
     }
+    if let Some(check) = &r.deviation_check {
+        match check.bound_violated {
+            None => println!(
+                "max ||x_encrypted - x_clear|| {:.2e} within the certified radius {:.2e}",
+                check.measured, check.predicted
+            ),
+            Some(t) => {
+                return Err(format!(
+                    "the encrypted run left the certified radius {:.2e} at t = {t:.3} s \
+                     (max deviation {:.2e}); see report.json",
+                    check.predicted, check.measured
+                )
+                .into());
+            }
+        }
+    }
     Ok(())
 }

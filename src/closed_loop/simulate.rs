@@ -5,7 +5,9 @@ use super::error::LoopError;
 use super::output::latency::LatencyMs;
 use super::output::progress::Progress;
 use super::output::record::Recording;
-use super::output::report::{BytesPerStep, ErrorBound, ParamsReport, Report, max_abs_state_diff};
+use super::output::report::{
+    BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, max_abs_state_diff,
+};
 use super::plan::{Plan, PlanOptions};
 use super::run::{RunStats, run};
 use crate::flat::FlatSystem;
@@ -201,6 +203,10 @@ fn report<Sys: FlatSystem>(
             .collect::<Vec<u32>>()
     };
     let certificate = super::certify::certificate(system, plan)?;
+    let deviation_check = match (stats, certificate.radius_state) {
+        (Some(_), Some(radius)) => Some(DeviationCheck::of(rec, "encrypted", "clear", radius)?),
+        _ => None,
+    };
     Ok(Report {
         system: plan.system.to_string(),
         params: ParamsReport {
@@ -222,6 +228,7 @@ fn report<Sys: FlatSystem>(
         max_abs_quantized_minus_clear: diff("quantized")?,
         predicted_error_bound: Some(ErrorBound::Uniform(plan.prediction.error)),
         final_tracking_error: tracking,
+        deviation_check,
         certificate: Some(serde_json::to_value(certificate)?),
     })
 }

@@ -75,9 +75,69 @@ pub struct Report {
     pub predicted_error_bound: Option<ErrorBound>,
     /// Tracking error at the last sample, per mode.
     pub final_tracking_error: BTreeMap<String, f64>,
+    /// The measured encrypted − clear state deviation against the
+    /// certificate's predicted radius (absent without an encrypted run or a
+    /// state radius).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deviation_check: Option<DeviationCheck>,
     /// Practical-stability certificate (Theorem 2), when computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certificate: Option<serde_json::Value>,
+}
+
+/// max over samples of ‖x_encrypted − x_clear‖₂ against the radius the
+/// certificate predicts for it (`radius_state`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DeviationCheck {
+    /// The certified radius of ‖x_encrypted − x_clear‖₂.
+    pub predicted: f64,
+    /// The largest measured deviation.
+    pub measured: f64,
+    /// The first sample time at which the measured deviation exceeded the
+    /// predicted radius; `null` when it never did.
+    pub bound_violated: Option<f64>,
+}
+
+impl DeviationCheck {
+    /// Compares `mode` with `baseline` in `rec`, sample by sample.
+    pub fn of(
+        rec: &Recording,
+        mode: &str,
+        baseline: &str,
+        predicted: f64,
+    ) -> Result<DeviationCheck, ReportError> {
+        let mut check = DeviationCheck {
+            predicted,
+            measured: 0.0,
+            bound_violated: None,
+        };
+        for (index, (a, b)) in rec.mode_rows(mode).zip(rec.mode_rows(baseline)).enumerate() {
+            if a.t != b.t {
+                return Err(ReportError::TimeMismatch {
+                    a: mode.into(),
+                    b: baseline.into(),
+                    index,
+                    ta: a.t,
+                    tb: b.t,
+                });
+            }
+            let d = a
+                .state
+                .iter()
+                .zip(&b.state)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            // NaN counts as a violation.
+            if !(d <= predicted) && check.bound_violated.is_none() {
+                check.bound_violated = Some(a.t);
+            }
+            check.measured = check
+                .measured
+                .max(if d.is_nan() { f64::INFINITY } else { d });
+        }
+        Ok(check)
+    }
 }
 
 /// Why a report could not be computed or written.
