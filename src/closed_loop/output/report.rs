@@ -129,7 +129,7 @@ impl DeviationCheck {
                 .sum::<f64>()
                 .sqrt();
             // NaN counts as a violation.
-            if !(d <= predicted) && check.bound_violated.is_none() {
+            if (d.is_nan() || d > predicted) && check.bound_violated.is_none() {
                 check.bound_violated = Some(a.t);
             }
             check.measured = check
