@@ -1,10 +1,8 @@
-//! The cloud: one sample of the observer (14) and feedback (15) on the
-//! Brunovsky chains, then the polynomial part of Ψ — generic over the
-//! scalar, holding no secret.
+//! What crosses the boundary in one sample, as values of the cloud's
+//! scalar: the uplink the cloud computes on and the downlink it answers
+//! (the circuit itself is `Layout::cloud`).
 
-use crate::control::{CloudGains, Gain};
-use crate::flat::{FlatError, FlatSystem};
-use crate::scalar::Scalar;
+use crate::flat::FlatError;
 
 /// What the plant sends each sample, as values of the cloud's scalar.
 pub struct Uplink<S> {
@@ -35,22 +33,4 @@ pub enum CloudError {
     Control(crate::control::ControlError),
     /// The cloud polynomial refused its arguments.
     Flat(FlatError),
-}
-
-/// One sample on the cloud: observer, feedback, cloud polynomial.
-pub fn step<Sys: FlatSystem, S: Scalar, G: Gain<S>>(
-    system: &Sys,
-    gains: &CloudGains<G>,
-    up: &Uplink<S>,
-) -> Result<Downlink<S>, CloudError> {
-    let sample = gains
-        .sample(&up.z_hat, &up.y, &up.z_ref, &up.v_ref)
-        .map_err(CloudError::Control)?;
-    let input = system
-        .cloud_input(&up.features, &sample.v)
-        .map_err(CloudError::Flat)?;
-    Ok(Downlink {
-        z_hat: sample.z_hat,
-        input,
-    })
 }

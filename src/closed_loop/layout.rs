@@ -1,25 +1,32 @@
-//! How one sample crosses the plant/cloud boundary.
+//! How one sample crosses the plant/cloud boundary, split at the boundary:
+//! the plant's half works on f64 lanes (what to encode, how to read the
+//! decoded reply), the cloud's half is one circuit generic over the scalar.
+//! In process the loop encodes the lanes with its `Domain` and calls the
+//! cloud's half directly; over a network the same lanes are encrypted, sent,
+//! and the cloud runs the same half on the ciphertexts it receives.
 //!
-//! [`PerValue`]: every scalar is one value, and the cloud runs the
+//! [`Layout::PerValue`]: every scalar is one value, and the cloud runs the
 //! observer/feedback on each chain and the system's own cloud polynomial —
 //! the layout every scalar type supports.
 //!
-//! [`Packed`]: CKKS slots carry the chains (lane i = flat output i; every
-//! chain has the same order), so one ciphertext operation advances every
-//! chain. The cloud runs the same generic `chain_sample` once on the packed
-//! values. The cloud polynomial, affine in v for every built-in system
-//! (u = M(features)·v + d), becomes one lane-wise product R ⊙ v: the chains
-//! are tiled once per cloud output (lane j·p + i holds chain i for output
-//! j, so v arrives tiled too) and R holds row Mⱼ in block j. The plant sums
-//! each block after decryption; it finds M and d by probing the system's
-//! polynomial in the clear. Each lane is one multiplication, exactly as the
-//! per-value polynomial multiplies each term, so the `Bound` prediction of
-//! the per-value layout covers this one too.
+//! [`Layout::Packed`]: CKKS slots carry the chains (lane i = flat output i;
+//! every chain has the same order), so one ciphertext operation advances
+//! every chain: to the cloud the chains are one chain whose values are lane
+//! vectors, and the same generic `chain_sample` runs once. The cloud
+//! polynomial, affine in v for every built-in system (u = M(features)·v + d),
+//! becomes one lane-wise product R ⊙ v: the chains are tiled once per cloud
+//! output (lane j·p + i holds chain i for output j, so v arrives tiled too)
+//! and R holds row Mⱼ in block j. The plant sums each block after decryption;
+//! it finds M and d by probing the system's polynomial in the clear. Each
+//! lane is one multiplication, exactly as the per-value polynomial
+//! multiplies each term, so the `Bound` prediction of the per-value layout
+//! covers this one too.
 
-use super::cloud::{self, CloudError, Downlink, Uplink};
-use crate::control::{CloudGains, ControlError, Gain, StepGains, chain_sample};
+use super::cloud::{CloudError, Downlink, Uplink};
+use super::error::LoopError;
+use crate::control::{Chains, CloudGains, ControlError, Gain, StepGains};
 use crate::flat::{FlatError, FlatSystem};
-use crate::scalar::{Domain, DomainError, Scalar};
+use crate::scalar::{DomainError, Scalar};
 
 /// Why a sample's exchange failed.
 #[derive(Debug)]
@@ -57,98 +64,37 @@ pub struct SampleIn<'a> {
     pub features: &'a [f64],
 }
 
-/// A layout of the values that cross the boundary each sample.
-pub trait Layout<D: Domain> {
-    /// The encoded reference of a sample (encoded off the critical path).
-    type Reference;
+/// Lanes of one value each, per field of the uplink.
+pub type Lanes = Vec<Vec<f64>>;
 
-    /// Encodes the reference z_ref (stacked), v_ref.
-    fn reference(
-        &self,
-        d: &mut D,
-        z_ref: &[f64],
-        v_ref: &[f64],
-    ) -> Result<Self::Reference, DomainError>;
-
-    /// Encodes, runs the cloud, decodes: (ẑ at the next sample, cloud outputs).
-    fn exchange<Sys: FlatSystem>(
-        &self,
-        system: &Sys,
-        d: &mut D,
-        reference: Self::Reference,
-        sample: SampleIn<'_>,
-        inspect: &mut dyn FnMut(&Downlink<D::Value>),
-    ) -> Result<(Vec<f64>, Vec<f64>), ExchangeError>;
+/// A sample's own values as lanes, and what the plant keeps to read the reply.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleLanes {
+    /// ẑ.
+    pub z_hat: Lanes,
+    /// y.
+    pub y: Lanes,
+    /// The features (per value), or the rows R of the affine cloud
+    /// polynomial (packed).
+    pub features: Lanes,
+    /// The affine offset d of the cloud polynomial (packed; empty otherwise).
+    pub offset: Vec<f64>,
 }
 
-fn encode_each<D: Domain>(d: &mut D, xs: &[f64]) -> Result<Vec<D::Value>, DomainError> {
-    xs.iter().map(|&x| d.encode(&[x])).collect()
-}
-
-/// One value per scalar.
-pub struct PerValue<G> {
-    /// The cloud's gains, per chain.
-    pub gains: CloudGains<G>,
-}
-
-impl<D: Domain, G: Gain<D::Value>> Layout<D> for PerValue<G> {
-    type Reference = (Vec<D::Value>, Vec<D::Value>);
-
-    fn reference(
-        &self,
-        d: &mut D,
-        z_ref: &[f64],
-        v_ref: &[f64],
-    ) -> Result<Self::Reference, DomainError> {
-        Ok((encode_each(d, z_ref)?, encode_each(d, v_ref)?))
-    }
-
-    fn exchange<Sys: FlatSystem>(
-        &self,
-        system: &Sys,
-        d: &mut D,
-        (z_ref, v_ref): Self::Reference,
-        s: SampleIn<'_>,
-        inspect: &mut dyn FnMut(&Downlink<D::Value>),
-    ) -> Result<(Vec<f64>, Vec<f64>), ExchangeError> {
-        let up = Uplink {
-            z_hat: encode_each(d, s.z_hat)?,
-            y: encode_each(d, s.y)?,
-            z_ref,
-            v_ref,
-            features: encode_each(d, s.features)?,
-        };
-        let down = cloud::step(system, &self.gains, &up)?;
-        inspect(&down);
-        let mut decode_each = |xs: &[D::Value]| -> Result<Vec<f64>, DomainError> {
-            xs.iter().map(|x| d.decode(x).map(|l| l[0])).collect()
-        };
-        Ok((decode_each(&down.z_hat)?, decode_each(&down.input)?))
-    }
-}
-
-/// Chains in lanes; gains packed the same way.
-pub struct Packed<G> {
-    /// One sample's gains, entry e holding every chain's e-th gain in its lanes.
-    pub gains: StepGains<G>,
-    /// Number of chains p.
-    pub chains: usize,
-    /// Their common order γ.
-    pub order: usize,
-    /// Copies of the chains side by side: one per cloud output (lanes = p · blocks).
-    pub blocks: usize,
-}
-
-impl<G> Packed<G> {
-    /// The chains' lanes repeated once per block.
-    fn tile(&self, lanes: &[f64]) -> Vec<f64> {
-        tile(lanes, self.blocks)
-    }
-}
-
-/// `lanes` repeated `blocks` times (the lanes of a [`Packed`] value).
-pub fn tile(lanes: &[f64], blocks: usize) -> Vec<f64> {
-    lanes.repeat(blocks.max(1))
+/// Where a sample's values sit in the values that cross the boundary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// One value per scalar.
+    PerValue,
+    /// Chains in lanes, tiled once per cloud output.
+    Packed {
+        /// Number of chains p.
+        chains: usize,
+        /// Their common order γ.
+        order: usize,
+        /// Copies of the chains side by side, one per cloud output.
+        blocks: usize,
+    },
 }
 
 /// Whether every chain has the same order, so chains can share ciphertexts.
@@ -165,6 +111,218 @@ pub fn lanes_for(pack_chains: bool, orders: &[usize], blocks: usize) -> usize {
     } else {
         1
     }
+}
+
+/// `lanes` repeated `blocks` times (the lanes of a packed value).
+pub fn tile(lanes: &[f64], blocks: usize) -> Vec<f64> {
+    lanes.repeat(blocks.max(1))
+}
+
+impl Layout {
+    /// The layout of values of `lanes` lanes for chains of `orders` and a
+    /// cloud polynomial of `blocks` outputs: one lane is one value per
+    /// scalar, more must be one per chain and output.
+    pub fn new(orders: &[usize], blocks: usize, lanes: usize) -> Result<Layout, LoopError> {
+        let blocks = blocks.max(1);
+        if lanes <= 1 {
+            return Ok(Layout::PerValue);
+        }
+        if !(packable(orders) && lanes == orders.len() * blocks) {
+            return Err(LoopError::Packing {
+                lanes,
+                blocks,
+                orders: orders.to_vec(),
+            });
+        }
+        Ok(Layout::Packed {
+            chains: orders.len(),
+            order: orders[0],
+            blocks,
+        })
+    }
+
+    /// Lanes per value.
+    pub fn lanes(&self) -> usize {
+        match *self {
+            Layout::PerValue => 1,
+            Layout::Packed { chains, blocks, .. } => chains * blocks,
+        }
+    }
+
+    fn tile(&self, lanes: &[f64]) -> Vec<f64> {
+        match *self {
+            Layout::PerValue => lanes.to_vec(),
+            Layout::Packed { blocks, .. } => tile(lanes, blocks),
+        }
+    }
+
+    /// The gains the cloud runs with, as lanes of one value each (the plant
+    /// encodes and sends them once): per chain for one value per scalar; one
+    /// chain of lane vectors, entry e holding every chain's e-th gain, when
+    /// packed.
+    pub fn gain_lanes(&self, design: &CloudGains<f64>) -> Result<CloudGains<Vec<f64>>, LoopError> {
+        match *self {
+            Layout::PerValue => Ok(design.map(|&g| vec![g])),
+            Layout::Packed { order, .. } => {
+                let packed =
+                    pack_gains(design, |lanes| self.tile(lanes)).ok_or(LoopError::NoChains)?;
+                Ok(CloudGains {
+                    chains: Chains::new(&[order])?,
+                    per_chain: vec![packed],
+                })
+            }
+        }
+    }
+
+    /// The gains when the cloud knows them in the clear. Plain gains
+    /// multiply every lane alike, so packed chains must share them.
+    pub fn clear_gains(&self, design: &CloudGains<f64>) -> Result<CloudGains<f64>, LoopError> {
+        match *self {
+            Layout::PerValue => Ok(design.clone()),
+            Layout::Packed { order, .. } => {
+                let first = design.per_chain.first().ok_or(LoopError::NoChains)?;
+                if design.per_chain.iter().any(|g| g != first) {
+                    return Err(LoopError::UnevenClearGains);
+                }
+                Ok(CloudGains {
+                    chains: Chains::new(&[order])?,
+                    per_chain: vec![first.clone()],
+                })
+            }
+        }
+    }
+
+    /// Plant: the lanes of a sample's reference z_ref (stacked), v_ref.
+    pub fn reference_lanes(&self, z_ref: &[f64], v_ref: &[f64]) -> (Lanes, Lanes) {
+        match *self {
+            Layout::PerValue => (each(z_ref), each(v_ref)),
+            Layout::Packed { chains, order, .. } => (
+                by_derivative(z_ref, chains, order)
+                    .iter()
+                    .map(|l| self.tile(l))
+                    .collect(),
+                vec![self.tile(v_ref)],
+            ),
+        }
+    }
+
+    /// Plant: the lanes of a sample's own values.
+    pub fn sample_lanes<Sys: FlatSystem>(
+        &self,
+        system: &Sys,
+        s: &SampleIn<'_>,
+    ) -> Result<SampleLanes, ExchangeError> {
+        match *self {
+            Layout::PerValue => Ok(SampleLanes {
+                z_hat: each(s.z_hat),
+                y: each(s.y),
+                features: each(s.features),
+                offset: Vec::new(),
+            }),
+            Layout::Packed {
+                chains,
+                order,
+                blocks,
+            } => {
+                let (m, offset) = affine_form(system, s.features, chains)?;
+                if m.len() != blocks {
+                    return Err(ExchangeError::Control(ControlError::Dimension {
+                        what: "cloud outputs (blocks of lanes)",
+                        expected: blocks,
+                        got: m.len(),
+                    }));
+                }
+                let z_hat = by_derivative(s.z_hat, chains, order)
+                    .iter()
+                    .map(|l| self.tile(l))
+                    .collect();
+                Ok(SampleLanes {
+                    z_hat,
+                    y: vec![self.tile(s.y)],
+                    features: vec![m.concat()],
+                    offset,
+                })
+            }
+        }
+    }
+
+    /// Cloud: one sample of observer, feedback and cloud polynomial on the
+    /// values of the uplink, in any scalar, holding no secret.
+    pub fn cloud<Sys: FlatSystem, S: Scalar, G: Gain<S>>(
+        &self,
+        system: &Sys,
+        gains: &CloudGains<G>,
+        up: &Uplink<S>,
+    ) -> Result<Downlink<S>, CloudError> {
+        let sample = gains
+            .sample(&up.z_hat, &up.y, &up.z_ref, &up.v_ref)
+            .map_err(CloudError::Control)?;
+        let input = match self {
+            Layout::PerValue => system
+                .cloud_input(&up.features, &sample.v)
+                .map_err(CloudError::Flat)?,
+            // R ⊙ v is not multiplied again: it leaves as it is formed (for
+            // ciphertexts a degree-3 tensor, no key switch on the cloud).
+            Layout::Packed { .. } => match (up.features.first(), sample.v.first()) {
+                (Some(rows), Some(v)) => vec![rows.mul_output(v)],
+                _ => {
+                    return Err(CloudError::Control(ControlError::Dimension {
+                        what: "packed rows and flat inputs",
+                        expected: 1,
+                        got: 0,
+                    }));
+                }
+            },
+        };
+        Ok(Downlink {
+            z_hat: sample.z_hat,
+            input,
+        })
+    }
+
+    /// Plant: the decoded reply as (ẑ at the next sample, cloud outputs).
+    pub fn read(
+        &self,
+        down: &Downlink<Vec<f64>>,
+        offset: Vec<f64>,
+    ) -> Result<(Vec<f64>, Vec<f64>), ExchangeError> {
+        let first = |values: &[Vec<f64>]| -> Result<Vec<f64>, ExchangeError> {
+            values
+                .iter()
+                .map(|l| {
+                    l.first().copied().ok_or({
+                        ExchangeError::Domain(DomainError::Lanes {
+                            domain: "reply",
+                            expected: 1,
+                            got: 0,
+                        })
+                    })
+                })
+                .collect()
+        };
+        match *self {
+            Layout::PerValue => Ok((first(&down.z_hat)?, first(&down.input)?)),
+            Layout::Packed { chains, order, .. } => {
+                let mut stacked = vec![0.0; chains * order];
+                for (k, lanes) in down.z_hat.iter().enumerate().take(order) {
+                    for (i, x) in lanes.iter().take(chains).enumerate() {
+                        stacked[i * order + k] = *x;
+                    }
+                }
+                let mut outputs = offset;
+                for lanes in &down.input {
+                    for (out, block) in outputs.iter_mut().zip(lanes.chunks(chains)) {
+                        *out += block.iter().sum::<f64>();
+                    }
+                }
+                Ok((stacked, outputs))
+            }
+        }
+    }
+}
+
+fn each(xs: &[f64]) -> Lanes {
+    xs.iter().map(|&x| vec![x]).collect()
 }
 
 /// Stacked chain values regrouped by derivative: entry k holds the k-th
@@ -200,73 +358,6 @@ fn affine_form<Sys: FlatSystem>(
         }
     }
     Ok((m, d))
-}
-
-impl<D: Domain, G: Gain<D::Value>> Layout<D> for Packed<G> {
-    type Reference = (Vec<D::Value>, D::Value);
-
-    fn reference(
-        &self,
-        d: &mut D,
-        z_ref: &[f64],
-        v_ref: &[f64],
-    ) -> Result<Self::Reference, DomainError> {
-        let z = by_derivative(z_ref, self.chains, self.order)
-            .iter()
-            .map(|lanes| d.encode(&self.tile(lanes)))
-            .collect::<Result<_, _>>()?;
-        Ok((z, d.encode(&self.tile(v_ref))?))
-    }
-
-    fn exchange<Sys: FlatSystem>(
-        &self,
-        system: &Sys,
-        d: &mut D,
-        (z_ref, v_ref): Self::Reference,
-        s: SampleIn<'_>,
-        inspect: &mut dyn FnMut(&Downlink<D::Value>),
-    ) -> Result<(Vec<f64>, Vec<f64>), ExchangeError> {
-        let (p, order) = (self.chains, self.order);
-        let (m, offset) = affine_form(system, s.features, p)?;
-        let z_hat = by_derivative(s.z_hat, p, order)
-            .iter()
-            .map(|lanes| d.encode(&self.tile(lanes)))
-            .collect::<Result<Vec<_>, _>>()?;
-        let y = d.encode(&self.tile(s.y))?;
-        if m.len() != self.blocks {
-            return Err(ExchangeError::Control(ControlError::Dimension {
-                what: "cloud outputs (blocks of lanes)",
-                expected: self.blocks,
-                got: m.len(),
-            }));
-        }
-        let rows = d.encode(&m.concat())?;
-        // Cloud: every chain at once, then the lane-wise product R ⊙ v.
-        let (next, v) = chain_sample(&self.gains, &z_hat, &y, &z_ref, &v_ref)
-            .map_err(ExchangeError::Control)?;
-        // R ⊙ v is not multiplied again: it leaves as it is formed (for
-        // ciphertexts a degree-3 tensor, no key switch on the cloud).
-        let down = Downlink {
-            input: vec![rows.mul_output(&v)],
-            z_hat: next,
-        };
-        inspect(&down);
-        // Plant: unpack the chains, finish the sums across lanes.
-        let mut stacked = vec![0.0; p * order];
-        for (k, value) in down.z_hat.iter().enumerate() {
-            for (i, x) in d.decode(value)?.iter().take(p).enumerate() {
-                stacked[i * order + k] = *x;
-            }
-        }
-        let mut outputs = offset;
-        for value in &down.input {
-            let lanes = d.decode(value)?;
-            for (out, block) in outputs.iter_mut().zip(lanes.chunks(p)) {
-                *out += block.iter().sum::<f64>();
-            }
-        }
-        Ok((stacked, outputs))
-    }
 }
 
 /// The per-chain step gains packed into lanes: entry e of the result holds

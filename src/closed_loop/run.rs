@@ -4,16 +4,15 @@
 //! applies the input over the next sample.
 
 use super::cloud::Downlink;
+use super::cloud::Uplink;
 use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
-use super::layout::{
-    ExchangeError, Layout, Packed, PerValue, SampleIn, pack_gains, packable, tile,
-};
+use super::layout::{ExchangeError, Layout, SampleIn};
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
-use crate::control::Secret;
+use crate::control::{CloudGains, Gain, Secret};
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
@@ -70,9 +69,9 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
 /// Runs the loop in one domain (`mode` names it in records and errors).
 /// Every completed sample is recorded even if a later one fails.
 /// `inspect` sees every cloud answer (the `Bound` run reads its error bounds
-/// there). A domain with one lane per chain (`Domain::lanes`) runs the
-/// packed layout (chains in slots); any other runs one value per scalar.
-#[allow(clippy::too_many_arguments)]
+/// there). A domain with one lane per chain and cloud output
+/// (`Domain::lanes`) runs the packed layout (chains in slots); one with a
+/// single lane runs one value per scalar.
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
     plan: &Plan,
@@ -82,93 +81,39 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     progress: &Progress,
     mut inspect: impl FnMut(&Downlink<D::Value>),
 ) -> Result<RunStats, LoopError> {
-    let (cfg, design) = (&plan.config, &plan.step_gains);
-    let orders = design.chains.orders().to_vec();
-    let lanes = domain.lanes();
-    let packed = lanes > 1;
-    let blocks = system.info().cloud_outputs.len().max(1);
-    if packed && !(packable(&orders) && lanes == orders.len() * blocks) {
-        return Err(LoopError::Packing {
-            lanes,
-            blocks,
-            orders,
-        });
-    }
-    let (chains, order) = (orders.len(), orders.first().copied().unwrap_or(0));
-    // Encrypted gains are encoded once, at setup (off the per-sample clock).
-    let setup = |source| LoopError::Domain {
-        mode: mode.into(),
-        t: 0.0,
-        source,
+    let info = system.info();
+    let layout = Layout::new(info.orders, info.cloud_outputs.len(), domain.lanes())?;
+    let mut looped = Looped {
+        system,
+        plan,
+        layout,
+        mode,
+        rec,
+        progress,
     };
-    // One call per layout type (each monomorphizes `run_with`).
-    macro_rules! run_in {
-        ($layout:expr) => {
-            run_with(
-                system,
-                cfg,
-                domain,
-                &$layout,
-                mode,
-                rec,
-                progress,
-                &mut inspect,
-            )
-        };
-    }
-    match (packed, cfg.encrypted_gains) {
-        (false, false) => {
-            let layout = PerValue {
-                gains: design.clone(),
-            };
-            run_in!(layout)
-        }
-        (false, true) => {
-            let gains =
-                secret_gains(domain, |encode| design.map(|&g| encode(&[g]))).map_err(setup)?;
-            let layout = PerValue { gains };
-            run_in!(layout)
-        }
-        (true, false) => {
-            // Plain gains multiply every lane alike: the chains must share them.
-            let first = design.per_chain[0].clone();
-            if design.per_chain.iter().any(|g| *g != first) {
-                return Err(LoopError::UnevenClearGains);
-            }
-            let layout = Packed {
-                gains: first,
-                chains,
-                order,
-                blocks,
-            };
-            run_in!(layout)
-        }
-        (true, true) => {
-            let gains = secret_gains(domain, |encode| {
-                pack_gains(design, |lanes| encode(&tile(lanes, blocks)))
-            })
-            .map_err(setup)?
-            .ok_or(LoopError::NoChains)?;
-            let layout = Packed {
-                gains,
-                chains,
-                order,
-                blocks,
-            };
-            run_in!(layout)
-        }
+    if plan.config.encrypted_gains {
+        // Encoded once, at setup (off the per-sample clock).
+        let lanes = layout.gain_lanes(&plan.step_gains)?;
+        let gains = encode_gains(domain, &lanes).map_err(|source| LoopError::Domain {
+            mode: mode.into(),
+            t: 0.0,
+            source,
+        })?;
+        looped.run(domain, &gains, &mut inspect)
+    } else {
+        let gains = layout.clear_gains(&plan.step_gains)?;
+        looped.run(domain, &gains, &mut inspect)
     }
 }
 
-/// Gains built by `build`, whose `encode` turns lanes into a secret value of
-/// the domain; the first encoding failure is the error.
-fn secret_gains<D: Domain, T>(
+/// Gains of the domain's values; the first encoding failure is the error.
+fn encode_gains<D: Domain>(
     domain: &mut D,
-    build: impl FnOnce(&mut dyn FnMut(&[f64]) -> Secret<D::Value>) -> T,
-) -> Result<T, DomainError> {
+    lanes: &CloudGains<Vec<f64>>,
+) -> Result<CloudGains<Secret<D::Value>>, DomainError> {
     let mut failed = None;
-    let built = build(&mut |lanes| {
-        Secret(domain.encode(lanes).unwrap_or_else(|e| {
+    let gains = lanes.map(|l| {
+        Secret(domain.encode(l).unwrap_or_else(|e| {
             let fault = crate::scalar::Fault::new("encode gain", e.to_string());
             failed.get_or_insert(e);
             D::Value::from_fault(fault)
@@ -176,109 +121,142 @@ fn secret_gains<D: Domain, T>(
     });
     match failed {
         Some(e) => Err(e),
-        None => Ok(built),
+        None => Ok(gains),
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_with<Sys: FlatSystem, D: Domain, L: Layout<D>>(
-    system: &Sys,
-    cfg: &LoopConfig,
-    domain: &mut D,
-    layout: &L,
-    mode: &str,
-    rec: &mut Recording,
-    progress: &Progress,
-    inspect: &mut impl FnMut(&Downlink<D::Value>),
-) -> Result<RunStats, LoopError> {
-    let info = system.info();
-    let chains = info.chains()?;
-    let extension: Vec<usize> = info
-        .extension
-        .iter()
-        .filter_map(|e| info.states.iter().position(|s| s == e))
-        .collect();
-    let mut plant = Plant::new(system, initial_state(system, cfg)?);
-    let t_at = |k: usize| k as f64 * cfg.period;
-    let flat = |t: f64, source| LoopError::Flat {
-        mode: mode.into(),
-        t,
-        source,
-    };
-    let dom = |t: f64, source| LoopError::Domain {
-        mode: mode.into(),
-        t,
-        source,
-    };
-    let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
-    let mut z_hat = initial_estimate(&y0, chains.orders(), cfg.observer_init);
-    let mut stats = RunStats::default();
-    let mut previous_extension: Option<Vec<f64>> = None;
+fn encode_all<D: Domain>(d: &mut D, lanes: &[Vec<f64>]) -> Result<Vec<D::Value>, DomainError> {
+    lanes.iter().map(|l| d.encode(l)).collect()
+}
 
-    for k in 0..cfg.steps() {
-        let t = t_at(k);
-        let y = plant.measure().map_err(|e| flat(t, e))?;
-        let ReferenceSample { z_ref, v_ref } =
-            cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
-        check_extension(
-            system,
-            mode,
+fn decode_all<D: Domain>(d: &mut D, values: &[D::Value]) -> Result<Vec<Vec<f64>>, DomainError> {
+    values.iter().map(|v| d.decode(v)).collect()
+}
+
+/// One run's fixed context.
+struct Looped<'a, Sys> {
+    system: &'a Sys,
+    plan: &'a Plan,
+    layout: Layout,
+    mode: &'a str,
+    rec: &'a mut Recording,
+    progress: &'a Progress,
+}
+
+impl<Sys: FlatSystem> Looped<'_, Sys> {
+    fn run<D: Domain, G: Gain<D::Value>>(
+        &mut self,
+        domain: &mut D,
+        gains: &CloudGains<G>,
+        inspect: &mut impl FnMut(&Downlink<D::Value>),
+    ) -> Result<RunStats, LoopError> {
+        let (system, cfg, layout, mode) = (self.system, &self.plan.config, self.layout, self.mode);
+        let info = system.info();
+        let chains = info.chains()?;
+        let extension: Vec<usize> = info
+            .extension
+            .iter()
+            .filter_map(|e| info.states.iter().position(|s| s == e))
+            .collect();
+        let mut plant = Plant::new(system, initial_state(system, cfg)?);
+        let t_at = |k: usize| k as f64 * cfg.period;
+        let flat = |t: f64, source| LoopError::Flat {
+            mode: mode.into(),
             t,
-            cfg.period,
-            plant.state(),
-            &extension[..extension.len().min(1)],
-            &mut previous_extension,
-        )?;
-
-        let before = domain.traffic();
-        // The reference is known in advance: it is encrypted off the
-        // critical path (its bytes still count).
-        let reference = layout
-            .reference(domain, &z_ref, &v_ref)
-            .map_err(|e| dom(t, e))?;
-
-        let started = Instant::now();
-        // Plant: features from the estimate, with the extension states
-        // (controller integrators) known exactly.
-        let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
-        for &i in &extension {
-            x_hat[i] = plant.state()[i];
-        }
-        let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
-        check_features(system, mode, t, cfg.feature_limit, &features)?;
-        let sample = SampleIn {
-            z_hat: &z_hat,
-            y: &y,
-            features: &features,
+            source,
         };
-        let (next, cloud_out) = layout
-            .exchange(system, domain, reference, sample, inspect)
-            .map_err(|e| match e {
+        let dom = |t: f64, source| LoopError::Domain {
+            mode: mode.into(),
+            t,
+            source,
+        };
+        let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
+        let mut z_hat = initial_estimate(&y0, chains.orders(), cfg.observer_init);
+        let mut stats = RunStats::default();
+        let mut previous_extension: Option<Vec<f64>> = None;
+
+        for k in 0..cfg.steps() {
+            let t = t_at(k);
+            let y = plant.measure().map_err(|e| flat(t, e))?;
+            let ReferenceSample { z_ref, v_ref } =
+                cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
+            check_extension(
+                system,
+                mode,
+                t,
+                cfg.period,
+                plant.state(),
+                &extension[..extension.len().min(1)],
+                &mut previous_extension,
+            )?;
+
+            let before = domain.traffic();
+            // The reference is known in advance: it is encrypted off the
+            // critical path (its bytes still count).
+            let (z_ref_lanes, v_ref_lanes) = layout.reference_lanes(&z_ref, &v_ref);
+            let z_ref_values = encode_all(domain, &z_ref_lanes).map_err(|e| dom(t, e))?;
+            let v_ref_values = encode_all(domain, &v_ref_lanes).map_err(|e| dom(t, e))?;
+
+            let started = Instant::now();
+            // Plant: features from the estimate, with the extension states
+            // (controller integrators) known exactly.
+            let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
+            for &i in &extension {
+                x_hat[i] = plant.state()[i];
+            }
+            let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
+            check_features(system, mode, t, cfg.feature_limit, &features)?;
+            let sample = SampleIn {
+                z_hat: &z_hat,
+                y: &y,
+                features: &features,
+            };
+            let exchange = |e| match e {
                 ExchangeError::Domain(d) => dom(t, d),
                 ExchangeError::Control(c) => LoopError::Control(c),
                 ExchangeError::Flat(f) => flat(t, f),
-            })?;
-        let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
-        stats.latencies.push(started.elapsed());
-        let after = domain.traffic();
-        stats.bytes_up = after.up - before.up;
-        stats.bytes_down = after.down - before.down;
+            };
+            let lanes = layout.sample_lanes(system, &sample).map_err(exchange)?;
+            let up = Uplink {
+                z_hat: encode_all(domain, &lanes.z_hat).map_err(|e| dom(t, e))?,
+                y: encode_all(domain, &lanes.y).map_err(|e| dom(t, e))?,
+                z_ref: z_ref_values,
+                v_ref: v_ref_values,
+                features: encode_all(domain, &lanes.features).map_err(|e| dom(t, e))?,
+            };
+            // Cloud.
+            let down = layout
+                .cloud(system, gains, &up)
+                .map_err(|e| exchange(e.into()))?;
+            inspect(&down);
+            // Plant.
+            let decoded = Downlink {
+                z_hat: decode_all(domain, &down.z_hat).map_err(|e| dom(t, e))?,
+                input: decode_all(domain, &down.input).map_err(|e| dom(t, e))?,
+            };
+            let (next, cloud_out) = layout.read(&decoded, lanes.offset).map_err(exchange)?;
+            let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
+            stats.latencies.push(started.elapsed());
+            let after = domain.traffic();
+            stats.bytes_up = after.up - before.up;
+            stats.bytes_down = after.down - before.down;
 
-        let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
-        rec.push(mode, t, plant.state(), &x_ref, &u)?;
-        plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
-            PlantError::Flat(f) => flat(t, f),
-            PlantError::Ode(o) => LoopError::Ode {
-                mode: mode.into(),
-                t,
-                source: o,
-            },
-        })?;
-        z_hat = next;
-        stats.steps = k + 1;
-        progress.step();
+            let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
+            self.rec.push(mode, t, plant.state(), &x_ref, &u)?;
+            plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
+                PlantError::Flat(f) => flat(t, f),
+                PlantError::Ode(o) => LoopError::Ode {
+                    mode: mode.into(),
+                    t,
+                    source: o,
+                },
+            })?;
+            z_hat = next;
+            stats.steps = k + 1;
+            self.progress.step();
+        }
+        Ok(stats)
     }
-    Ok(stats)
 }
 
 /// The system's own words for its singularity (its guard evaluated where
