@@ -4,6 +4,7 @@ pub mod certify;
 pub mod cloud;
 pub mod config;
 pub mod error;
+pub mod exchange;
 pub mod layout;
 pub mod ode;
 pub mod output;

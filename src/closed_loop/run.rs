@@ -4,15 +4,15 @@
 //! applies the input over the next sample.
 
 use super::cloud::Downlink;
-use super::cloud::Uplink;
 use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
+use super::exchange::{Exchange, Local};
 use super::layout::{ExchangeError, Layout, SampleIn};
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
-use crate::control::{CloudGains, Gain, Secret};
+use crate::control::{CloudGains, Secret};
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
@@ -79,7 +79,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     mode: &str,
     rec: &mut Recording,
     progress: &Progress,
-    mut inspect: impl FnMut(&Downlink<D::Value>),
+    inspect: impl FnMut(&Downlink<D::Value>),
 ) -> Result<RunStats, LoopError> {
     let info = system.info();
     let layout = Layout::new(info.orders, info.cloud_outputs.len(), domain.lanes())?;
@@ -99,10 +99,10 @@ pub fn run<Sys: FlatSystem, D: Domain>(
             t: 0.0,
             source,
         })?;
-        looped.run(domain, &gains, &mut inspect)
+        looped.run(&mut Local::new(system, layout, domain, &gains, inspect))
     } else {
         let gains = layout.clear_gains(&plan.step_gains)?;
-        looped.run(domain, &gains, &mut inspect)
+        looped.run(&mut Local::new(system, layout, domain, &gains, inspect))
     }
 }
 
@@ -125,14 +125,6 @@ fn encode_gains<D: Domain>(
     }
 }
 
-fn encode_all<D: Domain>(d: &mut D, lanes: &[Vec<f64>]) -> Result<Vec<D::Value>, DomainError> {
-    lanes.iter().map(|l| d.encode(l)).collect()
-}
-
-fn decode_all<D: Domain>(d: &mut D, values: &[D::Value]) -> Result<Vec<Vec<f64>>, DomainError> {
-    values.iter().map(|v| d.decode(v)).collect()
-}
-
 /// One run's fixed context.
 struct Looped<'a, Sys> {
     system: &'a Sys,
@@ -144,12 +136,8 @@ struct Looped<'a, Sys> {
 }
 
 impl<Sys: FlatSystem> Looped<'_, Sys> {
-    fn run<D: Domain, G: Gain<D::Value>>(
-        &mut self,
-        domain: &mut D,
-        gains: &CloudGains<G>,
-        inspect: &mut impl FnMut(&Downlink<D::Value>),
-    ) -> Result<RunStats, LoopError> {
+    /// The loop over `exchange`, which carries each sample to the cloud.
+    pub fn run(&mut self, exchange: &mut impl Exchange) -> Result<RunStats, LoopError> {
         let (system, cfg, layout, mode) = (self.system, &self.plan.config, self.layout, self.mode);
         let info = system.info();
         let chains = info.chains()?;
@@ -190,12 +178,18 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 &mut previous_extension,
             )?;
 
-            let before = domain.traffic();
+            let to_loop = |e| match e {
+                ExchangeError::Domain(d) => dom(t, d),
+                ExchangeError::Control(c) => LoopError::Control(c),
+                ExchangeError::Flat(f) => flat(t, f),
+            };
+            let before = exchange.traffic();
             // The reference is known in advance: it is encrypted off the
             // critical path (its bytes still count).
             let (z_ref_lanes, v_ref_lanes) = layout.reference_lanes(&z_ref, &v_ref);
-            let z_ref_values = encode_all(domain, &z_ref_lanes).map_err(|e| dom(t, e))?;
-            let v_ref_values = encode_all(domain, &v_ref_lanes).map_err(|e| dom(t, e))?;
+            exchange
+                .reference(&z_ref_lanes, &v_ref_lanes)
+                .map_err(to_loop)?;
 
             let started = Instant::now();
             // Plant: features from the estimate, with the extension states
@@ -211,33 +205,12 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 y: &y,
                 features: &features,
             };
-            let exchange = |e| match e {
-                ExchangeError::Domain(d) => dom(t, d),
-                ExchangeError::Control(c) => LoopError::Control(c),
-                ExchangeError::Flat(f) => flat(t, f),
-            };
-            let lanes = layout.sample_lanes(system, &sample).map_err(exchange)?;
-            let up = Uplink {
-                z_hat: encode_all(domain, &lanes.z_hat).map_err(|e| dom(t, e))?,
-                y: encode_all(domain, &lanes.y).map_err(|e| dom(t, e))?,
-                z_ref: z_ref_values,
-                v_ref: v_ref_values,
-                features: encode_all(domain, &lanes.features).map_err(|e| dom(t, e))?,
-            };
-            // Cloud.
-            let down = layout
-                .cloud(system, gains, &up)
-                .map_err(|e| exchange(e.into()))?;
-            inspect(&down);
-            // Plant.
-            let decoded = Downlink {
-                z_hat: decode_all(domain, &down.z_hat).map_err(|e| dom(t, e))?,
-                input: decode_all(domain, &down.input).map_err(|e| dom(t, e))?,
-            };
-            let (next, cloud_out) = layout.read(&decoded, lanes.offset).map_err(exchange)?;
+            let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
+            let reply = exchange.sample(&lanes).map_err(to_loop)?;
+            let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
             let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
             stats.latencies.push(started.elapsed());
-            let after = domain.traffic();
+            let after = exchange.traffic();
             stats.bytes_up = after.up - before.up;
             stats.bytes_down = after.down - before.down;
 
