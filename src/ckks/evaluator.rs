@@ -49,6 +49,15 @@ impl Evaluator {
         &self.params
     }
 
+    /// The keys this evaluator holds, in the form a plant ships them to a
+    /// cloud (the session setup of a network deployment).
+    pub fn evaluation_keys(&self) -> crate::ckks::EvaluationKeys {
+        crate::ckks::EvaluationKeys {
+            relin: self.relin.clone(),
+            galois: self.galois.clone(),
+        }
+    }
+
     pub(crate) fn check(&self, ct: &Ciphertext) -> Result<(), CkksError> {
         check_fingerprint(&self.params, ct.fingerprint)
     }

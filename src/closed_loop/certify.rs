@@ -35,7 +35,7 @@ struct V<'a>(&'a CertifyOptions);
 
 impl SystemVisitor for V<'_> {
     type Output = Result<Certificate, LoopError>;
-    fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
+    fn visit<Sys: FlatSystem + Clone + Send + Sync + 'static>(self, system: &Sys) -> Self::Output {
         certificate(system, &Plan::new(system, &self.0.plan)?)
     }
 }

@@ -96,6 +96,16 @@ pub enum LoopError {
     /// The system has no chains to pack.
     #[error("the system has no Brunovsky chains")]
     NoChains,
+    /// The session with a remote cloud failed.
+    #[error("{mode} run at t = {t:.3} s: {source}")]
+    Session {
+        /// The mode.
+        mode: String,
+        /// Time of the sample.
+        t: f64,
+        /// What failed.
+        source: Box<super::session::SessionError>,
+    },
     /// A public plan that does not match what the receiver computes.
     #[error("plan mismatch: {what}")]
     PlanMismatch {

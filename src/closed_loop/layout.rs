@@ -37,6 +37,8 @@ pub enum ExchangeError {
     Control(ControlError),
     /// The cloud polynomial.
     Flat(FlatError),
+    /// The session with a remote cloud.
+    Session(Box<super::session::SessionError>),
 }
 
 impl From<DomainError> for ExchangeError {

@@ -13,10 +13,11 @@ pub mod plan;
 pub mod plant;
 pub mod predict;
 pub mod run;
+pub mod session;
 pub mod simulate;
 pub mod transport;
 
 pub use config::{LoopConfig, ObserverInit};
 pub use error::LoopError;
-pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicPlan};
+pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicGains, PublicPlan};
 pub use simulate::{Mode, SimulateOptions, Simulation, simulate, simulate_builtin};

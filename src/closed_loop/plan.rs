@@ -198,6 +198,7 @@ impl Plan {
             depth: self.depth,
             lanes: self.lanes,
             clear_gains: (!self.config.encrypted_gains).then(|| self.step_gains.clone().into()),
+            downlink_bits: None,
         }
     }
 }
@@ -238,6 +239,11 @@ pub struct PublicPlan {
     pub lanes: usize,
     /// The step gains, when they are public.
     pub clear_gains: Option<PublicGains>,
+    /// The cloud drops what it returns to the lowest level holding values of
+    /// this many bits (log2 of the dry run's largest |value| plus the
+    /// encoder's headroom), when the plant asks for compact replies. It
+    /// tells the cloud a bound on the size of the loop's values.
+    pub downlink_bits: Option<f64>,
 }
 
 /// Step gains in a serializable form (per chain: K, T·K, T·L, Horner factors).

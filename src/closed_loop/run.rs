@@ -106,6 +106,31 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     }
 }
 
+/// Runs the loop with the cloud behind `exchange` (a network session, say)
+/// carrying values of `lanes` lanes; the plan and the records are as in
+/// [`run`].
+pub fn run_over<Sys: FlatSystem>(
+    system: &Sys,
+    plan: &Plan,
+    lanes: usize,
+    exchange: &mut impl Exchange,
+    mode: &str,
+    rec: &mut Recording,
+    progress: &Progress,
+) -> Result<RunStats, LoopError> {
+    let info = system.info();
+    let layout = Layout::new(info.orders, info.cloud_outputs.len(), lanes)?;
+    Looped {
+        system,
+        plan,
+        layout,
+        mode,
+        rec,
+        progress,
+    }
+    .run(exchange)
+}
+
 /// Gains of the domain's values; the first encoding failure is the error.
 fn encode_gains<D: Domain>(
     domain: &mut D,
@@ -182,6 +207,11 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 ExchangeError::Domain(d) => dom(t, d),
                 ExchangeError::Control(c) => LoopError::Control(c),
                 ExchangeError::Flat(f) => flat(t, f),
+                ExchangeError::Session(source) => LoopError::Session {
+                    mode: mode.into(),
+                    t,
+                    source,
+                },
             };
             let before = exchange.traffic();
             // The reference is known in advance: it is encrypted off the

@@ -85,7 +85,10 @@ pub fn simulate_builtin(name: &str, opts: &SimulateOptions) -> Result<Simulation
     struct Visitor<'a>(&'a SimulateOptions);
     impl SystemVisitor for Visitor<'_> {
         type Output = Result<Simulation, LoopError>;
-        fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output {
+        fn visit<Sys: FlatSystem + Clone + Send + Sync + 'static>(
+            self,
+            system: &Sys,
+        ) -> Self::Output {
             simulate(system, self.0)
         }
     }

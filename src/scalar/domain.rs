@@ -305,12 +305,18 @@ impl Encrypted {
     pub fn params(&self) -> &Params {
         &self.params
     }
-}
 
-impl Domain for Encrypted {
-    type Value = Cipher;
+    /// The cloud's level bound for what it returns, if
+    /// [`Encrypted::compact_downlink`] set one (log2 of the largest |value|
+    /// plus the encoder's headroom).
+    pub fn downlink_bits(&self) -> Option<f64> {
+        self.downlink_bits
+    }
 
-    fn encode(&mut self, lanes: &[f64]) -> Result<Cipher, DomainError> {
+    /// One value's lanes encrypted at the top level, in the wire form of a
+    /// seeded ciphertext (c0 and the seed of c1): what a plant sends a
+    /// remote cloud. Counted as uplink traffic.
+    pub fn seal(&mut self, lanes: &[f64]) -> Result<Vec<u8>, DomainError> {
         check_finite(lanes)?;
         if lanes.len() != self.lanes {
             return Err(DomainError::Lanes {
@@ -331,10 +337,29 @@ impl Domain for Encrypted {
                 .encryptor
                 .encrypt_values_seeded(&self.encoder, lanes, level, scale)?,
         };
-        // The uplink travels seeded (c0 and the seed of c1: half a
-        // ciphertext), through the wire format, and the cloud expands it.
         let bytes = seeded.to_bytes(&self.params);
         self.traffic.up += bytes.len();
+        Ok(bytes)
+    }
+
+    /// The lanes of a ciphertext received in wire form (validated first).
+    /// Counted as downlink traffic.
+    pub fn open(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
+        self.traffic.down += bytes.len();
+        let ct = Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?;
+        let mut slots = self.decryptor.decrypt_decode(&ct)?;
+        slots.truncate(self.lanes);
+        Ok(slots)
+    }
+}
+
+impl Domain for Encrypted {
+    type Value = Cipher;
+
+    fn encode(&mut self, lanes: &[f64]) -> Result<Cipher, DomainError> {
+        // The uplink travels seeded (c0 and the seed of c1: half a
+        // ciphertext), through the wire format, and the cloud expands it.
+        let bytes = self.seal(lanes)?;
         let ct = SeededCiphertext::from_bytes(&self.params, &bytes)
             .map_err(CkksError::from)?
             .expand(&self.params)?;
@@ -347,12 +372,7 @@ impl Domain for Encrypted {
             Some(bits) => self.cloud.drop_to_fit(ct, bits)?,
             None => std::borrow::Cow::Borrowed(ct),
         };
-        let bytes = ct.to_bytes(&self.params);
-        self.traffic.down += bytes.len();
-        let ct = Ciphertext::from_bytes(&self.params, &bytes).map_err(CkksError::from)?;
-        let mut slots = self.decryptor.decrypt_decode(&ct)?;
-        slots.truncate(self.lanes);
-        Ok(slots)
+        self.open(&ct.to_bytes(&self.params))
     }
 
     fn lanes(&self) -> usize {

@@ -18,7 +18,7 @@ pub trait SystemVisitor {
     /// What the visit returns.
     type Output;
     /// Called with the chosen system (default parameters).
-    fn visit<Sys: FlatSystem>(self, system: &Sys) -> Self::Output;
+    fn visit<Sys: FlatSystem + Clone + Send + Sync + 'static>(self, system: &Sys) -> Self::Output;
 }
 
 /// The one list of built-in systems, by position.
@@ -35,7 +35,7 @@ fn dispatch<V: SystemVisitor>(index: usize, visitor: V) -> Option<V::Output> {
 struct Info;
 impl SystemVisitor for Info {
     type Output = SystemInfo;
-    fn visit<Sys: FlatSystem>(self, system: &Sys) -> SystemInfo {
+    fn visit<Sys: FlatSystem + Clone + Send + Sync + 'static>(self, system: &Sys) -> SystemInfo {
         system.info()
     }
 }

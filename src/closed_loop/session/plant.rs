@@ -1,0 +1,190 @@
+//! The plant's side of a session: an [`Exchange`] that encrypts the
+//! layout's lanes with the plant's keys, sends them to a remote cloud over a
+//! [`Transport`] and decrypts the answer. It checks that every answer is the
+//! reply to the sample it sent (kind, plan fingerprint, sequence number)
+//! before decrypting anything.
+
+use super::SessionError;
+use super::messages::{Kind, Message};
+use crate::closed_loop::cloud::Downlink;
+use crate::closed_loop::exchange::Exchange;
+use crate::closed_loop::layout::{ExchangeError, Lanes, Layout, SampleLanes};
+use crate::closed_loop::plan::Plan;
+use crate::closed_loop::transport::Transport;
+use crate::flat::FlatSystem;
+use crate::scalar::{Domain, Encrypted, Traffic};
+
+/// A remote cloud, as the plant's loop sees it.
+pub struct Remote<'a, T> {
+    plant: &'a mut Encrypted,
+    link: T,
+    layout: Layout,
+    fingerprint: u64,
+    seq: u64,
+    reference: Vec<Vec<u8>>,
+    /// Setup bytes sent (public plan, evaluation keys, gains).
+    pub setup_bytes: usize,
+}
+
+impl<'a, T: Transport> Remote<'a, T> {
+    /// Opens a session on the cloud at the other end of `link`: sends the
+    /// public part of `plan`, the evaluation keys and the gains (encrypted
+    /// unless the plan makes them public), and waits for the cloud's `Ready`.
+    pub fn open<Sys: FlatSystem>(
+        system: &Sys,
+        plan: &Plan,
+        plant: &'a mut Encrypted,
+        mut link: T,
+    ) -> Result<Self, SessionError> {
+        let info = system.info();
+        let layout = Layout::new(info.orders, info.cloud_outputs.len(), plant.lanes())?;
+        let mut public = plan.public(system);
+        public.downlink_bits = plant.downlink_bits();
+        let fingerprint = public.fingerprint();
+        let mut blobs = vec![
+            serde_json::to_vec(&public)?,
+            plant.cloud().evaluation_keys().to_bytes(plant.params()),
+        ];
+        if public.clear_gains.is_none() {
+            let lanes = layout.gain_lanes(&plan.step_gains)?;
+            let mut failed = None;
+            lanes.map(|l| match plant.seal(l) {
+                Ok(b) => blobs.push(b),
+                Err(e) => {
+                    failed.get_or_insert(e);
+                }
+            });
+            if let Some(e) = failed {
+                return Err(e.into());
+            }
+        }
+        let setup = Message {
+            kind: Kind::Setup,
+            fingerprint,
+            seq: 0,
+            blobs,
+        }
+        .to_bytes();
+        link.send(&setup)?;
+        let ready = answer(&mut link, Kind::Ready, fingerprint, 0)?;
+        drop(ready);
+        Ok(Remote {
+            plant,
+            link,
+            layout,
+            fingerprint,
+            seq: 0,
+            reference: Vec::new(),
+            setup_bytes: setup.len(),
+        })
+    }
+
+    /// Tells the cloud the plant leaves, so it frees the session now rather
+    /// than at its idle timeout.
+    pub fn close(mut self) -> Result<(), SessionError> {
+        let bye = Message {
+            kind: Kind::Close,
+            fingerprint: self.fingerprint,
+            seq: self.seq,
+            blobs: Vec::new(),
+        };
+        self.link.send(&bye.to_bytes())?;
+        Ok(())
+    }
+}
+
+/// The next message on `link`, which must be a `kind` of this session and
+/// sample; a refusal is returned as the cloud's reason.
+fn answer<T: Transport>(
+    link: &mut T,
+    kind: Kind,
+    fingerprint: u64,
+    seq: u64,
+) -> Result<Message, SessionError> {
+    let msg = Message::from_bytes(&link.recv()?)?;
+    if msg.kind == Kind::Refused {
+        let why = msg
+            .blobs
+            .first()
+            .map(|b| String::from_utf8_lossy(b).into_owned());
+        return Err(SessionError::Refused(why.unwrap_or_default()));
+    }
+    if msg.kind != kind {
+        return Err(SessionError::UnexpectedKind {
+            expected: kind,
+            got: msg.kind,
+        });
+    }
+    if msg.fingerprint != fingerprint {
+        return Err(SessionError::Fingerprint {
+            expected: fingerprint,
+            got: msg.fingerprint,
+        });
+    }
+    if msg.seq != seq {
+        return Err(SessionError::Sequence {
+            expected: seq,
+            got: msg.seq,
+        });
+    }
+    Ok(msg)
+}
+
+fn session(e: SessionError) -> ExchangeError {
+    ExchangeError::Session(Box::new(e))
+}
+
+impl<T: Transport> Exchange for Remote<'_, T> {
+    fn traffic(&self) -> Traffic {
+        self.plant.traffic()
+    }
+
+    fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError> {
+        self.reference = z_ref
+            .iter()
+            .chain(v_ref)
+            .map(|l| self.plant.seal(l))
+            .collect::<Result<_, _>>()?;
+        Ok(())
+    }
+
+    fn sample(&mut self, lanes: &SampleLanes) -> Result<Downlink<Vec<f64>>, ExchangeError> {
+        let mut blobs = std::mem::take(&mut self.reference);
+        for l in lanes.z_hat.iter().chain(&lanes.y).chain(&lanes.features) {
+            blobs.push(self.plant.seal(l)?);
+        }
+        let msg = Message {
+            kind: Kind::Sample,
+            fingerprint: self.fingerprint,
+            seq: self.seq,
+            blobs,
+        };
+        self.link
+            .send(&msg.to_bytes())
+            .map_err(|e| session(e.into()))?;
+        let reply =
+            answer(&mut self.link, Kind::Reply, self.fingerprint, self.seq).map_err(session)?;
+        self.seq += 1;
+        let z = match self.layout {
+            Layout::PerValue => lanes.z_hat.len(),
+            Layout::Packed { order, .. } => order,
+        };
+        if reply.blobs.len() < z {
+            return Err(session(SessionError::Count {
+                what: "reply values",
+                expected: z,
+                got: reply.blobs.len(),
+            }));
+        }
+        let mut opened = reply
+            .blobs
+            .iter()
+            .map(|b| self.plant.open(b))
+            .collect::<Result<Vec<_>, _>>()?;
+        let input = opened.split_off(z);
+        Ok(Downlink {
+            z_hat: opened,
+            input,
+        })
+    }
+}
