@@ -101,6 +101,7 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         max_abs_quantized_minus_clear: BTreeMap::new(),
         predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),
         final_tracking_error: [("clear".to_string(), 0.0)].into(),
+        network: None,
         deviation_check: Some(DeviationCheck::of(&rec, "encrypted", "clear", 1.0).unwrap()),
         certificate: None,
     };

@@ -2,8 +2,11 @@
 
 mod bench;
 mod certify;
+mod cloud;
+mod endpoint;
 mod loop_args;
 mod params;
+mod plant;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +34,10 @@ pub enum Command {
     Bench(bench::Which),
     /// Compute the practical-stability certificate (Theorem 2).
     Certify(certify::Args),
+    /// Serve plant sessions over the network (evaluation keys only).
+    Cloud(cloud::Args),
+    /// Run the loop with a remote cloud, the plant simulated here.
+    Plant(plant::Args),
 }
 
 /// Runs the parsed command line; the error is printed by `main`.
@@ -44,5 +51,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Params(a) => params::run(a),
         Command::Bench(w) => bench::run(w),
         Command::Certify(a) => certify::run(a),
+        Command::Cloud(a) => cloud::run(a),
+        Command::Plant(a) => plant::run(a),
     }
 }

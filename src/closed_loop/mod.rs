@@ -20,4 +20,4 @@ pub mod transport;
 pub use config::{LoopConfig, ObserverInit};
 pub use error::LoopError;
 pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicGains, PublicPlan};
-pub use simulate::{Mode, SimulateOptions, Simulation, simulate, simulate_builtin};
+pub use simulate::{Mode, SimulateOptions, Simulation, run_plant, simulate, simulate_builtin};

@@ -5,11 +5,14 @@ use super::error::LoopError;
 use super::output::latency::LatencyMs;
 use super::output::progress::Progress;
 use super::output::record::Recording;
+use super::output::report::NetworkReport;
 use super::output::report::{
     BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, max_abs_state_diff,
 };
 use super::plan::{Plan, PlanOptions};
-use super::run::{RunStats, run};
+use super::run::{RunStats, run, run_over};
+use super::session::Remote;
+use super::transport::Transport;
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
 use crate::scalar::{Clear, Encrypted, Quantized};
@@ -102,8 +105,71 @@ pub fn simulate<Sys: FlatSystem>(
     system: &Sys,
     opts: &SimulateOptions,
 ) -> Result<Simulation, LoopError> {
-    let info = system.info();
     let plan = Plan::new(system, &opts.plan)?;
+    write_runs(system, plan, opts, |plan, rec| {
+        run_modes(system, plan, opts, rec)
+    })
+}
+
+/// The plant program: `plan`'s loop with the cloud at the other end of
+/// `link`, the physical plant simulated here, written as `simulate` writes
+/// (its rows with mode `encrypted`), with the link's numbers in the report.
+pub fn run_plant<Sys: FlatSystem, T: Transport>(
+    system: &Sys,
+    opts: &SimulateOptions,
+    link: T,
+) -> Result<Simulation, LoopError> {
+    let plan = Plan::new(system, &opts.plan)?;
+    write_runs(system, plan, opts, |plan, rec| {
+        let mut plant = match opts.seed {
+            Some(seed) => Encrypted::from_seed_insecure(&plan.params, seed, plan.lanes, &[]),
+            None => Encrypted::generate(&plan.params, plan.lanes, &[]),
+        }
+        .map_err(LoopError::Keys)?;
+        plant.compact_downlink(plan.prediction.magnitude);
+        let session = |e| LoopError::Session {
+            mode: "encrypted".into(),
+            t: 0.0,
+            source: Box::new(e),
+        };
+        let started = std::time::Instant::now();
+        let mut remote = Remote::open(system, plan, &mut plant, link).map_err(session)?;
+        let setup_ms = started.elapsed().as_secs_f64() * 1e3;
+        let progress = Progress::new(plan.steps() as u64, "encrypted", opts.quiet);
+        let stats = run_over(
+            system,
+            plan,
+            plan.lanes,
+            &mut remote,
+            "encrypted",
+            rec,
+            &progress,
+        );
+        progress.finish();
+        let network = LatencyMs::from_durations(&remote.round_trips).map(|rtt_ms| NetworkReport {
+            rtt_ms,
+            setup_bytes: remote.setup_bytes as u64,
+            setup_ms,
+        });
+        // A plant that leaves says so, so the cloud frees its session now.
+        let closed = remote.close();
+        let stats = stats?;
+        closed.map_err(session)?;
+        let mut report = report(system, plan, rec, Some(&stats))?;
+        report.network = network;
+        Ok(report)
+    })
+}
+
+/// Creates the output directory, records what `runs` runs, and writes the
+/// CSV (even when a run fails), the figures and `report.json`.
+fn write_runs<Sys: FlatSystem>(
+    system: &Sys,
+    plan: Plan,
+    opts: &SimulateOptions,
+    runs: impl FnOnce(&Plan, &mut Recording) -> Result<Report, LoopError>,
+) -> Result<Simulation, LoopError> {
+    let info = system.info();
     std::fs::create_dir_all(&opts.out).map_err(|e| LoopError::Io {
         path: opts.out.display().to_string(),
         source: e,
@@ -115,7 +181,7 @@ pub fn simulate<Sys: FlatSystem>(
         info.inputs.iter().copied(),
     )?;
     let csv = opts.out.join("trajectory.csv");
-    let outcome = run_modes(system, &plan, opts, &mut rec);
+    let outcome = runs(&plan, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
     files.extend(super::output::figures::write(system, &rec, &opts.out)?);
@@ -186,8 +252,9 @@ fn report<Sys: FlatSystem>(
     rec: &Recording,
     stats: Option<&RunStats>,
 ) -> Result<Report, LoopError> {
+    let modes = rec.modes();
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
-        if rec.modes().contains(&mode) {
+        if modes.contains(&mode) && modes.contains(&"clear") {
             Ok(max_abs_state_diff(rec, mode, "clear")?)
         } else {
             Ok(BTreeMap::new())
@@ -207,7 +274,9 @@ fn report<Sys: FlatSystem>(
     };
     let certificate = super::certify::certificate(system, plan)?;
     let deviation_check = match (stats, certificate.radius_state) {
-        (Some(_), Some(radius)) => Some(DeviationCheck::of(rec, "encrypted", "clear", radius)?),
+        (Some(_), Some(radius)) if modes.contains(&"clear") => {
+            Some(DeviationCheck::of(rec, "encrypted", "clear", radius)?)
+        }
         _ => None,
     };
     Ok(Report {
@@ -232,6 +301,7 @@ fn report<Sys: FlatSystem>(
         predicted_error_bound: Some(ErrorBound::Uniform(plan.prediction.error)),
         final_tracking_error: tracking,
         deviation_check,
+        network: None,
         certificate: Some(serde_json::to_value(certificate)?),
     })
 }

@@ -80,9 +80,23 @@ pub struct Report {
     /// state radius).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deviation_check: Option<DeviationCheck>,
+    /// The link to a remote cloud (plant program only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkReport>,
     /// Practical-stability certificate (Theorem 2), when computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certificate: Option<serde_json::Value>,
+}
+
+/// What the plant measured of its link to a remote cloud.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NetworkReport {
+    /// Round trip of a sample (request sent to reply read).
+    pub rtt_ms: LatencyMs,
+    /// Bytes of the session setup (public plan, evaluation keys, gains).
+    pub setup_bytes: u64,
+    /// Time from connecting to the cloud's `Ready`.
+    pub setup_ms: f64,
 }
 
 /// max over samples of ‖x_encrypted − x_clear‖₂ against the radius the

@@ -12,9 +12,11 @@
 mod cloud;
 pub mod messages;
 mod plant;
+mod serve;
 
 pub use cloud::{CloudSession, Served, open_builtin};
 pub use plant::Remote;
+pub use serve::{SessionSummary, serve};
 
 use super::error::LoopError;
 use super::transport::TransportError;

@@ -24,6 +24,8 @@ pub struct Remote<'a, T> {
     reference: Vec<Vec<u8>>,
     /// Setup bytes sent (public plan, evaluation keys, gains).
     pub setup_bytes: usize,
+    /// Round trip of every sample: from the request sent to the reply read.
+    pub round_trips: Vec<std::time::Duration>,
 }
 
 impl<'a, T: Transport> Remote<'a, T> {
@@ -76,6 +78,7 @@ impl<'a, T: Transport> Remote<'a, T> {
             seq: 0,
             reference: Vec::new(),
             setup_bytes: setup.len(),
+            round_trips: Vec::new(),
         })
     }
 
@@ -159,11 +162,13 @@ impl<T: Transport> Exchange for Remote<'_, T> {
             seq: self.seq,
             blobs,
         };
+        let sent = std::time::Instant::now();
         self.link
             .send(&msg.to_bytes())
             .map_err(|e| session(e.into()))?;
         let reply =
             answer(&mut self.link, Kind::Reply, self.fingerprint, self.seq).map_err(session)?;
+        self.round_trips.push(sent.elapsed());
         self.seq += 1;
         let z = match self.layout {
             Layout::PerValue => lanes.z_hat.len(),

@@ -1,0 +1,106 @@
+//! The cloud's loop over one link: open a session from the first message,
+//! answer samples until the plant closes it or the link fails, refuse
+//! (with a reason, and a count) whatever does not belong.
+
+use super::messages::{Kind, Message};
+use super::{SessionError, open_builtin};
+use crate::closed_loop::transport::{Transport, TransportError};
+
+/// How one served session ended, for the cloud's log.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct SessionSummary {
+    /// The public plan's fingerprint (0 if no session was opened).
+    pub fingerprint: u64,
+    /// The system it ran.
+    pub system: String,
+    /// Samples answered.
+    pub samples: u64,
+    /// Messages refused.
+    pub refused: u64,
+    /// The plant said goodbye (rather than vanishing or timing out).
+    pub closed: bool,
+}
+
+/// Serves the one session on `link`; returns when the plant closes it, the
+/// link fails or times out, or the setup is refused (that refusal is sent
+/// and counted). `log` gets one line per refusal.
+pub fn serve<T: Transport>(mut link: T, mut log: impl FnMut(&str)) -> SessionSummary {
+    let mut out = SessionSummary::default();
+    let setup = match link.recv() {
+        Ok(frame) => Message::from_bytes(&frame),
+        Err(TransportError::Closed) => return out,
+        Err(e) => {
+            log(&format!("link refused: {e}"));
+            out.refused += 1;
+            return out;
+        }
+    };
+    let (mut session, ready) = match setup.and_then(|m| {
+        let name = plan_system(&m);
+        open_builtin(&m).map(|s| (s, name))
+    }) {
+        Ok(((session, ready), name)) => {
+            out.system = name;
+            (session, ready)
+        }
+        Err(e) => {
+            log(&format!("setup refused: {e}"));
+            out.refused += 1;
+            let _ = link.send(&Message::refused(0, 0, &e).to_bytes());
+            return out;
+        }
+    };
+    out.fingerprint = session.fingerprint();
+    if link.send(&ready.to_bytes()).is_err() {
+        return out;
+    }
+    loop {
+        let frame = match link.recv() {
+            Ok(frame) => frame,
+            Err(TransportError::Closed) => break,
+            Err(e) => {
+                log(&format!("link ended: {e}"));
+                break;
+            }
+        };
+        let answer = match Message::from_bytes(&frame) {
+            Ok(m) if m.kind == Kind::Close => {
+                out.closed = true;
+                break;
+            }
+            Ok(m) => match session.step(&m) {
+                Ok(reply) => {
+                    out.samples += 1;
+                    reply
+                }
+                Err(e) => refuse(&mut out, &mut log, m.seq, session.fingerprint(), e),
+            },
+            Err(e) => refuse(&mut out, &mut log, 0, session.fingerprint(), e),
+        };
+        if link.send(&answer.to_bytes()).is_err() {
+            break;
+        }
+    }
+    out
+}
+
+fn refuse(
+    out: &mut SessionSummary,
+    log: &mut impl FnMut(&str),
+    seq: u64,
+    fingerprint: u64,
+    e: SessionError,
+) -> Message {
+    out.refused += 1;
+    log(&format!("message refused: {e}"));
+    Message::refused(fingerprint, seq, &e)
+}
+
+fn plan_system(setup: &Message) -> String {
+    setup
+        .blobs
+        .first()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(b).ok())
+        .and_then(|v| v["system"].as_str().map(str::to_string))
+        .unwrap_or_default()
+}
