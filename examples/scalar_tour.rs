@@ -6,6 +6,7 @@ use flatcrypt::ckks::Params;
 use flatcrypt::closed_loop::config::default_poles;
 use flatcrypt::control::{ChainGains, Integrator, Secret, StepGains, chain_sample};
 use flatcrypt::scalar::{
+    Decryption,
     Bound, Clear, Domain, DomainError, Encrypted, FreshEncryption, NoiseModel, Predicted,
     Quantized, Scalar,
 };
@@ -144,6 +145,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     //    for that reason INSECURE; use `Encrypted::generate` for real data.
     let params = Params::paper();
     let mut plant = Encrypted::from_seed_insecure(&params, [7; 32], 1, &[])?;
+    // Exact decryption, to compare with the other arithmetics: INSECURE
+    // once the result is revealed (docs/security.md).
+    plant.set_decryption(Decryption::UnfloodedInsecure);
     let cipher_values = cloud_step(&mut plant, &step, &up)?;
     let levels: Vec<_> = cipher_values.iter().map(|c| c.level()).collect();
     let cipher = decode(&mut plant, &cipher_values)?;

@@ -12,7 +12,9 @@ use flatcrypt::closed_loop::params::ParamsChoice;
 use flatcrypt::closed_loop::run::run;
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::Unicycle;
-use flatcrypt::scalar::{Bound, Clear, Encrypted, FreshEncryption, NoiseModel, Predicted};
+use flatcrypt::scalar::{
+    Bound, Clear, Decryption, Encrypted, FreshEncryption, NoiseModel, Predicted,
+};
 use std::error::Error;
 
 /// An empty recording with the unicycle's columns.
@@ -127,6 +129,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         |_| (),
     )?;
     let mut plant = Encrypted::from_seed_insecure(&params, [1; 32], 1, &[])?;
+    // The paper's exact decryption at Δ = 2^40: INSECURE once commands are
+    // observable (docs/security.md); `flatcrypt simulate` floods.
+    plant.set_decryption(Decryption::UnfloodedInsecure);
     let stats = run(
         &system,
         &short,

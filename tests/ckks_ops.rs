@@ -189,20 +189,45 @@ fn errors_are_structured() {
 }
 
 #[test]
-fn flooded_decryption_adds_the_promised_noise() {
+fn flooded_decryptions_have_the_standard_deviation_of_the_formula() {
     let mut k = kit().lock().unwrap();
-    let n = k.params.slots();
-    let a = values(n, 5);
-    let c = k.encrypt(&a);
-    let bound = 2f64.powi(-25);
-    let got = k.dec.decrypt_flooded(&c, bound, 20).unwrap();
-    let err: Vec<f64> = got.iter().zip(&a).map(|(g, w)| g - w).collect();
-    let std = (err.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
-    let expect = 2f64.powi(10) * bound * (n as f64).sqrt();
-    assert!(
-        std > 0.7 * expect && std < 1.3 * expect,
-        "{std} vs {expect}"
-    );
+    let (n, slots) = (k.params.n(), k.params.slots());
+    let c = k.encrypt(&values(slots, 5));
+    let exact = k.dec.decrypt_decode(&c).unwrap();
+    let flooding = Flooding::default();
+    let noise = 2f64.powi(-45);
+    let mut sum_sq = 0.0;
+    let repeats = 16;
+    for _ in 0..repeats {
+        let got = k.dec.decrypt_flooded(&c, noise, &flooding).unwrap();
+        sum_sq += got.iter().zip(&exact).map(|(g, e)| (g - e).powi(2)).sum::<f64>();
+    }
+    let std = (sum_sq / (repeats * slots) as f64).sqrt();
+    // √(12·2^16)·2^15·B·√(N/2), the formula spelled out.
+    let formula = (12.0 * 65536f64).sqrt() * 2f64.powi(15) * noise * (n as f64 / 2.0).sqrt();
+    assert_eq!(flooding.slot_std(n, noise), formula);
+    assert!((std / formula - 1.0).abs() < 0.2, "{std:e} vs {formula:e}");
+}
+
+#[test]
+fn flooding_that_overflows_or_swamps_the_value_is_refused() {
+    let mut k = kit().lock().unwrap();
+    let slots = k.params.slots();
+    let c = k.encrypt(&values(slots, 6));
+    let huge_bits = Flooding {
+        stat_bits: 3000,
+        ..Flooding::default()
+    };
+    let refused = |r: Result<Vec<f64>, CkksError>| matches!(r, Err(CkksError::Flooding { .. }));
+    assert!(refused(k.dec.decrypt_flooded(&c, 2f64.powi(-45), &huge_bits)));
+    for noise in [1e300, f64::NAN, f64::INFINITY, 0.0, -1.0, 1e-6] {
+        assert!(refused(k.dec.decrypt_flooded(&c, noise, &Flooding::default())), "{noise}");
+    }
+    let no_budget = Flooding {
+        budget: 0,
+        ..Flooding::default()
+    };
+    assert!(refused(k.dec.decrypt_flooded(&c, 2f64.powi(-45), &no_budget)));
 }
 
 #[test]

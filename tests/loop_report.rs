@@ -100,6 +100,7 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         max_abs_encrypted_minus_clear: max_abs_state_diff(&rec, "encrypted", "clear").unwrap(),
         max_abs_quantized_minus_clear: BTreeMap::new(),
         predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),
+        decryption: None,
         final_tracking_error: [("clear".to_string(), 0.0)].into(),
         certificate: None,
     };

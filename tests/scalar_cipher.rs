@@ -9,6 +9,7 @@ mod common;
 use common::circuit::{Circuit, circuit, inputs};
 use flatcrypt::ckks::Params;
 use flatcrypt::scalar::{
+    Decryption,
     Bound, Cipher, Clear, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Scalar,
 };
 use proptest::prelude::*;
@@ -20,7 +21,9 @@ struct Setup {
 }
 
 fn setup(params: Params) -> Setup {
-    let enc = Encrypted::from_seed_insecure(&params, [7; 32], 1, &[]).expect("keys");
+    let mut enc = Encrypted::from_seed_insecure(&params, [7; 32], 1, &[]).expect("keys");
+    // Arithmetic against the worst-case bound: exact decryption (INSECURE).
+    enc.set_decryption(Decryption::UnfloodedInsecure);
     let model = NoiseModel::from_params(&params, FreshEncryption::SecretKey).expect("model");
     Setup {
         enc: Mutex::new(enc),

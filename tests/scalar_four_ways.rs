@@ -8,6 +8,7 @@ use flatcrypt::ckks::Params;
 use flatcrypt::closed_loop::config::default_poles;
 use flatcrypt::control::{ChainGains, Integrator, Secret, StepGains, chain_sample};
 use flatcrypt::scalar::{
+    Decryption,
     Bound, Clear, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized, Scalar,
 };
 
@@ -52,6 +53,8 @@ fn one_step_four_ways() {
             Predicted::new(NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap());
         let bounds: Vec<Bound> = sample(&mut predicted, Integrator::Euler, secret);
         let mut encrypted = Encrypted::from_seed_insecure(&params, [9; 32], 1, &[]).unwrap();
+        // Arithmetic against the worst-case bound: exact decryption (INSECURE).
+        encrypted.set_decryption(Decryption::UnfloodedInsecure);
         let cts = sample(&mut encrypted, Integrator::Euler, secret);
         let decrypted = decode(&mut encrypted, &cts);
 
@@ -138,6 +141,7 @@ fn a_compact_downlink_sends_fewer_bytes_for_the_same_value() {
     let params = Params::insecure_test(); // INSECURE: speed only
     let run = |compact: Option<f64>| {
         let mut d = Encrypted::from_seed_insecure(&params, [6; 32], 1, &[]).unwrap();
+        d.set_decryption(Decryption::UnfloodedInsecure);
         let x = d.encode(&[0.75]).unwrap();
         let y = d.encode(&[-1.5]).unwrap();
         let xy = x * &y;

@@ -1,5 +1,6 @@
 //! Decryption, plain or with noise flooding against IND-CPA-D attacks
-//! (Li–Micciancio): see docs/security.md for when flooding is required.
+//! (Li–Micciancio): see docs/security.md for when flooding is required and
+//! [`Flooding`] for how much noise it adds.
 
 use super::ciphertext::{Ciphertext, Plaintext, check_fingerprint};
 use super::encoder::decode_coeffs;
@@ -75,29 +76,127 @@ impl Decryptor {
         Ok(decode_coeffs(&self.params, &coeff, ct.scale, |_| 0.0))
     }
 
-    /// Decrypts and decodes after adding Gaussian noise to every coefficient
-    /// of the message, of standard deviation σ_f = 2^(stat_bits/2) · B · scale
-    /// where `error_bound` B bounds the slot error of `ct` in decoded units
-    /// (so B·scale bounds every coefficient of the error). The output is then
-    /// statistically close to one that does not depend on the actual error,
-    /// which is what an IND-CPA-D adversary exploits. Each slot receives
-    /// noise of standard deviation ≈ 2^(stat_bits/2)·B·√(N/2): plan the scale
-    /// for that loss.
+    /// Decrypts and decodes after flooding: Gaussian noise of standard
+    /// deviation [`Flooding::coeff_std`]`(noise_std)`·scale is added to every
+    /// coefficient of the message (see [`Flooding`] for the rule and its
+    /// source), where `noise_std` estimates the standard deviation of each
+    /// coefficient of `ct`'s error in decoded units (the noise tracker's
+    /// high-probability bound gives it, `scalar::coefficient_std`). The
+    /// output then hides the error, which is what an IND-CPA-D adversary
+    /// exploits. Refused, never NaN: a non-finite or non-positive estimate,
+    /// a rule that overflows, or a flooding noise per slot above
+    /// [`Flooding::max_slot_std`].
     pub fn decrypt_flooded(
         &mut self,
         ct: &Ciphertext,
-        error_bound: f64,
-        stat_bits: u32,
+        noise_std: f64,
+        flooding: &Flooding,
     ) -> Result<Vec<f64>, CkksError> {
-        if !(error_bound.is_finite() && error_bound > 0.0) {
-            return Err(CkksError::NonFinite { index: 0 });
+        let sigma = flooding.checked_coeff_std(self.params.n(), noise_std)? * ct.scale;
+        if !sigma.is_finite() {
+            return Err(flooding.refusal("the noise times the scale overflows", self.params.n(), noise_std));
         }
         let pt = self.decrypt(ct)?;
         let coeff: RnsPoly<_> = pt.poly.into_coeff(self.params.q_plans(ct.level));
-        let sigma = 2f64.powf(stat_bits as f64 / 2.0) * error_bound * ct.scale;
         let sampler = &mut self.sampler;
-        Ok(decode_coeffs(&self.params, &coeff, ct.scale, |_| {
+        let out = decode_coeffs(&self.params, &coeff, ct.scale, |_| {
             sigma * sampler.normal()
-        }))
+        });
+        match out.iter().position(|v| !v.is_finite()) {
+            Some(index) => Err(CkksError::NonFinite { index }),
+            None => Ok(out),
+        }
+    }
+}
+
+/// Statistical security of a flooded decryption by default, in bits: the
+/// default `statisticalSecurity` of OpenFHE's NOISE_FLOODING_DECRYPT mode.
+pub const DEFAULT_STAT_BITS: u32 = 30;
+
+/// Flooded decryptions a secret key may serve by default (τ) before it is
+/// replaced: 2^16, 11 minutes of a loop at 100 Hz.
+pub const DEFAULT_DECRYPTION_BUDGET: u64 = 1 << 16;
+
+/// Largest flooding noise per slot (decoded units) accepted by default:
+/// beyond it the flooding would swamp values of size 1 to a few bits, and
+/// the decryption is refused rather than returned.
+pub const DEFAULT_MAX_FLOODING_STD: f64 = 1.0 / 1024.0;
+
+/// How much noise a flooded decryption adds, after OpenFHE's
+/// NOISE_FLOODING_DECRYPT design (`gen-cryptocontext-ckksrns-internal.h`:
+/// log₂σ = s/2 + log₂√(12·numAdversarialQueries) + noiseEstimate, the
+/// estimate being the standard deviation of the error coefficients of an
+/// estimation run): every coefficient gets Gaussian noise of standard
+/// deviation σ_f = √(12τ)·2^(s/2)·B, with B the error's coefficient
+/// standard deviation, s the statistical security in bits and τ the
+/// decryptions the key serves (Li, Micciancio, Schultz, Sorrell, CRYPTO
+/// 2022, eprint 2022/816: the √τ accounts for an adversary averaging τ
+/// decryptions, the 12 for the variance of a value uniform over its bound).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flooding {
+    /// s: statistical security, bits (≥ 30 by default).
+    pub stat_bits: u32,
+    /// τ: decryptions per secret key before it must be replaced.
+    pub budget: u64,
+    /// The largest flooding noise per slot the caller accepts (its
+    /// precision budget, decoded units): above it decryption is refused.
+    pub max_slot_std: f64,
+}
+
+impl Default for Flooding {
+    fn default() -> Self {
+        Flooding {
+            stat_bits: DEFAULT_STAT_BITS,
+            budget: DEFAULT_DECRYPTION_BUDGET,
+            max_slot_std: DEFAULT_MAX_FLOODING_STD,
+        }
+    }
+}
+
+impl Flooding {
+    /// √(12τ)·2^(s/2): how many times the error's standard deviation the
+    /// flooding's is (∞ when it overflows).
+    pub fn factor(&self) -> f64 {
+        (12.0 * self.budget as f64).sqrt() * (self.stat_bits as f64 / 2.0).exp2()
+    }
+
+    /// σ_f in decoded units for an error of coefficient standard deviation
+    /// `noise_std` (decoded units).
+    pub fn coeff_std(&self, noise_std: f64) -> f64 {
+        self.factor() * noise_std
+    }
+
+    /// Standard deviation of the flooding in each (real) slot of a ring of
+    /// degree `n`: σ_f·√(N/2), since a slot's real part sums N/2 squared
+    /// unit roots' worth of coefficient noise.
+    pub fn slot_std(&self, n: usize, noise_std: f64) -> f64 {
+        self.coeff_std(noise_std) * (n as f64 / 2.0).sqrt()
+    }
+
+    /// σ_f (decoded units) if the rule gives a finite flooding within
+    /// [`Flooding::max_slot_std`] for a finite positive `noise_std`.
+    pub fn checked_coeff_std(&self, n: usize, noise_std: f64) -> Result<f64, CkksError> {
+        if !(noise_std.is_finite() && noise_std > 0.0) {
+            return Err(self.refusal("the noise estimate is not finite and positive", n, noise_std));
+        }
+        if self.budget == 0 || !self.factor().is_finite() {
+            return Err(self.refusal("the budget is 0 or the factor √(12τ)·2^(s/2) overflows", n, noise_std));
+        }
+        let slot = self.slot_std(n, noise_std);
+        if !(slot.is_finite() && slot <= self.max_slot_std) {
+            return Err(self.refusal("the flooding would swamp the values", n, noise_std));
+        }
+        Ok(self.coeff_std(noise_std))
+    }
+
+    fn refusal(&self, reason: &'static str, n: usize, noise_std: f64) -> CkksError {
+        CkksError::Flooding {
+            reason,
+            noise_std,
+            stat_bits: self.stat_bits,
+            budget: self.budget,
+            slot_std: self.slot_std(n, noise_std),
+            max_slot_std: self.max_slot_std,
+        }
     }
 }

@@ -131,6 +131,20 @@ pub enum CkksError {
     /// The OS random source failed.
     #[error("{0}")]
     Entropy(String),
+    /// A flooded decryption refused: its noise would be non-finite or
+    /// larger than the caller accepts (see `Flooding`).
+    #[error(
+        "flooded decryption refused: {reason} (noise estimate {noise_std:e}, {stat_bits} \
+         statistical bits, budget {budget}: {slot_std:e} per slot, at most {max_slot_std:e} accepted)"
+    )]
+    Flooding {
+        reason: &'static str,
+        noise_std: f64,
+        stat_bits: u32,
+        budget: u64,
+        slot_std: f64,
+        max_slot_std: f64,
+    },
     /// Bytes from a peer that the wire decoder refused.
     #[error("wire format: {0}")]
     Wire(#[from] super::wire::WireError),

@@ -67,7 +67,9 @@ mod security;
 pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};
-pub use decryptor::Decryptor;
+pub use decryptor::{
+    DEFAULT_DECRYPTION_BUDGET, DEFAULT_MAX_FLOODING_STD, DEFAULT_STAT_BITS, Decryptor, Flooding,
+};
 pub use encoder::{Encoder, HEADROOM_BITS};
 pub use encryptor::{Encryptor, SymmetricEncryptor};
 pub use error::{CkksError, EvalError, ParamsError};

@@ -3,6 +3,7 @@
 
 use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
+use crate::scalar::Decryption;
 
 /// How the observer starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,6 +38,8 @@ pub struct LoopConfig {
     /// Encrypted runs carry the chains in the slots of one ciphertext (when
     /// every chain has the same order) instead of one value per ciphertext.
     pub pack_chains: bool,
+    /// How the plant decrypts the cloud's replies (flooded by default).
+    pub decryption: Decryption,
 }
 
 impl Default for LoopConfig {
@@ -53,6 +56,7 @@ impl Default for LoopConfig {
             frac_bits: 24,
             feature_limit: 1e6,
             pack_chains: true,
+            decryption: Decryption::default(),
         }
     }
 }

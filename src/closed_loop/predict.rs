@@ -12,28 +12,54 @@ use super::run::run;
 use crate::ckks::Params;
 use crate::ckks::ParamsLiteral;
 use crate::flat::FlatSystem;
-use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted};
+use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted, Replies, Tightness};
 
 /// What the dry run predicts.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Prediction {
     /// Levels one sample needs: the most any value the cloud returns
     /// consumed, plus one if it is a pending product.
     pub depth: usize,
-    /// Largest error bound of any value the cloud returns, decoded units.
+    /// Largest error bound of any value the plant decrypts, decoded units,
+    /// the flooding of `cfg.decryption` included.
     pub error: f64,
     /// Largest |value| + error bound of any value the cloud returns.
     pub magnitude: f64,
+    /// The replies' headers and high-probability error bounds, which the
+    /// plant checks replies against and sizes the flooding by.
+    pub replies: Replies,
 }
 
-/// The loop run with `Bound` values under the noise model of `params`.
+/// The loop run with `Bound` values under the noise model of `params`:
+/// once with high-probability constants (the replies' noise estimates),
+/// then worst case with the flooding they call for charged to every
+/// decryption.
 pub fn predict<Sys: FlatSystem>(
     system: &Sys,
     cfg: &LoopConfig,
     params: &Params,
 ) -> Result<Prediction, LoopError> {
-    let model = NoiseModel::from_params(params, FreshEncryption::SecretKey)
-        .map_err(|e| LoopError::Crypto(e.to_string()))?;
+    let likely = predict_with(system, cfg, params, Tightness::HighProbability, 0.0)?;
+    let flooding = cfg
+        .decryption
+        .added_error(params.n(), likely.replies.max_bound());
+    let worst = predict_with(system, cfg, params, Tightness::WorstCase, flooding)?;
+    Ok(Prediction {
+        replies: likely.replies,
+        ..worst
+    })
+}
+
+fn predict_with<Sys: FlatSystem>(
+    system: &Sys,
+    cfg: &LoopConfig,
+    params: &Params,
+    tightness: Tightness,
+    decryption_noise: f64,
+) -> Result<Prediction, LoopError> {
+    let model = NoiseModel::from_params_with(params, FreshEncryption::SecretKey, tightness)
+        .map_err(|e| LoopError::Crypto(e.to_string()))?
+        .with_decryption_noise(decryption_noise);
     // The dry run takes the layout the encrypted run will take.
     let lanes = super::layout::lanes_for(
         cfg.pack_chains,
@@ -45,10 +71,12 @@ pub fn predict<Sys: FlatSystem>(
         depth: 0,
         error: 0.0,
         magnitude: 0.0,
+        replies: Replies::default(),
     };
     let mut inspect = |d: &Downlink<Bound>| {
         for b in d.z_hat.iter().chain(&d.input) {
-            if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.error(), b.magnitude()) {
+            out.replies.observe(b);
+            if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.decrypted_error(), b.magnitude()) {
                 out.depth = out.depth.max(l);
                 out.error = out.error.max(e);
                 out.magnitude = out.magnitude.max(m + e);

@@ -130,6 +130,7 @@ fn run_modes<Sys: FlatSystem>(
     let predicted = prediction.error;
 
     let mut stats = RunStats::default();
+    let mut decryption = None;
     if matches!(opts.mode, Mode::Quantized | Mode::All) {
         let p = bar("quantized");
         let mut q = Quantized::new(cfg.frac_bits);
@@ -144,11 +145,15 @@ fn run_modes<Sys: FlatSystem>(
             None => Encrypted::generate(&params, lanes, &[]),
         }
         .map_err(|e| LoopError::Crypto(e.to_string()))?;
-        // The dry run bounds every value the cloud returns.
+        // The dry run bounds every value the cloud returns and predicts
+        // each reply's header and noise.
         domain.compact_downlink(prediction.magnitude);
+        domain.set_decryption(cfg.decryption);
+        domain.expect_replies(&prediction.replies);
         let p = bar("encrypted");
         stats = run(system, cfg, &mut domain, "encrypted", rec, &p, |_| ())?;
         p.finish();
+        decryption = Some(domain.decryption_report());
     }
 
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
@@ -191,6 +196,7 @@ fn run_modes<Sys: FlatSystem>(
         max_abs_encrypted_minus_clear: diff("encrypted")?,
         max_abs_quantized_minus_clear: diff("quantized")?,
         predicted_error_bound: Some(ErrorBound::Uniform(predicted)),
+        decryption,
         final_tracking_error: tracking,
         certificate: Some(
             serde_json::to_value(super::certify::certificate_at(

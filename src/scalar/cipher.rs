@@ -57,6 +57,15 @@ impl Cipher {
         }
     }
 
+    /// The evaluation context the value was computed under (the plant
+    /// tells values made under replaced keys by it), if it was computed.
+    pub fn context(&self) -> Option<&Arc<Evaluator>> {
+        match &self.0 {
+            Inner::Ok { ctx, .. } => Some(ctx),
+            Inner::Failed(_) => None,
+        }
+    }
+
     /// Consumes the value into its ciphertext (to serialize and send it).
     pub fn into_ciphertext(self) -> Result<Ciphertext, Fault> {
         match self.0 {

@@ -5,10 +5,12 @@
 //! value can carry a fleet (lane = robot); the clear and fixed-point domains
 //! carry one lane per value.
 
+use super::noise::{HIGH_PROBABILITY_SIGMAS, coefficient_std};
 use super::{Bound, Cipher, Fault, Fixed, NoiseModel, Scalar};
+use crate::ckks::wire::Expect;
 use crate::ckks::{
-    Ciphertext, CkksError, Decryptor, Encoder, Evaluator, KeyGenerator, Params, SecretKey,
-    SeededCiphertext, SymmetricEncryptor,
+    Ciphertext, CkksError, Decryptor, Encoder, Evaluator, Flooding, KeyGenerator, Params,
+    SecretKey, SeededCiphertext, SymmetricEncryptor,
 };
 use std::sync::Arc;
 
@@ -31,6 +33,19 @@ pub enum DomainError {
     /// NaN or infinity among the lanes.
     #[error("lane {index} is not finite ({value})")]
     NotFinite { index: usize, value: f64 },
+    /// Flooded decryption with no declared reply to size the flooding by
+    /// (`Encrypted::expect_replies`).
+    #[error(
+        "flooded decryption needs the replies' noise estimates (Encrypted::expect_replies, \
+         from a high-probability dry run); none were declared"
+    )]
+    NoNoiseEstimate,
+    /// The key served its budget of flooded decryptions: re-key first.
+    #[error("the secret key served {decryptions} of {budget} flooded decryptions: re-key first")]
+    BudgetSpent { decryptions: u64, budget: u64 },
+    /// A value computed under keys that were replaced since.
+    #[error("the value was computed under replaced keys (re-encrypt it after a re-key)")]
+    StaleKeys,
 }
 
 /// Encodes lanes into values of `Self::Value` and decodes them back.
@@ -208,55 +223,146 @@ impl Domain for Predicted {
     }
 }
 
-/// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
-/// (the uplink ciphertexts can travel seeded, at half size) and decrypts.
-/// The values it produces are bound to the cloud's [`Evaluator`], which
-/// holds evaluation keys only.
-pub struct Encrypted {
-    params: Params,
-    encoder: Encoder,
+/// How the plant decrypts what the cloud returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Decryption {
+    /// Noise-flooded (the default): safe to reveal, e.g. by acting on it —
+    /// every value the cloud returns in this loop is, directly (the
+    /// command) or through the next command (the estimate ẑ).
+    Flooded(Flooding),
+    /// Exact: INSECURE as soon as the result is observable (IND-CPA-D,
+    /// docs/security.md); reproduces the paper's unflooded numbers.
+    UnfloodedInsecure,
+}
+
+impl Default for Decryption {
+    fn default() -> Self {
+        Decryption::Flooded(Flooding::default())
+    }
+}
+
+impl Decryption {
+    /// Whether decryptions are flooded.
+    pub fn is_flooded(&self) -> bool {
+        matches!(self, Decryption::Flooded(_))
+    }
+
+    /// Bound on the noise this policy adds to each slot (decoded units, six
+    /// standard deviations) of a value whose high-probability error bound
+    /// is `bound`, in a ring of degree `n`: what the noise model charges a
+    /// decryption ([`NoiseModel::with_decryption_noise`]).
+    pub fn added_error(&self, n: usize, bound: f64) -> f64 {
+        match self {
+            Decryption::Flooded(f) => {
+                HIGH_PROBABILITY_SIGMAS * f.slot_std(n, coefficient_std(bound, n))
+            }
+            Decryption::UnfloodedInsecure => 0.0,
+        }
+    }
+}
+
+/// One kind of reply the plant expects from the cloud, as its dry run
+/// predicted it: the header fields that change what the ciphertext means
+/// and the high-probability error bound its flooding is sized by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reply {
+    /// The level the cloud computed it at (before any level drop for the
+    /// downlink, which the plant applies to the expectation itself).
+    pub level: usize,
+    /// Its exact scale.
+    pub scale: f64,
+    /// Its degree in s.
+    pub degree: usize,
+    /// High-probability bound on its error (`Tightness::HighProbability`),
+    /// decoded units.
+    pub bound: f64,
+}
+
+/// The replies a dry run saw, one per header (level, scale, degree), each
+/// with the largest high-probability error bound of the values under it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Replies(Vec<Reply>);
+
+impl Replies {
+    /// Records a value the cloud returns (a fault records nothing).
+    pub fn observe(&mut self, b: &Bound) {
+        let (Ok(level), Ok(scale), Ok(degree), Ok(bound)) =
+            (b.level(), b.scale(), b.degree(), b.error())
+        else {
+            return;
+        };
+        let same = |r: &&mut Reply| {
+            r.level == level && r.degree == degree && crate::ckks::same_scale(r.scale, scale)
+        };
+        match self.0.iter_mut().find(same) {
+            Some(r) => r.bound = r.bound.max(bound),
+            None => self.0.push(Reply {
+                level,
+                scale,
+                degree,
+                bound,
+            }),
+        }
+    }
+
+    /// The replies seen.
+    pub fn as_slice(&self) -> &[Reply] {
+        &self.0
+    }
+
+    /// The largest error bound of any reply (0 when none was seen).
+    pub fn max_bound(&self) -> f64 {
+        self.0.iter().fold(0.0, |m, r| m.max(r.bound))
+    }
+}
+
+/// What `report.json` says about decryption.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DecryptionReport {
+    /// Whether decryptions were flooded (false: INSECURE, see docs/security.md).
+    pub flooded: bool,
+    /// Statistical security of the flooding, bits (0 when unflooded).
+    pub stat_bits: u32,
+    /// Decryptions a key serves before it is replaced (0 when unflooded).
+    pub budget: u64,
+    /// Decryptions performed, over every key.
+    pub decryptions: u64,
+    /// Times the secret key was replaced.
+    pub rekeys: u64,
+}
+
+/// One secret key and everything made from it: the plant's encryptor and
+/// decryptor and the cloud's evaluation context. It is `Send`, so the next
+/// session's keys can be generated off the loop's thread and installed
+/// with [`Encrypted::install_keys`] when the budget is spent.
+pub struct SessionKeys {
     encryptor: SymmetricEncryptor,
     decryptor: Decryptor,
     cloud: Arc<Evaluator>,
-    lanes: usize,
-    traffic: Traffic,
-    /// Bound on log2 |value| of everything the cloud returns, if known.
-    downlink_bits: Option<f64>,
 }
 
-impl Encrypted {
-    /// Fresh keys from OS entropy; `lanes` slots carry data (the rest are
-    /// zero, or a broadcast copy when `lanes == 1`), and the cloud gets a
-    /// relinearization key and Galois keys for `rotations`.
-    pub fn generate(params: &Params, lanes: usize, rotations: &[i64]) -> Result<Self, DomainError> {
-        Self::with_keygen(params, KeyGenerator::new(params)?, lanes, rotations, None)
+impl SessionKeys {
+    /// Fresh keys from OS entropy, with Galois keys for `rotations`.
+    pub fn generate(params: &Params, rotations: &[i64]) -> Result<Self, DomainError> {
+        Self::with_keygen(params, KeyGenerator::new(params)?, rotations, None)
     }
 
     /// Deterministic keys and noise: FOR TESTS AND REPRODUCIBLE RUNS ONLY.
     pub fn from_seed_insecure(
         params: &Params,
         seed: [u8; 32],
-        lanes: usize,
         rotations: &[i64],
     ) -> Result<Self, DomainError> {
         let keygen = KeyGenerator::from_seed_insecure(params, seed);
-        Self::with_keygen(params, keygen, lanes, rotations, Some(seed))
+        Self::with_keygen(params, keygen, rotations, Some(seed))
     }
 
     fn with_keygen(
         params: &Params,
         mut keygen: KeyGenerator,
-        lanes: usize,
         rotations: &[i64],
         seed: Option<[u8; 32]>,
     ) -> Result<Self, DomainError> {
-        if lanes == 0 || lanes > params.slots() {
-            return Err(DomainError::Lanes {
-                domain: "encrypted",
-                expected: params.slots(),
-                got: lanes,
-            });
-        }
         let sk: Arc<SecretKey> = Arc::new(keygen.secret_key());
         let relin = keygen.relin_key(&sk)?;
         let galois = keygen.galois_keys(&sk, rotations, false)?;
@@ -273,15 +379,94 @@ impl Encrypted {
                 Decryptor::new(params, sk)?,
             ),
         };
-        Ok(Encrypted {
-            params: params.clone(),
-            encoder: Encoder::new(params),
+        Ok(SessionKeys {
             encryptor,
             decryptor,
             cloud,
+        })
+    }
+
+    /// The cloud's evaluation context of these keys (public keys only).
+    pub fn cloud(&self) -> &Arc<Evaluator> {
+        &self.cloud
+    }
+}
+
+/// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
+/// (the uplink ciphertexts can travel seeded, at half size) and decrypts —
+/// flooded by default ([`Decryption`]), each reply checked against the
+/// header the dry run predicts for it ([`Encrypted::expect_replies`]), and
+/// counted against the key's budget ([`Encrypted::rekey`]). The values it
+/// produces are bound to the cloud's [`Evaluator`], which holds evaluation
+/// keys only.
+pub struct Encrypted {
+    params: Params,
+    encoder: Encoder,
+    keys: SessionKeys,
+    lanes: usize,
+    traffic: Traffic,
+    /// Bound on log2 |value| of everything the cloud returns, if known.
+    downlink_bits: Option<f64>,
+    decryption: Decryption,
+    /// The headers replies may have, with their noise estimates.
+    replies: Vec<Reply>,
+    rotations: Vec<i64>,
+    seed: Option<[u8; 32]>,
+    /// Decryptions under the current key, and in all.
+    decryptions: u64,
+    total_decryptions: u64,
+    rekeys: u64,
+}
+
+impl Encrypted {
+    /// Fresh keys from OS entropy; `lanes` slots carry data (the rest are
+    /// zero, or a broadcast copy when `lanes == 1`), and the cloud gets a
+    /// relinearization key and Galois keys for `rotations`. Decryptions are
+    /// flooded; declare the replies with [`Encrypted::expect_replies`].
+    pub fn generate(params: &Params, lanes: usize, rotations: &[i64]) -> Result<Self, DomainError> {
+        let keys = SessionKeys::generate(params, rotations)?;
+        Self::with_keys(params, keys, lanes, rotations, None)
+    }
+
+    /// Deterministic keys and noise: FOR TESTS AND REPRODUCIBLE RUNS ONLY.
+    pub fn from_seed_insecure(
+        params: &Params,
+        seed: [u8; 32],
+        lanes: usize,
+        rotations: &[i64],
+    ) -> Result<Self, DomainError> {
+        let keys = SessionKeys::from_seed_insecure(params, seed, rotations)?;
+        Self::with_keys(params, keys, lanes, rotations, Some(seed))
+    }
+
+    fn with_keys(
+        params: &Params,
+        keys: SessionKeys,
+        lanes: usize,
+        rotations: &[i64],
+        seed: Option<[u8; 32]>,
+    ) -> Result<Self, DomainError> {
+        if lanes == 0 || lanes > params.slots() {
+            return Err(DomainError::Lanes {
+                domain: "encrypted",
+                expected: params.slots(),
+                got: lanes,
+            });
+        }
+        Ok(Encrypted {
+            params: params.clone(),
+            encoder: Encoder::new(params),
+            keys,
             lanes,
             traffic: Traffic::default(),
             downlink_bits: None,
+            decryption: Decryption::default(),
+            replies: Vec::new(),
+            rotations: rotations.to_vec(),
+            seed,
+            decryptions: 0,
+            total_decryptions: 0,
+            rekeys: 0,
         })
     }
 
@@ -296,14 +481,140 @@ impl Encrypted {
         }
     }
 
+    /// Sets how replies are decrypted (flooded by default).
+    pub fn set_decryption(&mut self, decryption: Decryption) {
+        self.decryption = decryption;
+    }
+
+    /// The decryption policy.
+    pub fn decryption(&self) -> Decryption {
+        self.decryption
+    }
+
+    /// Declares the replies the cloud may send (from a high-probability dry
+    /// run of the same loop, [`Replies::observe`]): a reply whose header is
+    /// none of them is refused, and a flooded decryption is sized by the
+    /// bound of the one it matches. Without any, flooded decryption refuses
+    /// ([`DomainError::NoNoiseEstimate`]).
+    pub fn expect_replies(&mut self, replies: &Replies) {
+        self.replies = replies.as_slice().to_vec();
+    }
+
+    /// The header a reply arrives with: its level after the downlink drop
+    /// ([`Evaluator::drop_to_fit`]'s rule), its scale and degree.
+    fn arrival(&self, r: &Reply) -> Expect {
+        let level = match self.downlink_bits {
+            Some(bits) => {
+                let need = r.scale.log2() + bits + 1.0;
+                (0..=r.level)
+                    .find(|&l| self.params.log_q_at(l) >= need)
+                    .unwrap_or(r.level)
+            }
+            None => r.level,
+        };
+        Expect {
+            level,
+            scale: r.scale,
+            degree: r.degree,
+        }
+    }
+
+    /// Replaces the secret key with a fresh one (from OS entropy, or the
+    /// next deterministic seed for a seeded domain): new evaluation keys for
+    /// the cloud ([`Encrypted::cloud`]), the decryption count back to 0.
+    /// Values computed under the old keys are refused afterwards
+    /// ([`DomainError::StaleKeys`]): re-encrypt what the cloud holds.
+    pub fn rekey(&mut self) -> Result<(), DomainError> {
+        let keys = match self.seed {
+            Some(mut s) => {
+                for (b, x) in s[2..10].iter_mut().zip((self.rekeys + 1).to_le_bytes()) {
+                    *b ^= x;
+                }
+                SessionKeys::from_seed_insecure(&self.params, s, &self.rotations)?
+            }
+            None => SessionKeys::generate(&self.params, &self.rotations)?,
+        };
+        self.install_keys(keys)
+    }
+
+    /// Installs keys prepared off the loop's thread ([`SessionKeys`]): the
+    /// re-key of [`Encrypted::rekey`] without its key-generation time.
+    pub fn install_keys(&mut self, keys: SessionKeys) -> Result<(), DomainError> {
+        let found = keys.cloud.params().fingerprint();
+        if found != self.params.fingerprint() {
+            return Err(CkksError::ParamsMismatch {
+                expected: self.params.fingerprint(),
+                found,
+            }
+            .into());
+        }
+        self.keys = keys;
+        self.decryptions = 0;
+        self.rekeys += 1;
+        Ok(())
+    }
+
+    /// Flooded decryptions left under the current key (`None` unflooded).
+    pub fn decryptions_left(&self) -> Option<u64> {
+        match self.decryption {
+            Decryption::Flooded(f) => Some(f.budget.saturating_sub(self.decryptions)),
+            Decryption::UnfloodedInsecure => None,
+        }
+    }
+
+    /// What the report says about decryption so far.
+    pub fn decryption_report(&self) -> DecryptionReport {
+        let (stat_bits, budget) = match self.decryption {
+            Decryption::Flooded(f) => (f.stat_bits, f.budget),
+            Decryption::UnfloodedInsecure => (0, 0),
+        };
+        DecryptionReport {
+            flooded: self.decryption.is_flooded(),
+            stat_bits,
+            budget,
+            decryptions: self.total_decryptions,
+            rekeys: self.rekeys,
+        }
+    }
+
     /// The cloud's evaluation context (public keys only).
     pub fn cloud(&self) -> &Arc<Evaluator> {
-        &self.cloud
+        &self.keys.cloud
     }
 
     /// The parameters.
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// Decrypts a reply that arrived as `bytes`: header checked against the
+    /// declared replies, flooded by the policy, counted.
+    fn receive(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
+        let expected: Vec<Expect> = self.replies.iter().map(|r| self.arrival(r)).collect();
+        let (ct, reply) = if expected.is_empty() {
+            (Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?, None)
+        } else {
+            let (ct, i) = Ciphertext::from_bytes_expecting(&self.params, bytes, &expected)
+                .map_err(CkksError::from)?;
+            (ct, Some(self.replies[i]))
+        };
+        let slots = match self.decryption {
+            Decryption::UnfloodedInsecure => self.keys.decryptor.decrypt_decode(&ct)?,
+            Decryption::Flooded(f) => {
+                let reply = reply.ok_or(DomainError::NoNoiseEstimate)?;
+                if self.decryptions >= f.budget {
+                    return Err(DomainError::BudgetSpent {
+                        decryptions: self.decryptions,
+                        budget: f.budget,
+                    });
+                }
+                let noise = coefficient_std(reply.bound, self.params.n());
+                self.keys.decryptor.decrypt_flooded(&ct, noise, &f)?
+            }
+        };
+        self.decryptions += 1;
+        self.total_decryptions += 1;
+        Ok(slots)
     }
 }
 
@@ -322,14 +633,13 @@ impl Domain for Encrypted {
         let (level, scale) = (self.params.max_level(), self.params.default_scale());
         // One lane is broadcast to every slot: a constant polynomial, no FFT;
         // otherwise message and error share one NTT.
+        let encryptor = &mut self.keys.encryptor;
         let seeded = match lanes {
             [v] => {
                 let pt = self.encoder.encode_constant(*v, level, scale)?;
-                self.encryptor.encrypt_seeded(&pt)?
+                encryptor.encrypt_seeded(&pt)?
             }
-            _ => self
-                .encryptor
-                .encrypt_values_seeded(&self.encoder, lanes, level, scale)?,
+            _ => encryptor.encrypt_values_seeded(&self.encoder, lanes, level, scale)?,
         };
         // The uplink travels seeded (c0 and the seed of c1: half a
         // ciphertext), through the wire format, and the cloud expands it.
@@ -338,19 +648,24 @@ impl Domain for Encrypted {
         let ct = SeededCiphertext::from_bytes(&self.params, &bytes)
             .map_err(CkksError::from)?
             .expand(&self.params)?;
-        Ok(Cipher::new(self.cloud.clone(), ct))
+        Ok(Cipher::new(self.keys.cloud.clone(), ct))
     }
 
     fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
         let ct = value.ciphertext()?;
+        if !value
+            .context()
+            .is_some_and(|c| Arc::ptr_eq(c, &self.keys.cloud))
+        {
+            return Err(DomainError::StaleKeys);
+        }
         let ct = match self.downlink_bits {
-            Some(bits) => self.cloud.drop_to_fit(ct, bits)?,
+            Some(bits) => self.keys.cloud.drop_to_fit(ct, bits)?,
             None => std::borrow::Cow::Borrowed(ct),
         };
         let bytes = ct.to_bytes(&self.params);
         self.traffic.down += bytes.len();
-        let ct = Ciphertext::from_bytes(&self.params, &bytes).map_err(CkksError::from)?;
-        let mut slots = self.decryptor.decrypt_decode(&ct)?;
+        let mut slots = self.receive(&bytes)?;
         slots.truncate(self.lanes);
         Ok(slots)
     }

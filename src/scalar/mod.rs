@@ -13,13 +13,17 @@ pub mod noise;
 pub use bound::Bound;
 pub use fixed::Fixed;
 pub use noise::{
-    CkksNoiseParams, FreshEncryption, NoiseModel, NoiseModelError, Tightness, UNLIMITED_LEVEL,
+    CkksNoiseParams, FreshEncryption, HIGH_PROBABILITY_SIGMAS, NoiseModel, NoiseModelError,
+    Tightness, UNLIMITED_LEVEL, coefficient_std,
 };
 mod cipher;
 mod domain;
 
 pub use cipher::Cipher;
-pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized, Traffic};
+pub use domain::{
+    Clear, Decryption, DecryptionReport, Domain, DomainError, Encrypted, Predicted, Quantized,
+    Replies, Reply, SessionKeys, Traffic,
+};
 
 use std::fmt::Debug;
 use std::ops::{Add, Mul, Neg, Sub};

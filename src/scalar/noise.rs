@@ -21,6 +21,20 @@ pub const EXACT_INTEGER_LIMIT: f64 = crate::ckks::EXACT_INTEGER_LIMIT;
 /// the add is a fault).
 pub const DEFAULT_SCALE_TOLERANCE: f64 = crate::ckks::SCALE_TOLERANCE;
 
+/// Standard deviations a high-probability constant sits out
+/// ([`Tightness::HighProbability`]).
+pub const HIGH_PROBABILITY_SIGMAS: f64 = 6.0;
+
+/// The standard deviation of each error coefficient (decoded units) that a
+/// high-probability slot bound `bound` stands for in a ring of degree `n`:
+/// bound / (6·√N), since the model's slot variance is N times the
+/// coefficient variance. This is the noise estimate a flooded decryption is
+/// sized by (`ckks::Flooding`), the analogue of OpenFHE's measured
+/// `noiseEstimate`.
+pub fn coefficient_std(bound: f64, n: usize) -> f64 {
+    bound / (HIGH_PROBABILITY_SIGMAS * (n as f64).sqrt())
+}
+
 /// Whether the constants bound every error (default) or only with high
 /// probability (tighter, a 6σ bound on a variance model).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -140,6 +154,9 @@ pub struct NoiseModel {
     key_switch: Option<KeySwitch>,
     exact_integer_limit: f64,
     scale_tolerance: f64,
+    /// Bound on the noise a decryption adds to each slot (flooding),
+    /// decoded units; 0 for an exact decryption.
+    decryption_noise: f64,
 }
 
 /// The level a fixed-point [`Bound`](super::Bound) reports: levels never run out.
@@ -229,11 +246,12 @@ impl NoiseModel {
                     FreshEncryption::PublicKey => s2 * (2.0 * n / 3.0 + 1.0 + h),
                     FreshEncryption::SecretKey => s2,
                 } + 1.0 / 12.0;
-                let fresh = 6.0 * (n * coeff_var).sqrt();
-                let rescale = 6.0 * (n * (1.0 + h) / 12.0).sqrt();
-                let quadratic = 6.0 * (n * (1.0 + h + h * h) / 12.0).sqrt();
+                let k = HIGH_PROBABILITY_SIGMAS;
+                let fresh = k * (n * coeff_var).sqrt();
+                let rescale = k * (n * (1.0 + h) / 12.0).sqrt();
+                let quadratic = k * (n * (1.0 + h + h * h) / 12.0).sqrt();
                 // Slot variance N²σ²E[D²], E[D²] ≤ (αQ)²/3 per digit.
-                let per_prime = 6.0 * n * sigma / 3f64.sqrt();
+                let per_prime = k * n * sigma / 3f64.sqrt();
                 (fresh, rescale, quadratic, per_prime)
             }
         };
@@ -250,6 +268,7 @@ impl NoiseModel {
             }),
             exact_integer_limit: EXACT_INTEGER_LIMIT,
             scale_tolerance: DEFAULT_SCALE_TOLERANCE,
+            decryption_noise: 0.0,
         })
     }
 
@@ -270,6 +289,7 @@ impl NoiseModel {
             key_switch: None,
             exact_integer_limit: EXACT_INTEGER_LIMIT,
             scale_tolerance: 0.0,
+            decryption_noise: 0.0,
         })
     }
 
@@ -278,6 +298,20 @@ impl NoiseModel {
     pub fn with_scale_tolerance(mut self, tolerance: f64) -> NoiseModel {
         self.scale_tolerance = tolerance.max(0.0);
         self
+    }
+
+    /// The same model with decryptions adding noise bounded by `noise` per
+    /// slot (decoded units): the flooding of the plant's decryption policy
+    /// (`Decryption::added_error`), so that [`Bound::decrypted_error`](super::Bound::decrypted_error)
+    /// bounds what the plant reads.
+    pub fn with_decryption_noise(mut self, noise: f64) -> NoiseModel {
+        self.decryption_noise = if noise.is_nan() { f64::INFINITY } else { noise.max(0.0) };
+        self
+    }
+
+    /// Bound on the noise a decryption adds to each slot, decoded units.
+    pub fn decryption_noise(&self) -> f64 {
+        self.decryption_noise
     }
 
     /// The level fresh values start at (L; [`UNLIMITED_LEVEL`] for fixed point).
@@ -411,6 +445,15 @@ impl NoiseModel {
         params: &crate::ckks::Params,
         encryption: FreshEncryption,
     ) -> Result<NoiseModel, NoiseModelError> {
+        NoiseModel::from_params_with(params, encryption, Tightness::WorstCase)
+    }
+
+    /// The model of an engine parameter set with the constants of `tightness`.
+    pub fn from_params_with(
+        params: &crate::ckks::Params,
+        encryption: FreshEncryption,
+        tightness: Tightness,
+    ) -> Result<NoiseModel, NoiseModelError> {
         NoiseModel::ckks(&CkksNoiseParams {
             ring_degree: params.n(),
             sigma: crate::math::sampler::SIGMA,
@@ -419,7 +462,7 @@ impl NoiseModel {
             special_moduli: params.special_primes().iter().map(|&p| p as f64).collect(),
             relin_digits: params.relin_digit_primes(),
             scale: params.default_scale(),
-            tightness: Tightness::WorstCase,
+            tightness,
             encryption,
         })
     }

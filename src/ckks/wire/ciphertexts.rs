@@ -136,3 +136,50 @@ impl WireObject for Plaintext {
 }
 
 wire_methods!(Ciphertext, SeededCiphertext, Plaintext);
+
+/// What a receiver expects of one message's header: the fields that change
+/// what a ciphertext means. A reply rescaled (its scale field edited),
+/// re-leveled or of another degree decrypts to another value — doubling the
+/// scale field halves every command — and the header is not authenticated
+/// by the ciphertext itself, so the receiver checks it against what its own
+/// plan predicts instead of trusting the sender.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Expect {
+    /// The level the message arrives at.
+    pub level: usize,
+    /// Its scale (equal within the engine's `SCALE_TOLERANCE`).
+    pub scale: f64,
+    /// Its degree in s (1 to 3).
+    pub degree: usize,
+}
+
+impl Expect {
+    /// Whether `ct`'s header is this one.
+    pub fn matches(&self, ct: &Ciphertext) -> bool {
+        ct.level == self.level
+            && ct.degree() == self.degree
+            && crate::ckks::same_scale(ct.scale, self.scale)
+    }
+}
+
+impl Ciphertext {
+    /// [`Ciphertext::from_bytes`], then refused unless its header is one of
+    /// `expected`; returns the ciphertext and the index of the expectation
+    /// it meets.
+    pub fn from_bytes_expecting(
+        params: &Params,
+        bytes: &[u8],
+        expected: &[Expect],
+    ) -> Result<(Ciphertext, usize), WireError> {
+        let ct = Ciphertext::from_bytes(params, bytes)?;
+        match expected.iter().position(|e| e.matches(&ct)) {
+            Some(i) => Ok((ct, i)),
+            None => Err(WireError::UnexpectedHeader {
+                level: ct.level,
+                log2_scale: ct.scale.log2(),
+                degree: ct.degree(),
+                expected: expected.len(),
+            }),
+        }
+    }
+}

@@ -154,4 +154,17 @@ pub enum WireError {
         "Galois element {element} at byte {offset} is repeated or out of order (rotations by increasing step, then conjugation)"
     )]
     NonCanonicalGaloisOrder { offset: usize, element: u32 },
+    /// A well-formed ciphertext whose header (level, scale, degree) is none
+    /// of those the receiver expects for the message: rescaled, re-leveled
+    /// or of another degree, it would decrypt to another value.
+    #[error(
+        "header (level {level}, scale 2^{log2_scale:.4}, degree {degree}) matches none of the \
+         {expected} the receiver expects for this message"
+    )]
+    UnexpectedHeader {
+        level: usize,
+        log2_scale: f64,
+        degree: usize,
+        expected: usize,
+    },
 }

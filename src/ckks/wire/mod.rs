@@ -18,6 +18,7 @@ pub mod fuzzing;
 mod keys;
 pub(crate) mod object;
 
+pub use ciphertexts::Expect;
 pub use codec::{HEADER_LEN, MAGIC, VERSION};
 pub use error::{ObjectKind, WireError};
 pub use keys::EvaluationKeys;

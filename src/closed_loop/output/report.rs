@@ -69,6 +69,9 @@ pub struct Report {
     pub max_abs_quantized_minus_clear: BTreeMap<String, f64>,
     /// The error the `Bound` analysis predicted before encrypting.
     pub predicted_error_bound: Option<ErrorBound>,
+    /// How the encrypted run decrypted (flooding, budget, count, re-keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decryption: Option<crate::scalar::DecryptionReport>,
     /// Tracking error at the last sample, per mode.
     pub final_tracking_error: BTreeMap<String, f64>,
     /// Practical-stability certificate (Theorem 2), when computed.

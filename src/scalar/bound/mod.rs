@@ -133,6 +133,18 @@ impl Bound {
         self.get(|l| l.error)
     }
 
+    /// ε plus the noise the plant's decryption adds (the model's flooding,
+    /// [`NoiseModel::with_decryption_noise`]): a bound on |decrypted − exact|.
+    pub fn decrypted_error(&self) -> Result<f64, Fault> {
+        self.get(|l| l.error + l.model.decryption_noise())
+    }
+
+    /// Degree in s of the ciphertext (1 settled, 2 a pending product, 3 a
+    /// product returned as formed): a header field of the reply.
+    pub fn degree(&self) -> Result<usize, Fault> {
+        self.get(|l| l.degree)
+    }
+
     /// Levels left (rescales still possible); [`UNLIMITED_LEVEL`](super::UNLIMITED_LEVEL)
     /// for fixed point.
     pub fn level(&self) -> Result<usize, Fault> {
