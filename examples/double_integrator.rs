@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         },
         // The smallest 128-bit-secure ring for the depth the dry run finds.
         params: ParamsChoice::Auto,
-        log_scale: 40,
+        log_scale: flatcrypt::ckks::DEFAULT_LOG_SCALE,
         out,
         quiet: true,
         // Reproducible keys: INSECURE, for examples and tests only.

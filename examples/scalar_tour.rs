@@ -6,9 +6,8 @@ use flatcrypt::ckks::Params;
 use flatcrypt::closed_loop::config::default_poles;
 use flatcrypt::control::{ChainGains, Integrator, Secret, StepGains, chain_sample};
 use flatcrypt::scalar::{
-    Decryption,
-    Bound, Clear, Domain, DomainError, Encrypted, FreshEncryption, NoiseModel, Predicted,
-    Quantized, Scalar,
+    Bound, Clear, Decryption, Domain, DomainError, Encrypted, FreshEncryption, NoiseModel,
+    Predicted, Quantized, Scalar,
 };
 use std::error::Error;
 

@@ -200,7 +200,11 @@ fn flooded_decryptions_have_the_standard_deviation_of_the_formula() {
     let repeats = 16;
     for _ in 0..repeats {
         let got = k.dec.decrypt_flooded(&c, noise, &flooding).unwrap();
-        sum_sq += got.iter().zip(&exact).map(|(g, e)| (g - e).powi(2)).sum::<f64>();
+        sum_sq += got
+            .iter()
+            .zip(&exact)
+            .map(|(g, e)| (g - e).powi(2))
+            .sum::<f64>();
     }
     let std = (sum_sq / (repeats * slots) as f64).sqrt();
     // √(12·2^16)·2^15·B·√(N/2), the formula spelled out.
@@ -219,15 +223,26 @@ fn flooding_that_overflows_or_swamps_the_value_is_refused() {
         ..Flooding::default()
     };
     let refused = |r: Result<Vec<f64>, CkksError>| matches!(r, Err(CkksError::Flooding { .. }));
-    assert!(refused(k.dec.decrypt_flooded(&c, 2f64.powi(-45), &huge_bits)));
+    assert!(refused(k.dec.decrypt_flooded(
+        &c,
+        2f64.powi(-45),
+        &huge_bits
+    )));
     for noise in [1e300, f64::NAN, f64::INFINITY, 0.0, -1.0, 1e-6] {
-        assert!(refused(k.dec.decrypt_flooded(&c, noise, &Flooding::default())), "{noise}");
+        assert!(
+            refused(k.dec.decrypt_flooded(&c, noise, &Flooding::default())),
+            "{noise}"
+        );
     }
     let no_budget = Flooding {
         budget: 0,
         ..Flooding::default()
     };
-    assert!(refused(k.dec.decrypt_flooded(&c, 2f64.powi(-45), &no_budget)));
+    assert!(refused(k.dec.decrypt_flooded(
+        &c,
+        2f64.powi(-45),
+        &no_budget
+    )));
 }
 
 #[test]

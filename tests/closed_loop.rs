@@ -9,6 +9,7 @@ use flatcrypt::closed_loop::simulate::{Mode, SimulateOptions, Simulation, simula
 use flatcrypt::closed_loop::{LoopConfig, LoopError, ObserverInit};
 use flatcrypt::flat::systems::{DoubleIntegrator, Unicycle};
 use flatcrypt::flat::{FlatSystem, brunovsky_state};
+use flatcrypt::scalar::Decryption;
 use std::path::PathBuf;
 
 fn out(name: &str) -> PathBuf {
@@ -58,10 +59,18 @@ fn certified_radius(sim: &Simulation) -> f64 {
         .unwrap()
 }
 
+/// `options` with the paper's exact decryption: INSECURE once commands are
+/// observable (docs/security.md), kept to reproduce the paper's numbers.
+fn unflooded(mut o: SimulateOptions) -> SimulateOptions {
+    o.config.decryption = Decryption::UnfloodedInsecure;
+    o
+}
+
 #[test]
 fn encrypted_loop_tracks_the_clear_one_at_the_papers_parameters() {
-    let sim = simulate(&options("unicycle", Mode::All, 15.0, 40)).unwrap();
+    let sim = simulate(&unflooded(options("unicycle", Mode::All, 15.0, 40))).unwrap();
     let r = &sim.report;
+    assert!(!r.decryption.unwrap().flooded);
     assert_eq!((r.params.log_n, r.params.log_scale), (14, 40));
     assert!(r.params.security_bits >= 128);
     for state in ["x", "y", "theta"] {
@@ -103,8 +112,20 @@ fn the_papers_zero_initialization_hits_the_singularity() {
 
 #[test]
 fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
-    let fine = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 40)).unwrap();
-    let coarse = simulate(&options("double-integrator", Mode::Encrypted, 3.0, 26)).unwrap();
+    let fine = simulate(&unflooded(options(
+        "double-integrator",
+        Mode::Encrypted,
+        3.0,
+        40,
+    )))
+    .unwrap();
+    let coarse = simulate(&unflooded(options(
+        "double-integrator",
+        Mode::Encrypted,
+        3.0,
+        26,
+    )))
+    .unwrap();
     let (r_fine, r_coarse) = (certified_radius(&fine), certified_radius(&coarse));
     assert!(r_coarse > 100.0 * r_fine, "{r_coarse:e} vs {r_fine:e}");
     for sim in [&fine, &coarse] {
@@ -117,4 +138,28 @@ fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
         coarse.report.max_abs_encrypted_minus_clear["px"]
             > fine.report.max_abs_encrypted_minus_clear["px"]
     );
+}
+
+/// The default: every reply flooded (30 bits, 2^16 decryptions per key) at
+/// the default scale, within 1e-4 of the clear run (3 s here; the 15 s
+/// figure is in docs/security.md), and inside the certified radius, whose
+/// δ charges the flooding.
+#[test]
+fn flooded_decryptions_keep_the_loop_within_its_precision_budget() {
+    let log_scale = flatcrypt::ckks::DEFAULT_LOG_SCALE;
+    let sim = simulate(&options("unicycle", Mode::Encrypted, 3.0, log_scale)).unwrap();
+    let r = &sim.report;
+    let d = r.decryption.unwrap();
+    assert!(
+        d.flooded && d.stat_bits >= 30 && d.budget >= 1 << 16,
+        "{d:?}"
+    );
+    assert_eq!((d.decryptions, d.rekeys), (3 * r.steps as u64, 0));
+    for (state, e) in &r.max_abs_encrypted_minus_clear {
+        assert!(*e < 1e-4, "|encrypted − clear| on {state} = {e:e}");
+    }
+    let deviation = brunovsky_deviation(&Unicycle::default(), &sim.recording);
+    let radius = certified_radius(&sim);
+    assert!(deviation <= radius, "{deviation:e} vs radius {radius:e}");
+    let _ = std::fs::remove_dir_all(sim.files[0].parent().unwrap());
 }

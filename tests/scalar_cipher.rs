@@ -9,8 +9,8 @@ mod common;
 use common::circuit::{Circuit, circuit, inputs};
 use flatcrypt::ckks::Params;
 use flatcrypt::scalar::{
-    Decryption,
-    Bound, Cipher, Clear, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Scalar,
+    Bound, Cipher, Clear, Decryption, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted,
+    Scalar,
 };
 use proptest::prelude::*;
 use std::sync::{Mutex, OnceLock};

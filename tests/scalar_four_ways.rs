@@ -8,8 +8,8 @@ use flatcrypt::ckks::Params;
 use flatcrypt::closed_loop::config::default_poles;
 use flatcrypt::control::{ChainGains, Integrator, Secret, StepGains, chain_sample};
 use flatcrypt::scalar::{
-    Decryption,
-    Bound, Clear, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized, Scalar,
+    Bound, Clear, Decryption, Domain, Encrypted, FreshEncryption, NoiseModel, Predicted, Quantized,
+    Scalar,
 };
 
 const Z_HAT: [f64; 2] = [0.4, -0.2];
@@ -98,6 +98,7 @@ fn one_step_four_ways() {
 fn an_euler_sample_does_no_key_switch() {
     let params = Params::insecure_test(); // INSECURE: speed only
     let mut encrypted = Encrypted::from_seed_insecure(&params, [5; 32], 1, &[]).unwrap();
+    encrypted.set_decryption(Decryption::UnfloodedInsecure);
     let out = sample(&mut encrypted, Integrator::Euler, true);
     for c in &out {
         let ct = c.ciphertext().unwrap();

@@ -94,14 +94,16 @@ impl Decryptor {
     ) -> Result<Vec<f64>, CkksError> {
         let sigma = flooding.checked_coeff_std(self.params.n(), noise_std)? * ct.scale;
         if !sigma.is_finite() {
-            return Err(flooding.refusal("the noise times the scale overflows", self.params.n(), noise_std));
+            return Err(flooding.refusal(
+                "the noise times the scale overflows",
+                self.params.n(),
+                noise_std,
+            ));
         }
         let pt = self.decrypt(ct)?;
         let coeff: RnsPoly<_> = pt.poly.into_coeff(self.params.q_plans(ct.level));
         let sampler = &mut self.sampler;
-        let out = decode_coeffs(&self.params, &coeff, ct.scale, |_| {
-            sigma * sampler.normal()
-        });
+        let out = decode_coeffs(&self.params, &coeff, ct.scale, |_| sigma * sampler.normal());
         match out.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(CkksError::NonFinite { index }),
             None => Ok(out),
@@ -177,10 +179,18 @@ impl Flooding {
     /// [`Flooding::max_slot_std`] for a finite positive `noise_std`.
     pub fn checked_coeff_std(&self, n: usize, noise_std: f64) -> Result<f64, CkksError> {
         if !(noise_std.is_finite() && noise_std > 0.0) {
-            return Err(self.refusal("the noise estimate is not finite and positive", n, noise_std));
+            return Err(self.refusal(
+                "the noise estimate is not finite and positive",
+                n,
+                noise_std,
+            ));
         }
         if self.budget == 0 || !self.factor().is_finite() {
-            return Err(self.refusal("the budget is 0 or the factor √(12τ)·2^(s/2) overflows", n, noise_std));
+            return Err(self.refusal(
+                "the budget is 0 or the factor √(12τ)·2^(s/2) overflows",
+                n,
+                noise_std,
+            ));
         }
         let slot = self.slot_std(n, noise_std);
         if !(slot.is_finite() && slot <= self.max_slot_std) {

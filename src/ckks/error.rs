@@ -32,9 +32,11 @@ pub enum ParamsError {
         "special modulus P ({p_bits:.1} bits) is smaller than the largest key-switching digit ({digit_bits:.1} bits): add special primes or raise dnum"
     )]
     SpecialTooSmall { p_bits: f64, digit_bits: f64 },
-    /// Scale out of range or larger than the moduli it must be rescaled by.
+    /// Scale out of range: zero, larger than the top prime the first
+    /// rescale divides by, or not below the whole modulus.
     #[error(
-        "log_scale = {log_scale} must be in 1..={max} (below the smallest modulus, {max} bits)"
+        "log_scale = {log_scale} must be in 1..={max} (at most the size of the top prime q_L, \
+         which the first rescale divides by, and below log2 Q)"
     )]
     ScaleTooLarge { log_scale: u32, max: u32 },
     /// Digit count outside 1..=number of ciphertext moduli.

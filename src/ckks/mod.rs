@@ -78,6 +78,6 @@ pub use evaluator::{
 };
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
-pub use presets::SECURE_LOG_N;
+pub use presets::{BASE_MAGNITUDE_BITS, DEFAULT_LOG_SCALE, SECURE_LOG_N};
 pub use security::{SecurityLevel, max_log_qp};
 pub use wire::{EvaluationKeys, WireError};

@@ -196,15 +196,13 @@ impl Params {
                 level: lit.security.bits(),
             });
         }
-        let min_q_bits = q
-            .iter()
-            .map(|&x| (x as f64).log2())
-            .fold(f64::INFINITY, f64::min);
-        let max_scale = min_q_bits.round() as u32;
-        if lit.log_scale == 0
-            || lit.log_scale > max_scale
-            || lit.log_scale as f64 >= (q[0] as f64).log2()
-        {
+        // The first rescale divides by the top prime q_L: a scale above it
+        // would grow instead of staying near Δ. The primes below may be
+        // smaller (a base of several primes holds magnitude × scale, see
+        // `ParamsLiteral::for_depth`); a lone prime must exceed the scale.
+        let top_bits = (q[q.len() - 1] as f64).log2();
+        let max_scale = (top_bits.round() as u32).min(log2_prod(&q).ceil() as u32 - 1);
+        if lit.log_scale == 0 || lit.log_scale > max_scale {
             return Err(ParamsError::ScaleTooLarge {
                 log_scale: lit.log_scale,
                 max: max_scale,

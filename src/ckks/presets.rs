@@ -8,18 +8,43 @@ use super::security::SecurityLevel;
 /// Ring degrees [`Params::smallest_secure`] tries, smallest first.
 pub const SECURE_LOG_N: std::ops::RangeInclusive<u32> = 12..=15;
 
+/// log₂ of the scale Δ the planner and `flatcrypt simulate` use by default:
+/// the smallest that keeps flooded decryptions (30 statistical bits, 2^16
+/// decryptions per key) of the unicycle loop within 1e-4 of the clear run
+/// over the paper's 15 s (docs/security.md, "Flooding in the loop").
+pub const DEFAULT_LOG_SCALE: u32 = 56;
+
+/// The largest |value| a chain's base holds at scale Δ, as log₂: values
+/// the loop returns stay below 2^4 (the unicycle's states and commands).
+pub const BASE_MAGNITUDE_BITS: u32 = 4;
+
+/// The largest prime [`ParamsLiteral::for_depth`] puts in a chain, bits.
+const PRIME_BITS: u32 = 60;
+
+/// The smallest second base prime, bits (an NTT-friendly prime ≡ 1 mod 2N
+/// exists below 2^20 for every N ≤ 2^15).
+const MIN_PRIME_BITS: u32 = 20;
+
 impl ParamsLiteral {
-    /// The chain for `depth` rescalings at scale 2^`log_scale`: a 60-bit base
-    /// prime, one prime of `log_scale` bits per level (close to Δ, so
-    /// rescaling keeps the scale near Δ), one 60-bit special prime, 128-bit
-    /// security required.
+    /// The chain for `depth` rescalings at scale 2^`log_scale`: a base, one
+    /// prime of `log_scale` bits per level (close to Δ, so rescaling keeps
+    /// the scale near Δ), one 60-bit special prime, 128-bit security
+    /// required. The base is what the lowest level holds: a value there
+    /// carries Δ·|x| below Q_base / 2^(1 + HEADROOM_BITS), so the base has
+    /// log_scale + BASE_MAGNITUDE_BITS + HEADROOM_BITS + 1 bits — one
+    /// 60-bit prime up to Δ = 2^50, a 60-bit prime and a small one above
+    /// (a lone 60-bit base is what capped Δ near 2^54 before).
     pub fn for_depth(log_n: u32, depth: usize, log_scale: u32) -> ParamsLiteral {
-        let mut moduli = vec![60];
+        let base = log_scale + BASE_MAGNITUDE_BITS + super::HEADROOM_BITS + 1;
+        let mut moduli = vec![PRIME_BITS];
+        if base > PRIME_BITS {
+            moduli.push((base - PRIME_BITS).max(MIN_PRIME_BITS));
+        }
         moduli.extend(std::iter::repeat_n(log_scale, depth));
         ParamsLiteral {
             log_n,
             moduli: ModuliSpec::Bits(moduli),
-            special: ModuliSpec::Bits(vec![60]),
+            special: ModuliSpec::Bits(vec![PRIME_BITS]),
             log_scale,
             secret: SecretDistribution::UniformTernary,
             security: SecurityLevel::Bits128,

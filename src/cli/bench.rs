@@ -88,7 +88,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                     ..LoopConfig::default()
                 },
                 params: choice,
-                log_scale: 40,
+                log_scale: crate::ckks::DEFAULT_LOG_SCALE,
                 out: std::env::temp_dir().join(format!("flatcrypt-bench-{}", std::process::id())),
                 quiet: true,
                 seed: None,

@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long, default_value = "euler")]
     pub integrator: Integrator,
     /// log2 of the CKKS scale Δ.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = crate::ckks::DEFAULT_LOG_SCALE)]
     pub scale: u32,
     /// One JSON object.
     #[arg(long)]

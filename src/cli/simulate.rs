@@ -27,14 +27,14 @@ pub struct Args {
     /// Observer start: measured (ẑ(0) = first measurement) or zero (the paper's).
     #[arg(long, default_value = "measured")]
     pub observer_init: String,
-    /// CKKS parameters: seed (N = 2^14, Δ = 2^40) or auto (smallest secure ring for the depth).
+    /// CKKS parameters: seed (N = 2^14) or auto (smallest secure ring for the depth).
     #[arg(long, default_value = "seed")]
     pub params: String,
     /// Reference: circle (the paper's), eight, or rest (rest to rest, 0 → 1 over 10 s).
     #[arg(long, default_value = "circle")]
     pub reference: String,
     /// log2 of the CKKS scale Δ (primes of as many bits).
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = crate::ckks::DEFAULT_LOG_SCALE)]
     pub scale: u32,
     /// Gains known to the cloud in the clear instead of encrypted.
     #[arg(long)]

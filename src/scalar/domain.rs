@@ -587,12 +587,18 @@ impl Encrypted {
         &self.params
     }
 
-    /// Decrypts a reply that arrived as `bytes`: header checked against the
-    /// declared replies, flooded by the policy, counted.
-    fn receive(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
+    /// Decrypts a reply that arrived as `bytes` (a wire-format
+    /// ciphertext, e.g. from a transport): its header checked against the
+    /// declared replies ([`Encrypted::expect_replies`]; a rescaled,
+    /// re-leveled or re-degreed reply is refused), flooded by the policy,
+    /// counted against the key's budget. Returns every slot.
+    pub fn decode_reply(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
         let expected: Vec<Expect> = self.replies.iter().map(|r| self.arrival(r)).collect();
         let (ct, reply) = if expected.is_empty() {
-            (Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?, None)
+            (
+                Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?,
+                None,
+            )
         } else {
             let (ct, i) = Ciphertext::from_bytes_expecting(&self.params, bytes, &expected)
                 .map_err(CkksError::from)?;
@@ -665,7 +671,7 @@ impl Domain for Encrypted {
         };
         let bytes = ct.to_bytes(&self.params);
         self.traffic.down += bytes.len();
-        let mut slots = self.receive(&bytes)?;
+        let mut slots = self.decode_reply(&bytes)?;
         slots.truncate(self.lanes);
         Ok(slots)
     }

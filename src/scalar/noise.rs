@@ -305,7 +305,11 @@ impl NoiseModel {
     /// (`Decryption::added_error`), so that [`Bound::decrypted_error`](super::Bound::decrypted_error)
     /// bounds what the plant reads.
     pub fn with_decryption_noise(mut self, noise: f64) -> NoiseModel {
-        self.decryption_noise = if noise.is_nan() { f64::INFINITY } else { noise.max(0.0) };
+        self.decryption_noise = if noise.is_nan() {
+            f64::INFINITY
+        } else {
+            noise.max(0.0)
+        };
         self
     }
 
