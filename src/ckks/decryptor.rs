@@ -7,7 +7,7 @@ use super::encoder::decode_coeffs;
 use super::error::CkksError;
 use super::keys::SecretKey;
 use super::params::Params;
-use crate::math::poly::RnsPoly;
+use crate::math::poly::{RnsPoly, SecretPoly};
 use crate::math::sampler::Sampler;
 use std::sync::Arc;
 
@@ -53,13 +53,18 @@ impl Decryptor {
             op: "decrypt",
             degree: 0,
         })?;
-        let mut m: Option<RnsPoly<_>> = None;
+        // Every partial sum holds a product with s: zeroed when dropped.
+        let mut m: Option<SecretPoly<_>> = None;
         for p in rest.iter().rev() {
-            let mut next = RnsPoly::mul(m.as_ref().unwrap_or(top), &self.sk.ntt, plans);
+            let mut next = SecretPoly(RnsPoly::mul(
+                m.as_deref().unwrap_or(top),
+                &self.sk.ntt,
+                plans,
+            ));
             next.add_assign(p, self.params.q_moduli(ct.level));
             m = Some(next);
         }
-        let m = m.unwrap_or_else(|| top.clone());
+        let m = m.map_or_else(|| top.clone(), SecretPoly::reveal);
         Ok(Plaintext {
             poly: m,
             level: ct.level,
@@ -72,7 +77,8 @@ impl Decryptor {
     /// party that also sees the ciphertext: use [`Decryptor::decrypt_flooded`].
     pub fn decrypt_decode(&self, ct: &Ciphertext) -> Result<Vec<f64>, CkksError> {
         let pt = self.decrypt(ct)?;
-        let coeff = pt.poly.into_coeff(self.params.q_plans(ct.level));
+        // m + e with the exact error: zeroed after decoding.
+        let coeff = SecretPoly(pt.poly.into_coeff(self.params.q_plans(ct.level)));
         Ok(decode_coeffs(&self.params, &coeff, ct.scale, |_| 0.0))
     }
 
@@ -101,7 +107,7 @@ impl Decryptor {
             ));
         }
         let pt = self.decrypt(ct)?;
-        let coeff: RnsPoly<_> = pt.poly.into_coeff(self.params.q_plans(ct.level));
+        let coeff = SecretPoly(pt.poly.into_coeff(self.params.q_plans(ct.level)));
         let sampler = &mut self.sampler;
         let out = decode_coeffs(&self.params, &coeff, ct.scale, |_| sigma * sampler.normal());
         match out.iter().position(|v| !v.is_finite()) {

@@ -170,5 +170,9 @@ pub(crate) fn decode_coeffs(
     let mut re: Vec<f64> = (0..slots).map(&mut coeff).collect();
     let mut im: Vec<f64> = (slots..n).map(&mut coeff).collect();
     p.fft.forward(&mut re, &mut im);
+    // A decryption's coefficients and imaginary parts carry its exact
+    // error (what flooding hides): cleared before the memory is freed.
+    zeroize::Zeroize::zeroize(&mut x);
+    zeroize::Zeroize::zeroize(&mut im);
     re
 }

@@ -7,9 +7,10 @@ use super::error::CkksError;
 use super::keys::{PublicKey, SecretKey};
 use super::keyswitch::mod_down;
 use super::params::Params;
-use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::poly::{Ntt, RnsPoly, SecretPoly};
 use crate::math::sampler::{Sampler, uniform_from_seed};
 use std::sync::Arc;
+use zeroize::Zeroize;
 
 fn os_sampler() -> Result<Sampler, CkksError> {
     Sampler::from_os_entropy().map_err(|e| CkksError::Entropy(e.to_string()))
@@ -58,7 +59,9 @@ impl Encryptor {
         let (params, l) = (&self.params, pt.level);
         let lc = params.level(l);
         let n = params.n();
-        let u = RnsPoly::from_small(&self.sampler.ternary(n), &lc.qp_moduli).into_ntt(&lc.qp_plans);
+        let mut ternary = self.sampler.ternary(n);
+        let u = SecretPoly(RnsPoly::from_small(&ternary, &lc.qp_moduli).into_ntt(&lc.qp_plans));
+        ternary.zeroize();
         let mut out = [
             RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
             RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
@@ -69,8 +72,11 @@ impl Encryptor {
             }
         }
         let [o0, o1] = out;
-        let mut c0 = mod_down(params, l, o0, Some(&self.sampler.gaussian(n)));
-        let c1 = mod_down(params, l, o1, Some(&self.sampler.gaussian(n)));
+        let (mut e0, mut e1) = (self.sampler.gaussian(n), self.sampler.gaussian(n));
+        let mut c0 = mod_down(params, l, o0, Some(&e0));
+        let c1 = mod_down(params, l, o1, Some(&e1));
+        e0.zeroize();
+        e1.zeroize();
         c0.add_assign(&pt.poly, params.q_moduli(l));
         Ok(Ciphertext {
             parts: vec![c0, c1],
@@ -120,10 +126,11 @@ impl SymmetricEncryptor {
         let (params, l) = (&self.params, pt.level);
         let seed = self.sampler.seed();
         let a = uniform_from_seed(&seed, params.q_moduli(l), params.n());
-        let mut c0 = RnsPoly::from_small(&self.sampler.gaussian(params.n()), params.q_moduli(l))
-            .into_ntt(params.q_plans(l));
+        let mut e = self.sampler.gaussian(params.n());
+        let mut c0 = RnsPoly::from_small(&e, params.q_moduli(l)).into_ntt(params.q_plans(l));
+        e.zeroize();
         c0.sub_assign(
-            &RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(l)),
+            &SecretPoly(RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(l))),
             params.q_moduli(l),
         );
         c0.add_assign(&pt.poly, params.q_moduli(l));
@@ -150,16 +157,19 @@ impl SymmetricEncryptor {
         check_fingerprint(&self.params, encoder.params().fingerprint())?;
         let mut coeffs = encoder.encode_coefficients(values, level, scale)?;
         let params = &self.params;
-        for (c, e) in coeffs.iter_mut().zip(self.sampler.gaussian(params.n())) {
+        let mut e = self.sampler.gaussian(params.n());
+        for (c, e) in coeffs.iter_mut().zip(&e) {
             // |c| < 2^62 and |e| ≤ 19: no overflow.
             *c += e;
         }
+        e.zeroize();
         let seed = self.sampler.seed();
         let a = uniform_from_seed(&seed, params.q_moduli(level), params.n());
         let mut c0 =
             RnsPoly::from_signed(&coeffs, params.q_moduli(level)).into_ntt(params.q_plans(level));
+        coeffs.zeroize();
         c0.sub_assign(
-            &RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(level)),
+            &SecretPoly(RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(level))),
             params.q_moduli(level),
         );
         Ok(SeededCiphertext {

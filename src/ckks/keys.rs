@@ -11,7 +11,7 @@ use super::levels::Partition;
 use super::params::Params;
 use crate::math::automorphism::Automorphism;
 use crate::math::modular::Modulus;
-use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::poly::{Ntt, RnsPoly, SecretPoly};
 use crate::math::sampler::Sampler;
 use std::collections::BTreeMap;
 use zeroize::Zeroize;
@@ -219,8 +219,11 @@ impl KeyGenerator {
         for (i, m) in p.moduli.iter().enumerate() {
             self.sampler.uniform_into(m, a.limb_mut(i));
         }
-        let mut b = RnsPoly::from_small(&self.sampler.gaussian(p.n), &p.moduli).into_ntt(&p.plans);
-        let a_s = RnsPoly::mul(&a, &sk.ntt, &p.plans);
+        let mut e = self.sampler.gaussian(p.n);
+        // b holds e until a·s is subtracted; both are secret-derived.
+        let mut b = RnsPoly::from_small(&e, &p.moduli).into_ntt(&p.plans);
+        e.zeroize();
+        let a_s = SecretPoly(RnsPoly::mul(&a, &sk.ntt, &p.plans));
         b.sub_assign(&a_s, &p.moduli);
         (b, a)
     }
@@ -273,13 +276,13 @@ impl KeyGenerator {
     /// The relinearization key (switches s² to s).
     pub fn relin_key(&mut self, sk: &SecretKey) -> Result<RelinKey, CkksError> {
         check_fingerprint(&self.params, sk.fingerprint)?;
-        let s2 = RnsPoly::mul(&sk.ntt, &sk.ntt, &self.params.0.plans);
+        let s2 = SecretPoly(RnsPoly::mul(&sk.ntt, &sk.ntt, &self.params.0.plans));
         Ok(RelinKey(self.switching_key(sk, &s2, Partition::Relin)))
     }
 
     fn galois_key(&mut self, sk: &SecretKey, g: usize) -> GaloisKey {
         let automorphism = Automorphism::new(self.params.n(), g);
-        let s_g = automorphism.apply(&sk.ntt);
+        let s_g = SecretPoly(automorphism.apply(&sk.ntt));
         let usual = self.switching_key(sk, &s_g, Partition::Fine);
         GaloisKey::new(automorphism, &usual)
     }

@@ -37,6 +37,41 @@ impl<R> Drop for RnsPoly<R> {
     }
 }
 
+/// A polynomial derived from the secret key (a·s, s², σ(s), an error, a
+/// decrypted message with its exact error): its words are zeroed before
+/// its storage goes back to the scratch pool, so no later buffer starts
+/// with secret data. Public polynomials (ciphertexts, keys the cloud
+/// holds) keep the plain recycle of [`RnsPoly`]'s drop.
+pub(crate) struct SecretPoly<R>(pub(crate) RnsPoly<R>);
+
+impl<R> Drop for SecretPoly<R> {
+    fn drop(&mut self) {
+        zeroize::Zeroize::zeroize(&mut self.0.data[..]);
+    }
+}
+
+impl<R> SecretPoly<R> {
+    /// The polynomial itself, no longer zeroed on drop: for a result the
+    /// caller takes charge of (a decrypted plaintext it asked for).
+    pub(crate) fn reveal(mut self) -> RnsPoly<R> {
+        let n = self.0.n;
+        std::mem::replace(&mut self.0, RnsPoly::for_overwrite(n, 0))
+    }
+}
+
+impl<R> std::ops::Deref for SecretPoly<R> {
+    type Target = RnsPoly<R>;
+    fn deref(&self) -> &RnsPoly<R> {
+        &self.0
+    }
+}
+
+impl<R> std::ops::DerefMut for SecretPoly<R> {
+    fn deref_mut(&mut self) -> &mut RnsPoly<R> {
+        &mut self.0
+    }
+}
+
 impl<R> RnsPoly<R> {
     /// A polynomial with unspecified (stale, but initialized) contents, for
     /// an output that is written in full before it is read: storage from
@@ -352,6 +387,29 @@ mod tests {
         s.add_assign(&pb, &moduli);
         s.sub_assign(&pb, &moduli);
         assert_eq!(s, pa);
+    }
+
+    #[test]
+    fn a_secret_polynomial_goes_back_to_the_pool_zeroed_a_public_one_as_is() {
+        // A fresh thread: an empty pool, so the next take gets this buffer.
+        std::thread::spawn(|| {
+            let (n, limbs) = (64, 3);
+            let fill = |p: &mut RnsPoly<Coeff>| p.data.iter_mut().for_each(|w| *w = 0xdead);
+            let mut public = RnsPoly::<Coeff>::for_overwrite(n, limbs);
+            fill(&mut public);
+            drop(public);
+            let mut reused = RnsPoly::<Coeff>::for_overwrite(n, limbs);
+            assert!(
+                reused.data.iter().all(|&w| w == 0xdead),
+                "no zero-fill on the public path"
+            );
+            fill(&mut reused);
+            drop(SecretPoly(reused));
+            let next = RnsPoly::<Coeff>::for_overwrite(n, limbs);
+            assert!(next.data.iter().all(|&w| w == 0));
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
