@@ -14,8 +14,9 @@ pub const SECURE_LOG_N: std::ops::RangeInclusive<u32> = 12..=15;
 /// over the paper's 15 s (docs/security.md, "Flooding in the loop").
 pub const DEFAULT_LOG_SCALE: u32 = 56;
 
-/// The largest |value| a chain's base holds at scale Δ, as log₂: values
-/// the loop returns stay below 2^4 (the unicycle's states and commands).
+/// log₂ of the |value| a one-prime base must hold at scale Δ: above
+/// Δ = 2^51 a 60-bit prime no longer leaves this much and the base takes a
+/// second prime.
 pub const BASE_MAGNITUDE_BITS: u32 = 4;
 
 /// The largest prime [`ParamsLiteral::for_depth`] puts in a chain, bits.
@@ -31,9 +32,13 @@ impl ParamsLiteral {
     /// the scale near Δ), one 60-bit special prime, 128-bit security
     /// required. The base is what the lowest level holds: a value there
     /// carries Δ·|x| below Q_base / 2^(1 + HEADROOM_BITS), so the base has
-    /// log_scale + BASE_MAGNITUDE_BITS + HEADROOM_BITS + 1 bits — one
-    /// 60-bit prime up to Δ = 2^50, a 60-bit prime and a small one above
-    /// (a lone 60-bit base is what capped Δ near 2^54 before).
+    /// at least log_scale + BASE_MAGNITUDE_BITS + HEADROOM_BITS + 1 bits:
+    /// one 60-bit prime up to Δ = 2^51 (the paper's chain), above it a
+    /// 60-bit prime and a second of at least 20 bits (a lone 60-bit base is
+    /// what capped Δ near 2^54). The second prime's slack matters: a base
+    /// of exactly that size ([45, 20] at Δ = 2^56) leaves the estimate ẑ,
+    /// a product at Δ², no level to drop to and costs 0.4 MB more downlink
+    /// per unicycle sample than [60, 20].
     pub fn for_depth(log_n: u32, depth: usize, log_scale: u32) -> ParamsLiteral {
         let base = log_scale + BASE_MAGNITUDE_BITS + super::HEADROOM_BITS + 1;
         let mut moduli = vec![PRIME_BITS];
