@@ -209,3 +209,39 @@ fn relinearization_digits_follow_the_budget() {
     .unwrap();
     assert_eq!((one.dnum(), one.relin_dnum()), (1, 1));
 }
+
+#[test]
+fn chains_for_large_scales_take_a_second_base_prime() {
+    let bits = |p: &Params| -> Vec<u32> {
+        p.q()
+            .iter()
+            .map(|&q| (q as f64).log2().round() as u32)
+            .collect()
+    };
+    // Up to Δ = 2^51 one 60-bit base prime holds Δ·2^(4 + headroom + 1).
+    let paper_like = Params::new(ParamsLiteral::for_depth(14, 2, 40)).unwrap();
+    assert_eq!(bits(&paper_like), vec![60, 40, 40]);
+    // The default scale: a 20-bit prime joins the base; 192-bit secure.
+    let default = Params::new(ParamsLiteral::for_depth(14, 2, DEFAULT_LOG_SCALE)).unwrap();
+    assert_eq!(bits(&default), vec![60, 20, 56, 56]);
+    assert!(default.security_bits() >= 128);
+    // Δ = 2^60 is a valid parameter set now (the top prime has 60 bits).
+    assert!(Params::new(ParamsLiteral::for_depth(14, 2, 60)).is_ok());
+}
+
+#[test]
+fn a_scale_above_the_top_prime_is_refused_naming_its_size() {
+    let e = Params::new(ParamsLiteral {
+        log_scale: 60,
+        ..lit(14, vec![60, 40, 40], vec![60], SecurityLevel::Bits128)
+    })
+    .unwrap_err();
+    assert_eq!(
+        e,
+        ParamsError::ScaleTooLarge {
+            log_scale: 60,
+            max: 40
+        }
+    );
+    assert!(e.to_string().contains("1..=40"), "{e}");
+}
