@@ -11,7 +11,7 @@ use flatcrypt::closed_loop::run::run;
 use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions};
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::Unicycle;
-use flatcrypt::scalar::{Clear, Encrypted};
+use flatcrypt::scalar::Clear;
 use std::error::Error;
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -44,8 +44,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     );
 
     // 2. The same loop twice: in the clear, and on CKKS ciphertexts with the
-    //    plan's slot layout. Seeded keys make the run reproducible and are
-    //    for that reason INSECURE; `Encrypted::generate` draws keys from the OS.
+    //    plan's slot layout, every decryption noise-flooded (IND-CPA-D).
+    //    Seeded keys make the run reproducible and are for that reason
+    //    INSECURE; `plan.plant(None)` draws keys from the OS.
     let info = system.info();
     let refs = info.states.iter().map(|s| format!("{s}_ref"));
     let mut rec = Recording::new(
@@ -63,8 +64,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         &quiet,
         |_| (),
     )?;
-    let mut plant = Encrypted::from_seed_insecure(&plan.params, [1; 32], plan.lanes, &[])?;
-    plant.compact_downlink(plan.prediction.magnitude);
+    let mut plant = plan.plant(Some([1; 32]))?;
     let stats = run(
         &system,
         &plan,

@@ -37,9 +37,7 @@ fn recording<Sys: FlatSystem>(system: &Sys) -> Recording {
 }
 
 fn plant(plan: &Plan) -> Encrypted {
-    let mut p = Encrypted::from_seed_insecure(&plan.params, [9; 32], plan.lanes, &[]).unwrap();
-    p.compact_downlink(plan.prediction.magnitude);
-    p
+    plan.plant(Some([9; 32])).unwrap()
 }
 
 /// A cloud on its own thread: one session, answered until the plant closes

@@ -67,7 +67,9 @@ mod security;
 pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};
-pub use decryptor::Decryptor;
+pub use decryptor::{
+    DEFAULT_DECRYPTION_BUDGET, DEFAULT_MAX_FLOODING_STD, DEFAULT_STAT_BITS, Decryptor, Flooding,
+};
 pub use encoder::{Encoder, HEADROOM_BITS};
 pub use encryptor::{Encryptor, SymmetricEncryptor};
 pub use error::{CkksError, EvalError, ParamsError};
@@ -76,6 +78,6 @@ pub use evaluator::{
 };
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
-pub use presets::{DEFAULT_LOG_SCALE, SECURE_LOG_N};
+pub use presets::{BASE_MAGNITUDE_BITS, DEFAULT_LOG_SCALE, SECURE_LOG_N};
 pub use security::{SecurityLevel, max_log_qp};
 pub use wire::{EvaluationKeys, WireError};

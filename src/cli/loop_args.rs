@@ -7,6 +7,7 @@ use crate::closed_loop::params::ParamsChoice;
 use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
 use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
+use crate::scalar::Decryption;
 
 fn defaults() -> LoopConfig {
     LoopConfig::default()
@@ -21,6 +22,15 @@ pub enum ReferenceArg {
     Eight,
     /// Rest to rest, 0 → 1 in every flat output over 10 s.
     Rest,
+}
+
+/// How the plant decrypts the cloud's replies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DecryptArg {
+    /// Noise-flooded (IND-CPA-D; 30 statistical bits, 2^16 decryptions per key).
+    Flooded,
+    /// Exact, as in the paper: INSECURE once commands are observable.
+    Unflooded,
 }
 
 /// Options of the loop, shared by the subcommands that plan one.
@@ -47,6 +57,9 @@ pub struct LoopArgs {
     /// log2 of the CKKS scale Δ (scaling primes of as many bits).
     #[arg(long, default_value_t = DEFAULT_LOG_SCALE)]
     pub scale: u32,
+    /// How the plant decrypts what the cloud returns.
+    #[arg(long, value_enum, default_value_t = DecryptArg::Flooded)]
+    pub decrypt: DecryptArg,
     /// Gains known to the cloud in the clear instead of encrypted.
     #[arg(long)]
     pub clear_gains: bool,
@@ -109,6 +122,10 @@ impl LoopArgs {
                 encrypted_gains: !self.clear_gains,
                 frac_bits: self.frac_bits,
                 pack_chains: !self.no_packing,
+                decryption: match self.decrypt {
+                    DecryptArg::Flooded => Decryption::default(),
+                    DecryptArg::Unflooded => Decryption::UnfloodedInsecure,
+                },
                 ..defaults()
             },
             design: self.design(orders),

@@ -47,6 +47,16 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             l.p50, l.p99, b.up, b.down
         );
     }
+    if let Some(d) = &r.decryption {
+        if d.flooded {
+            println!(
+                "decryptions flooded: {} statistical bits, budget {} per key, {} decryptions, {} re-keys",
+                d.stat_bits, d.budget, d.decryptions, d.rekeys
+            );
+        } else {
+            println!("decryptions UNFLOODED: INSECURE once commands are observable (IND-CPA-D)");
+        }
+    }
     for (state, d) in &r.max_abs_encrypted_minus_clear {
         println!("max |encrypted - clear| {state}: {d:.2e}");
     }

@@ -13,11 +13,11 @@ use super::config::{LoopConfig, default_poles};
 use super::error::LoopError;
 use super::layout::lanes_for;
 use super::params::ParamsChoice;
-use super::predict::{Prediction, predict};
+use super::predict::{Prediction, predict, predict_with, worst_case_model};
 use crate::ckks::{DEFAULT_LOG_SCALE, Params, ParamsLiteral};
 use crate::control::{ChainPoles, Chains, CloudGains, Gains, Integrator};
 use crate::flat::FlatSystem;
-use crate::scalar::{FreshEncryption, NoiseModel};
+use crate::scalar::{Encrypted, NoiseModel, Tightness};
 use serde::{Deserialize, Serialize};
 
 /// Where the loop's gains come from.
@@ -126,7 +126,7 @@ pub struct Plan {
     pub depth: usize,
     /// The CKKS parameters for that depth.
     pub params: Params,
-    /// The noise model of `params` (fresh symmetric encryption).
+    /// The worst-case noise model of `params` (fresh symmetric encryption).
     pub noise: NoiseModel,
     /// The `Bound` dry run over the whole horizon at `params`.
     pub prediction: Prediction,
@@ -165,7 +165,7 @@ impl Plan {
             params: generous,
             prediction: Prediction::default(),
         };
-        plan.depth = predict(system, &plan)?.depth;
+        plan.depth = predict_with(system, &plan, Tightness::WorstCase, 0.0)?.depth;
 
         // Then the parameters for that depth, and the whole horizon's bound.
         plan.params = opts.ckks.ring.params(plan.depth, opts.ckks.log_scale)?;
@@ -178,6 +178,23 @@ impl Plan {
     /// Number of samples over the horizon.
     pub fn steps(&self) -> usize {
         self.config.steps()
+    }
+
+    /// The plant's CKKS domain for this plan: fresh keys (from OS entropy,
+    /// or from `seed` — reproducible and INSECURE), told what the dry run
+    /// predicts: the bound of every value the cloud returns (so replies
+    /// travel at their lowest level), each reply's header and noise
+    /// (checked and flooded on decryption), and the decryption policy.
+    pub fn plant(&self, seed: Option<[u8; 32]>) -> Result<Encrypted, LoopError> {
+        let mut plant = match seed {
+            Some(seed) => Encrypted::from_seed_insecure(&self.params, seed, self.lanes, &[]),
+            None => Encrypted::generate(&self.params, self.lanes, &[]),
+        }
+        .map_err(LoopError::Keys)?;
+        plant.compact_downlink(self.prediction.magnitude);
+        plant.set_decryption(self.config.decryption);
+        plant.expect_replies(&self.prediction.replies);
+        Ok(plant)
     }
 
     /// What the plant may tell the cloud at session setup.
@@ -204,7 +221,7 @@ impl Plan {
 }
 
 fn noise_model(params: &Params) -> Result<NoiseModel, LoopError> {
-    Ok(NoiseModel::from_params(params, FreshEncryption::SecretKey)?)
+    worst_case_model(params)
 }
 
 /// The public part of a [`Plan`]: the system's structure, the CKKS

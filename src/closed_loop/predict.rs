@@ -7,29 +7,69 @@ use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::run::run;
+use crate::ckks::Params;
 use crate::flat::FlatSystem;
-use crate::scalar::{Bound, Predicted};
+use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted, Replies, Tightness};
 
 /// What the dry run predicts.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct Prediction {
     /// Levels one sample needs: the most any value the cloud returns
     /// consumed, plus one if it is a pending product.
     pub depth: usize,
-    /// Largest error bound of any value the cloud returns, decoded units.
+    /// Largest error bound of any value the plant decrypts, decoded units,
+    /// the flooding of the plan's decryption policy included.
     pub error: f64,
     /// Largest |value| + error bound of any value the cloud returns.
     pub magnitude: f64,
+    /// The replies' headers and high-probability error bounds, which the
+    /// plant checks replies against and sizes the flooding by.
+    pub replies: Replies,
 }
 
-/// `plan`'s loop run with `Bound` values under its noise model, in the
-/// layout the encrypted run takes.
+/// `plan`'s loop run with `Bound` values in the layout the encrypted run
+/// takes: once with high-probability constants (the replies' noise
+/// estimates), then worst case with the flooding they call for charged to
+/// every decryption.
 pub fn predict<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Prediction, LoopError> {
-    let mut domain = Predicted::with_lanes(plan.noise.clone(), plan.lanes);
+    let likely = predict_with(system, plan, Tightness::HighProbability, 0.0)?;
+    let flooding = plan
+        .config
+        .decryption
+        .added_error(plan.params.n(), likely.replies.max_bound());
+    let worst = predict_with(system, plan, Tightness::WorstCase, flooding)?;
+    Ok(Prediction {
+        replies: likely.replies,
+        ..worst
+    })
+}
+
+/// The noise model the worst-case dry run tracks under (decryption noise
+/// not yet charged).
+pub fn worst_case_model(params: &Params) -> Result<NoiseModel, LoopError> {
+    Ok(NoiseModel::from_params_with(
+        params,
+        FreshEncryption::SecretKey,
+        Tightness::WorstCase,
+    )?)
+}
+
+/// One dry run of `plan` under `tightness`, `decryption_noise` charged to
+/// every value the plant decrypts.
+pub fn predict_with<Sys: FlatSystem>(
+    system: &Sys,
+    plan: &Plan,
+    tightness: Tightness,
+    decryption_noise: f64,
+) -> Result<Prediction, LoopError> {
+    let model = NoiseModel::from_params_with(&plan.params, FreshEncryption::SecretKey, tightness)?
+        .with_decryption_noise(decryption_noise);
+    let mut domain = Predicted::with_lanes(model, plan.lanes);
     let mut out = Prediction::default();
     let mut inspect = |d: &Downlink<Bound>| {
         for b in d.z_hat.iter().chain(&d.input) {
-            if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.error(), b.magnitude()) {
+            out.replies.observe(b);
+            if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.decrypted_error(), b.magnitude()) {
                 out.depth = out.depth.max(l);
                 out.error = out.error.max(e);
                 out.magnitude = out.magnitude.max(m + e);

@@ -15,7 +15,7 @@ use super::session::Remote;
 use super::transport::Transport;
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{Clear, Encrypted, Quantized};
+use crate::scalar::{Clear, DecryptionReport, Quantized};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -121,12 +121,7 @@ pub fn run_plant<Sys: FlatSystem, T: Transport>(
 ) -> Result<Simulation, LoopError> {
     let plan = Plan::new(system, &opts.plan)?;
     write_runs(system, plan, opts, |plan, rec| {
-        let mut plant = match opts.seed {
-            Some(seed) => Encrypted::from_seed_insecure(&plan.params, seed, plan.lanes, &[]),
-            None => Encrypted::generate(&plan.params, plan.lanes, &[]),
-        }
-        .map_err(LoopError::Keys)?;
-        plant.compact_downlink(plan.prediction.magnitude);
+        let mut plant = plan.plant(opts.seed)?;
         let session = |e| LoopError::Session {
             mode: "encrypted".into(),
             t: 0.0,
@@ -155,7 +150,8 @@ pub fn run_plant<Sys: FlatSystem, T: Transport>(
         let closed = remote.close();
         let stats = stats?;
         closed.map_err(session)?;
-        let mut report = report(system, plan, rec, Some(&stats))?;
+        let decryption = Some(plant.decryption_report());
+        let mut report = report(system, plan, rec, Some(&stats), decryption)?;
         report.network = network;
         Ok(report)
     })
@@ -216,6 +212,7 @@ fn run_modes<Sys: FlatSystem>(
     p.finish();
 
     let mut stats = None;
+    let mut decryption = None;
     if opts.mode.quantized() {
         let p = bar("quantized");
         let mut q = Quantized::new(plan.config.frac_bits);
@@ -223,13 +220,7 @@ fn run_modes<Sys: FlatSystem>(
         p.finish();
     }
     if opts.mode.encrypted() {
-        let mut domain = match opts.seed {
-            Some(seed) => Encrypted::from_seed_insecure(&plan.params, seed, plan.lanes, &[]),
-            None => Encrypted::generate(&plan.params, plan.lanes, &[]),
-        }
-        .map_err(LoopError::Keys)?;
-        // The dry run bounds every value the cloud returns.
-        domain.compact_downlink(plan.prediction.magnitude);
+        let mut domain = plan.plant(opts.seed)?;
         let p = bar("encrypted");
         stats = Some(run(
             system,
@@ -241,8 +232,9 @@ fn run_modes<Sys: FlatSystem>(
             |_| (),
         )?);
         p.finish();
+        decryption = Some(domain.decryption_report());
     }
-    report(system, plan, rec, stats.as_ref())
+    report(system, plan, rec, stats.as_ref(), decryption)
 }
 
 /// The report of `plan`'s runs in `rec`; `stats` of the encrypted run, if any.
@@ -251,6 +243,7 @@ fn report<Sys: FlatSystem>(
     plan: &Plan,
     rec: &Recording,
     stats: Option<&RunStats>,
+    decryption: Option<DecryptionReport>,
 ) -> Result<Report, LoopError> {
     let modes = rec.modes();
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
@@ -299,6 +292,7 @@ fn report<Sys: FlatSystem>(
         max_abs_encrypted_minus_clear: diff("encrypted")?,
         max_abs_quantized_minus_clear: diff("quantized")?,
         predicted_error_bound: Some(ErrorBound::Uniform(plan.prediction.error)),
+        decryption,
         final_tracking_error: tracking,
         deviation_check,
         network: None,
