@@ -2,63 +2,51 @@
 //! circuit on a counting scalar: ct×ct and ct×const cost one level each,
 //! additions take the max. Inputs (ẑ, y, references, gains) are fresh.
 
-// A depth counter's Sub/Mul legitimately add levels.
-#![allow(clippy::suspicious_arithmetic_impl)]
-
 use flatcrypt::control::{ChainPoles, Chains, CloudGains, Gains, Integrator, Secret, real_poles};
 use flatcrypt::flat::FlatSystem;
 use flatcrypt::flat::systems::{KinematicCar, Pvtol, Unicycle};
 use flatcrypt::scalar::{Fault, Scalar};
-use std::ops::{Add, Mul, Neg, Sub};
 
 /// Depth of a value (test-only; the real dry run is `scalar::Bound`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Depth(usize);
 
-macro_rules! binop {
-    ($tr:ident, $f:ident, $cost:expr) => {
-        impl $tr for Depth {
-            type Output = Depth;
-            fn $f(self, r: Depth) -> Depth {
-                Depth(self.0.max(r.0) + $cost)
-            }
-        }
-        impl<'a> $tr<&'a Depth> for Depth {
-            type Output = Depth;
-            fn $f(self, r: &Depth) -> Depth {
-                Depth(self.0.max(r.0) + $cost)
-            }
-        }
-    };
-}
-binop!(Add, add, 0);
-binop!(Sub, sub, 0);
-binop!(Mul, mul, 1);
-
-impl Add<f64> for Depth {
-    type Output = Depth;
-    fn add(self, _: f64) -> Depth {
+/// The operator set from the depth rules: ct×ct and ct×const cost one
+/// level, additions take the max; no constant form.
+impl Depth {
+    fn add_value(self, r: &Depth) -> Depth {
+        Depth(self.0.max(r.0))
+    }
+    fn sub_value(self, r: &Depth) -> Depth {
+        Depth(self.0.max(r.0))
+    }
+    fn mul_value(self, r: &Depth) -> Depth {
+        Depth(self.0.max(r.0) + 1)
+    }
+    fn neg_value(self) -> Depth {
         self
     }
-}
-impl Sub<f64> for Depth {
-    type Output = Depth;
-    fn sub(self, _: f64) -> Depth {
+    fn add_const(self, _: f64) -> Depth {
         self
     }
-}
-impl Mul<f64> for Depth {
-    type Output = Depth;
-    fn mul(self, _: f64) -> Depth {
+    fn sub_const(self, _: f64) -> Depth {
+        self
+    }
+    fn mul_const(self, _: f64) -> Depth {
         Depth(self.0 + 1)
     }
-}
-impl Neg for Depth {
-    type Output = Depth;
-    fn neg(self) -> Depth {
-        self
+    fn as_const(&self) -> Option<f64> {
+        None
+    }
+    fn constant(_: f64) -> Depth {
+        Depth(0)
+    }
+    fn known_zero(&self) -> bool {
+        false
     }
 }
+flatcrypt::scalar_ops!(Depth);
+
 impl Scalar for Depth {
     fn from_fault(_: Fault) -> Self {
         Depth(usize::MAX / 2)

@@ -18,7 +18,6 @@
 
 use super::{Fault, Scalar};
 use crate::ckks::{Ciphertext, CkksError, Evaluator};
-use std::ops::{Add, Mul, Neg, Sub};
 use std::sync::Arc;
 
 /// A ciphertext (or the fault that prevented computing it).
@@ -33,6 +32,10 @@ enum Inner {
         ctx: Arc<Evaluator>,
         ct: Arc<Ciphertext>,
     },
+    /// A plain constant that has not met a ciphertext yet: `zero()`,
+    /// `one()`, sums of nothing. Meeting a ciphertext it becomes a constant
+    /// operation (`add_const`, `mul_const`); it is never encrypted.
+    Const(f64),
     Failed(Fault),
 }
 
@@ -49,10 +52,40 @@ impl Cipher {
         })
     }
 
-    /// The ciphertext, or the fault of the first operation that failed.
+    /// The plain constant `c`, which materializes as a constant operation
+    /// when it meets a ciphertext (see `scalar_ops!`); not finite gives a
+    /// faulted value.
+    pub fn constant(c: f64) -> Self {
+        if c.is_finite() {
+            Cipher(Inner::Const(c))
+        } else {
+            Cipher(Inner::Failed(Fault::new(
+                "constant",
+                format!("{c} is not a finite number"),
+            )))
+        }
+    }
+
+    /// The value of a constant that has not met a ciphertext.
+    pub fn as_const(&self) -> Option<f64> {
+        match self.0 {
+            Inner::Const(c) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// Known to be zero: only the constant 0 (the cloud cannot tell what a
+    /// ciphertext holds).
+    fn known_zero(&self) -> bool {
+        self.as_const() == Some(0.0)
+    }
+
+    /// The ciphertext, or the fault of the first operation that failed (a
+    /// constant that never met a ciphertext has none to send).
     pub fn ciphertext(&self) -> Result<&Ciphertext, Fault> {
         match &self.0 {
             Inner::Ok { ct, .. } => Ok(ct),
+            Inner::Const(c) => Err(Self::unmaterialized(*c)),
             Inner::Failed(f) => Err(f.clone()),
         }
     }
@@ -61,8 +94,16 @@ impl Cipher {
     pub fn into_ciphertext(self) -> Result<Ciphertext, Fault> {
         match self.0 {
             Inner::Ok { ct, .. } => Ok(Arc::unwrap_or_clone(ct)),
+            Inner::Const(c) => Err(Self::unmaterialized(c)),
             Inner::Failed(f) => Err(f),
         }
+    }
+
+    fn unmaterialized(c: f64) -> Fault {
+        Fault::new(
+            "ciphertext",
+            format!("the constant {c} never met a ciphertext, so there is none to send"),
+        )
     }
 
     /// Remaining level, if the value was computed.
@@ -80,13 +121,14 @@ impl Cipher {
     ) -> Self {
         let (ctx, ct) = match self.0 {
             Inner::Ok { ctx, ct } => (ctx, ct),
+            Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
             failed => return Cipher(failed),
         };
         let mut rest = Vec::with_capacity(others.len());
         for o in others {
-            match &o.0 {
-                Inner::Ok { ct, .. } => rest.push(ct.as_ref()),
-                Inner::Failed(g) => return Cipher(Inner::Failed(g.clone())),
+            match o.ciphertext() {
+                Ok(ct) => rest.push(ct),
+                Err(g) => return Cipher(Inner::Failed(g)),
             }
         }
         let r = f(&ctx, &ct, &rest);
@@ -104,11 +146,12 @@ impl Cipher {
     ) -> Self {
         let (ctx, ct) = match self.0 {
             Inner::Ok { ctx, ct } => (ctx, ct),
+            Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
             failed => return Cipher(failed),
         };
-        let b = match &rhs.0 {
-            Inner::Ok { ct, .. } => ct,
-            Inner::Failed(g) => return Cipher(Inner::Failed(g.clone())),
+        let b = match rhs.ciphertext() {
+            Ok(ct) => ct,
+            Err(g) => return Cipher(Inner::Failed(g)),
         };
         let r = match Arc::try_unwrap(ct) {
             Ok(mut a) => in_place(&ctx, &mut a, b).map(|()| a),
@@ -138,6 +181,7 @@ impl Cipher {
                     };
                     cts.push(settled);
                 }
+                Inner::Const(c) => return Err(Self::unmaterialized(*c)),
                 Inner::Failed(f) => return Err(f.clone()),
             }
         }
@@ -190,12 +234,18 @@ impl Scalar for Cipher {
     }
 
     fn fault(&self) -> Option<Fault> {
-        self.ciphertext().err()
+        match &self.0 {
+            Inner::Failed(f) => Some(f.clone()),
+            _ => None,
+        }
     }
 
     /// One tensor sum, left pending (relinearized and rescaled only if it
     /// is multiplied again).
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
+        if a.iter().chain(b).any(|x| x.as_const().is_some()) {
+            return super::fold_dot(a, b);
+        }
         Self::products("dot", a, b)
     }
 
@@ -214,70 +264,67 @@ impl Scalar for Cipher {
 
     /// All constants encoded at once, left pending.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
+        if b.iter().any(|x| x.as_const().is_some()) {
+            return super::fold_dot_const(c, b);
+        }
         Self::const_products("dot_const", c, b)
     }
 }
 
-macro_rules! linear_ops {
-    ($($trait:ident $method:ident $eval:ident $eval_new:ident $name:literal;)*) => {$(
-        impl $trait for Cipher {
-            type Output = Cipher;
-            fn $method(self, rhs: Cipher) -> Cipher {
-                self.$method(&rhs)
-            }
-        }
-        impl<'a> $trait<&'a Cipher> for Cipher {
-            type Output = Cipher;
-            fn $method(self, rhs: &'a Cipher) -> Cipher {
-                self.assign(rhs, $name, |ev, a, b| ev.$eval(a, b), |ev, a, b| ev.$eval_new(a, b))
-            }
-        }
-    )*};
-}
-
-linear_ops! {
-    Add add add_assign add "add";
-    Sub sub sub_assign sub "sub";
-}
-
-impl Mul for Cipher {
-    type Output = Cipher;
-    fn mul(self, rhs: Cipher) -> Cipher {
-        Cipher::products("mul", &[&self], &[&rhs])
+impl Cipher {
+    fn add_value(self, rhs: &Cipher) -> Cipher {
+        self.assign(
+            rhs,
+            "add",
+            |ev, a, b| ev.add_assign(a, b),
+            |ev, a, b| ev.add(a, b),
+        )
     }
-}
 
-impl<'a> Mul<&'a Cipher> for Cipher {
-    type Output = Cipher;
-    fn mul(self, rhs: &'a Cipher) -> Cipher {
+    fn sub_value(self, rhs: &Cipher) -> Cipher {
+        self.assign(
+            rhs,
+            "sub",
+            |ev, a, b| ev.sub_assign(a, b),
+            |ev, a, b| ev.sub(a, b),
+        )
+    }
+
+    fn mul_value(self, rhs: &Cipher) -> Cipher {
         Cipher::products("mul", &[&self], &[rhs])
     }
-}
 
-impl Neg for Cipher {
-    type Output = Cipher;
-    fn neg(self) -> Cipher {
+    fn neg_value(self) -> Cipher {
         self.linear(&[], "neg", |ev, a, _| ev.neg(a))
     }
-}
 
-impl Add<f64> for Cipher {
-    type Output = Cipher;
-    fn add(self, c: f64) -> Cipher {
+    fn add_const(self, c: f64) -> Cipher {
         self.linear(&[], "add_const", |ev, a, _| ev.add_const(a, c))
     }
-}
 
-impl Sub<f64> for Cipher {
-    type Output = Cipher;
-    fn sub(self, c: f64) -> Cipher {
+    fn sub_const(self, c: f64) -> Cipher {
         self.linear(&[], "sub_const", |ev, a, _| ev.add_const(a, -c))
+    }
+
+    fn mul_const(self, c: f64) -> Cipher {
+        Cipher::const_products("mul_const", &[c], &[&self])
     }
 }
 
-impl Mul<f64> for Cipher {
-    type Output = Cipher;
-    fn mul(self, c: f64) -> Cipher {
-        Cipher::const_products("mul_const", &[c], &[&self])
+crate::scalar_ops!(Cipher);
+
+/// Equality of representations, never of plaintexts (which the cloud
+/// cannot see): equal constants, or the same ciphertext (shared, or equal
+/// parts under the same context), or equal faults.
+impl PartialEq for Cipher {
+    fn eq(&self, other: &Cipher) -> bool {
+        match (&self.0, &other.0) {
+            (Inner::Const(a), Inner::Const(b)) => a == b,
+            (Inner::Ok { ctx: c, ct: a }, Inner::Ok { ctx: d, ct: b }) => {
+                Arc::ptr_eq(c, d) && (Arc::ptr_eq(a, b) || a == b)
+            }
+            (Inner::Failed(a), Inner::Failed(b)) => a == b,
+            _ => false,
+        }
     }
 }

@@ -10,79 +10,18 @@
 use super::noise::EXACT_INTEGER_LIMIT;
 use super::{Fault, Scalar};
 
-/// Implements the `Scalar` operator set (`+ - *` by value and by reference,
-/// unary `-`, `+ - *` with an `f64` on the right) by forwarding to the
-/// inherent methods `add_ref`, `sub_ref`, `mul_ref`, `neg_ref`, `add_const`,
-/// `sub_const`, `mul_const`.
-macro_rules! forward_scalar_ops {
-    ($t:ty) => {
-        impl ::std::ops::Add for $t {
-            type Output = $t;
-            fn add(self, rhs: $t) -> $t {
-                self.add_ref(&rhs)
-            }
-        }
-        impl<'a> ::std::ops::Add<&'a $t> for $t {
-            type Output = $t;
-            fn add(self, rhs: &'a $t) -> $t {
-                self.add_ref(rhs)
-            }
-        }
-        impl ::std::ops::Sub for $t {
-            type Output = $t;
-            fn sub(self, rhs: $t) -> $t {
-                self.sub_ref(&rhs)
-            }
-        }
-        impl<'a> ::std::ops::Sub<&'a $t> for $t {
-            type Output = $t;
-            fn sub(self, rhs: &'a $t) -> $t {
-                self.sub_ref(rhs)
-            }
-        }
-        impl ::std::ops::Mul for $t {
-            type Output = $t;
-            fn mul(self, rhs: $t) -> $t {
-                self.mul_ref(&rhs)
-            }
-        }
-        impl<'a> ::std::ops::Mul<&'a $t> for $t {
-            type Output = $t;
-            fn mul(self, rhs: &'a $t) -> $t {
-                self.mul_ref(rhs)
-            }
-        }
-        impl ::std::ops::Neg for $t {
-            type Output = $t;
-            fn neg(self) -> $t {
-                self.neg_ref()
-            }
-        }
-        impl ::std::ops::Add<f64> for $t {
-            type Output = $t;
-            fn add(self, c: f64) -> $t {
-                self.add_const(c)
-            }
-        }
-        impl ::std::ops::Sub<f64> for $t {
-            type Output = $t;
-            fn sub(self, c: f64) -> $t {
-                self.sub_const(c)
-            }
-        }
-        impl ::std::ops::Mul<f64> for $t {
-            type Output = $t;
-            fn mul(self, c: f64) -> $t {
-                self.mul_const(c)
-            }
-        }
-    };
-}
-pub(crate) use forward_scalar_ops;
+/// A fixed-point number raw·2^-f, a constant not yet quantized (it takes
+/// the fractional bits of the first word it meets), or the fault that
+/// prevented computing it.
+#[derive(Debug, Clone)]
+pub struct Fixed(Result<Num, Fault>);
 
-/// A fixed-point number raw·2^-f, or the fault that prevented computing it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Fixed(Result<Word, Fault>);
+/// A word, or a constant waiting for its fractional bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Num {
+    Word(Word),
+    Const(f64),
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Word {
@@ -134,18 +73,18 @@ impl Fixed {
     /// `x` rounded to the nearest multiple of 2^-`frac_bits`; NaN, infinite
     /// or too large inputs give a faulted value (op `"quantize"`).
     pub fn from_f64(x: f64, frac_bits: u32) -> Fixed {
-        Fixed(quantize("quantize", x, frac_bits).map(|raw| Word { raw, frac_bits }))
+        Fixed::from_word(quantize("quantize", x, frac_bits).map(|raw| Word { raw, frac_bits }))
     }
 
     /// The value raw·2^-`frac_bits` (faulted if `frac_bits` > 62).
     pub fn from_raw(raw: i64, frac_bits: u32) -> Fixed {
         if frac_bits > MAX_FRAC_BITS {
-            return Fixed(Err(Fault::new(
+            return Fixed::from_word(Err(Fault::new(
                 "from_raw",
                 format!("{frac_bits} fractional bits exceed {MAX_FRAC_BITS}"),
             )));
         }
-        Fixed(Ok(Word { raw, frac_bits }))
+        Fixed::from_word(Ok(Word { raw, frac_bits }))
     }
 
     /// The quantum 2^-f of `frac_bits` fractional bits.
@@ -153,27 +92,70 @@ impl Fixed {
         (-(frac_bits as f64)).exp2()
     }
 
-    /// The stored integer word, or the fault.
-    pub fn raw(&self) -> Result<i64, Fault> {
-        self.0.as_ref().map(|w| w.raw).map_err(Clone::clone)
+    /// The constant `c`, quantized to the fractional bits of the first word
+    /// it meets (`zero()`, `one()` and `2.0 * x` are made of these); not
+    /// finite gives a faulted value.
+    pub fn constant(c: f64) -> Fixed {
+        if c.is_finite() {
+            Fixed(Ok(Num::Const(c)))
+        } else {
+            Fixed::from_fault(Fault::new(
+                "constant",
+                format!("{c} is not a finite number"),
+            ))
+        }
     }
 
-    /// The number of fractional bits (`None` for a faulted value).
+    fn from_word(w: Result<Word, Fault>) -> Fixed {
+        Fixed(w.map(Num::Word))
+    }
+
+    /// The word, or the fault; a constant has none (the operators never
+    /// pass one here, they turn it into a constant operation first).
+    fn word(&self, op: &'static str) -> Result<Word, Fault> {
+        match &self.0 {
+            Ok(Num::Word(w)) => Ok(*w),
+            Ok(Num::Const(c)) => Err(Fault::new(
+                op,
+                format!("the constant {c} has no fractional bits until it meets a word"),
+            )),
+            Err(f) => Err(f.clone()),
+        }
+    }
+
+    fn as_const(&self) -> Option<f64> {
+        match self.0 {
+            Ok(Num::Const(c)) => Some(c),
+            _ => None,
+        }
+    }
+
+    fn known_zero(&self) -> bool {
+        self.to_f64() == Ok(0.0)
+    }
+
+    /// The stored integer word, or the fault (a constant has no word yet).
+    pub fn raw(&self) -> Result<i64, Fault> {
+        self.word("raw").map(|w| w.raw)
+    }
+
+    /// The number of fractional bits (`None` for a faulted value or a constant).
     pub fn frac_bits(&self) -> Option<u32> {
-        self.0.as_ref().ok().map(|w| w.frac_bits)
+        self.word("frac_bits").ok().map(|w| w.frac_bits)
     }
 
     /// The value as f64 (exact up to f64 rounding of words beyond 2^53).
     pub fn to_f64(&self) -> Result<f64, Fault> {
-        self.0
-            .as_ref()
-            .map(|w| w.raw as f64 * Fixed::quantum(w.frac_bits))
-            .map_err(Clone::clone)
+        match &self.0 {
+            Ok(Num::Word(w)) => Ok(w.raw as f64 * Fixed::quantum(w.frac_bits)),
+            Ok(Num::Const(c)) => Ok(*c),
+            Err(f) => Err(f.clone()),
+        }
     }
 
     /// Both words, checked to share their fractional bits.
     fn pair(op: &'static str, a: &Fixed, b: &Fixed) -> Result<(Word, Word), Fault> {
-        let (a, b) = (a.0.clone()?, b.0.clone()?);
+        let (a, b) = (a.word(op)?, b.word(op)?);
         if a.frac_bits != b.frac_bits {
             return Err(Fault::new(
                 op,
@@ -183,8 +165,8 @@ impl Fixed {
         Ok((a, b))
     }
 
-    fn add_ref(&self, rhs: &Fixed) -> Fixed {
-        Fixed(Fixed::pair("add", self, rhs).and_then(|(a, b)| {
+    fn add_value(self, rhs: &Fixed) -> Fixed {
+        Fixed::from_word(Fixed::pair("add", &self, rhs).and_then(|(a, b)| {
             let raw = a
                 .raw
                 .checked_add(b.raw)
@@ -193,8 +175,8 @@ impl Fixed {
         }))
     }
 
-    fn sub_ref(&self, rhs: &Fixed) -> Fixed {
-        Fixed(Fixed::pair("sub", self, rhs).and_then(|(a, b)| {
+    fn sub_value(self, rhs: &Fixed) -> Fixed {
+        Fixed::from_word(Fixed::pair("sub", &self, rhs).and_then(|(a, b)| {
             let raw = a
                 .raw
                 .checked_sub(b.raw)
@@ -203,16 +185,16 @@ impl Fixed {
         }))
     }
 
-    fn mul_ref(&self, rhs: &Fixed) -> Fixed {
-        Fixed(Fixed::pair("mul", self, rhs).and_then(|(a, b)| {
+    fn mul_value(self, rhs: &Fixed) -> Fixed {
+        Fixed::from_word(Fixed::pair("mul", &self, rhs).and_then(|(a, b)| {
             let p = a.raw as i128 * b.raw as i128;
             let raw = narrow("mul", round_shift(p, a.frac_bits))?;
             Ok(Word { raw, ..a })
         }))
     }
 
-    fn neg_ref(&self) -> Fixed {
-        Fixed(self.0.clone().and_then(|a| {
+    fn neg_value(self) -> Fixed {
+        Fixed::from_word(self.word("neg").and_then(|a| {
             let raw = a
                 .raw
                 .checked_neg()
@@ -222,7 +204,7 @@ impl Fixed {
     }
 
     fn offset(&self, op: &'static str, c: f64) -> Fixed {
-        Fixed(self.0.clone().and_then(|a| {
+        Fixed::from_word(self.word(op).and_then(|a| {
             let k = quantize(op, c, a.frac_bits)?;
             let raw = a
                 .raw
@@ -232,22 +214,35 @@ impl Fixed {
         }))
     }
 
-    fn add_const(&self, c: f64) -> Fixed {
+    fn add_const(self, c: f64) -> Fixed {
         self.offset("add_const", c)
     }
 
-    fn sub_const(&self, c: f64) -> Fixed {
+    fn sub_const(self, c: f64) -> Fixed {
         self.offset("sub_const", -c)
     }
 
     /// Small integers multiply the word exactly; other constants are
     /// quantized to the value's fractional bits and the product rounded once.
-    fn mul_const(&self, c: f64) -> Fixed {
-        Fixed::scaled_sum("mul_const", &[c], &[self])
+    fn mul_const(self, c: f64) -> Fixed {
+        Fixed::scaled_sum("mul_const", &[c], &[&self])
     }
 }
 
-forward_scalar_ops!(Fixed);
+crate::scalar_ops!(Fixed);
+
+/// Equal values: words with the same bits and raw word, or a constant and
+/// a word (or constant) of the same value.
+impl PartialEq for Fixed {
+    fn eq(&self, other: &Fixed) -> bool {
+        match (&self.0, &other.0) {
+            (Ok(Num::Word(a)), Ok(Num::Word(b))) => a == b,
+            (Ok(_), Ok(_)) => self.to_f64() == other.to_f64(),
+            (Err(a), Err(b)) => a == b,
+            _ => false,
+        }
+    }
+}
 
 impl Scalar for Fixed {
     fn from_fault(fault: Fault) -> Self {
@@ -260,6 +255,9 @@ impl Scalar for Fixed {
 
     /// Exact i128 sum of exact products, rounded once.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
+        if a.iter().chain(b).any(|x| x.as_const().is_some()) {
+            return super::fold_dot(a, b);
+        }
         if let Err(f) = super::check_lengths("dot", a.len(), b.len()) {
             return Self::from_fault(f);
         }
@@ -283,12 +281,15 @@ impl Scalar for Fixed {
                 frac_bits,
             })
         })();
-        Fixed(result)
+        Fixed::from_word(result)
     }
 
     /// Exact when every constant is a small integer; otherwise constants are
     /// quantized and the exact i128 sum rounded once.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
+        if b.iter().any(|x| x.as_const().is_some()) {
+            return super::fold_dot_const(c, b);
+        }
         Fixed::scaled_sum("dot_const", c, b)
     }
 }
@@ -306,7 +307,7 @@ impl Fixed {
             let mut frac_bits = None;
             let mut acc = 0i128;
             for (&k, y) in c.iter().zip(b) {
-                let y = y.0.clone()?;
+                let y = y.word(op)?;
                 if frac_bits.is_some_and(|f| f != y.frac_bits) {
                     return Err(Fault::new(op, "mixed fractional bits"));
                 }
@@ -332,6 +333,6 @@ impl Fixed {
                 frac_bits,
             })
         })();
-        Fixed(result)
+        Fixed::from_word(result)
     }
 }

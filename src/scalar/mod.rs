@@ -9,6 +9,11 @@
 pub mod bound;
 pub mod fixed;
 pub mod noise;
+mod ops;
+
+/// Re-exported for [`scalar_ops!`](crate::scalar_ops) and for generic code
+/// that names `Zero`/`One`.
+pub use num_traits;
 
 pub use bound::Bound;
 pub use fixed::Fixed;
@@ -21,8 +26,10 @@ mod domain;
 pub use cipher::Cipher;
 pub use domain::{Clear, Domain, DomainError, Encrypted, Predicted, Quantized, Traffic};
 
+use num_traits::{One, Zero};
 use std::fmt::Debug;
-use std::ops::{Add, Mul, Neg, Sub};
+use std::iter::Sum;
+use std::ops::{Add, AddAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// Why a scalar computation failed. A failed value carries its fault through
 /// later operations (like NaN, but explicit) until it is decoded or sent,
@@ -63,11 +70,33 @@ pub(crate) fn check_lengths(op: &'static str, a: usize, b: usize) -> Result<(), 
 ///
 /// Operators take the right operand by value or by reference, and plain `f64`
 /// constants on the right (`e * k`), so generic code reads like the
-/// mathematics. Operations never panic: a value that could not be computed
+/// mathematics; the concrete types also take constants on the left
+/// (`2.0 * x`), which Rust cannot promise for a type parameter. The
+/// ecosystem's traits are supertraits: num-traits' [`Zero`]/[`One`], `+=`,
+/// `-=`, `*=`, [`Sum`], and `'static + PartialEq`, so that nalgebra's
+/// `Matrix<S> * Vector<S>` compiles for any `S: Scalar`. A value that cannot
+/// be made from a number alone (a ciphertext needs a context, a fixed-point
+/// word its fractional bits) has a *constant* form that materializes when it
+/// meets a value (see `scalar_ops!`): `zero()` is the constant 0, and
+/// `is_zero` is true only for a value known to be 0. `==` compares
+/// representations (for a ciphertext: the same ciphertext), never the hidden
+/// plaintexts. Operations never panic: a value that could not be computed
 /// carries a [`Fault`].
 pub trait Scalar:
-    Clone
+    'static
+    + Clone
     + Debug
+    + PartialEq
+    + Zero
+    + One
+    + Sum
+    + for<'a> Sum<&'a Self>
+    + AddAssign
+    + for<'a> AddAssign<&'a Self>
+    + SubAssign
+    + for<'a> SubAssign<&'a Self>
+    + MulAssign
+    + for<'a> MulAssign<&'a Self>
     + Add<Output = Self>
     + for<'a> Add<&'a Self, Output = Self>
     + Sub<Output = Self>
@@ -89,14 +118,7 @@ pub trait Scalar:
     /// and rescale once for the whole sum instead of once per product.
     /// Slices of different or zero length give a faulted value.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
-        if let Err(f) = check_lengths("dot", a.len(), b.len()) {
-            return Self::from_fault(f);
-        }
-        let first = a[0].clone() * b[0];
-        a[1..]
-            .iter()
-            .zip(&b[1..])
-            .fold(first, |acc, (x, y)| acc + (*x).clone() * *y)
+        fold_dot(a, b)
     }
 
     /// a·b for a value the cloud returns without multiplying it again. A
@@ -111,15 +133,34 @@ pub trait Scalar:
     /// The linear combination Σ cᵢ·bᵢ with plain constants (gains known in
     /// the clear). Same length rules as [`Scalar::dot`].
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
-        if let Err(f) = check_lengths("dot_const", c.len(), b.len()) {
-            return Self::from_fault(f);
-        }
-        let first = b[0].clone() * c[0];
-        c[1..]
-            .iter()
-            .zip(&b[1..])
-            .fold(first, |acc, (k, y)| acc + (*y).clone() * *k)
+        fold_dot_const(c, b)
     }
+}
+
+/// Σ aᵢ·bᵢ by the operators, one product at a time (the default of
+/// [`Scalar::dot`], and what the types fall back to when a term is a
+/// constant).
+pub(crate) fn fold_dot<S: Scalar>(a: &[&S], b: &[&S]) -> S {
+    if let Err(f) = check_lengths("dot", a.len(), b.len()) {
+        return S::from_fault(f);
+    }
+    let first = a[0].clone() * b[0];
+    a[1..]
+        .iter()
+        .zip(&b[1..])
+        .fold(first, |acc, (x, y)| acc + (*x).clone() * *y)
+}
+
+/// Σ cᵢ·bᵢ by the operators (the default of [`Scalar::dot_const`]).
+pub(crate) fn fold_dot_const<S: Scalar>(c: &[f64], b: &[&S]) -> S {
+    if let Err(f) = check_lengths("dot_const", c.len(), b.len()) {
+        return S::from_fault(f);
+    }
+    let first = b[0].clone() * c[0];
+    c[1..]
+        .iter()
+        .zip(&b[1..])
+        .fold(first, |acc, (k, y)| acc + (*y).clone() * *k)
 }
 
 /// The clear reference.

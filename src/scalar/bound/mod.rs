@@ -20,8 +20,19 @@ use super::{Fault, Scalar};
 
 /// Predicted value, error, level and scale of a (CKKS or fixed-point)
 /// computation, or the fault the real computation would hit.
+///
+/// `==` compares predictions (every tracked quantity); a constant equals
+/// only the same constant.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Bound(Result<Live, Fault>);
+pub struct Bound(Result<Num, Fault>);
+
+/// A tracked value, or a plain constant that has not met one (mirroring
+/// `Cipher`'s constants: it becomes a constant operation when it does).
+#[derive(Debug, Clone, PartialEq)]
+enum Num {
+    Live(Live),
+    Const(f64),
+}
 
 /// The tracked quantities of a value that is still computable.
 #[derive(Clone, PartialEq)]
@@ -83,10 +94,10 @@ impl Bound {
     /// top level and the fresh scale. Empty or non-finite lanes give a fault.
     pub fn fresh(model: &Arc<NoiseModel>, lanes: &[f64]) -> Bound {
         if lanes.is_empty() {
-            return Bound(Err(Fault::new("fresh", "no lanes to encode")));
+            return Bound::from_live(Err(Fault::new("fresh", "no lanes to encode")));
         }
         if let Some(bad) = lanes.iter().find(|x| !x.is_finite()) {
-            return Bound(Err(Fault::new(
+            return Bound::from_live(Err(Fault::new(
                 "fresh",
                 format!("lane value {bad} is not finite"),
             )));
@@ -101,7 +112,7 @@ impl Bound {
             degree: 1,
             model: Arc::clone(model),
         };
-        Bound(live.checked("fresh"))
+        Bound::from_live(live.checked("fresh"))
     }
 
     /// A fresh value with one lane (or all lanes equal to `x`).
@@ -109,28 +120,88 @@ impl Bound {
         Bound::fresh(model, &[x])
     }
 
+    /// The plain constant `c` (exact, no level, no scale), mirroring
+    /// `Cipher::constant`; not finite gives a faulted value.
+    pub fn constant(c: f64) -> Bound {
+        if c.is_finite() {
+            Bound(Ok(Num::Const(c)))
+        } else {
+            Bound::from_fault(Fault::new(
+                "constant",
+                format!("{c} is not a finite number"),
+            ))
+        }
+    }
+
+    fn from_live(r: Result<Live, Fault>) -> Bound {
+        Bound(r.map(Num::Live))
+    }
+
+    /// The tracked value, or the fault; a constant has none (the operators
+    /// turn it into a constant operation before it gets here).
+    fn live(&self, op: &'static str) -> Result<&Live, Fault> {
+        match &self.0 {
+            Ok(Num::Live(l)) => Ok(l),
+            Ok(Num::Const(c)) => Err(Fault::new(
+                op,
+                format!("the constant {c} has no level or scale until it meets a value"),
+            )),
+            Err(f) => Err(f.clone()),
+        }
+    }
+
+    fn as_const(&self) -> Option<f64> {
+        match self.0 {
+            Ok(Num::Const(c)) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// Known to be zero: the constant 0, or a value whose every lane is
+    /// exactly 0 with no error.
+    fn known_zero(&self) -> bool {
+        match &self.0 {
+            Ok(Num::Const(c)) => *c == 0.0,
+            Ok(Num::Live(l)) => l.magnitude == 0.0 && l.error == 0.0,
+            Err(_) => false,
+        }
+    }
+
     fn get<T>(&self, f: impl FnOnce(&Live) -> T) -> Result<T, Fault> {
-        self.0.as_ref().map(f).map_err(Clone::clone)
+        self.live("inspect").map(f)
     }
 
     /// The clear value of lane 0, computed alongside.
     pub fn nominal(&self) -> Result<f64, Fault> {
-        self.get(|l| l.nominal.0[0])
+        match self.as_const() {
+            Some(c) => Ok(c),
+            None => self.get(|l| l.nominal.0[0]),
+        }
     }
 
     /// The clear values of every lane, computed alongside.
     pub fn nominals(&self) -> Result<Vec<f64>, Fault> {
-        self.get(|l| l.nominal.0.clone())
+        match self.as_const() {
+            Some(c) => Ok(vec![c]),
+            None => self.get(|l| l.nominal.0.clone()),
+        }
     }
 
     /// ν: a bound on |exact value| over all lanes.
     pub fn magnitude(&self) -> Result<f64, Fault> {
-        self.get(|l| l.magnitude)
+        match self.as_const() {
+            Some(c) => Ok(c.abs()),
+            None => self.get(|l| l.magnitude),
+        }
     }
 
-    /// ε: a bound on |decoded − exact| over all lanes, decoded units.
+    /// ε: a bound on |decoded − exact| over all lanes, decoded units (0 for
+    /// a constant).
     pub fn error(&self) -> Result<f64, Fault> {
-        self.get(|l| l.error)
+        match self.as_const() {
+            Some(_) => Ok(0.0),
+            None => self.get(|l| l.error),
+        }
     }
 
     /// Levels left (rescales still possible); [`UNLIMITED_LEVEL`](super::UNLIMITED_LEVEL)
@@ -183,14 +254,17 @@ impl Scalar for Bound {
     /// One tensor sum, relinearized and rescaled only when multiplied
     /// again, as the ciphertext does.
     fn dot(a: &[&Self], b: &[&Self]) -> Self {
-        Bound(ops::dot("dot", a, b))
+        if a.iter().chain(b).any(|x| x.as_const().is_some()) {
+            return super::fold_dot(a, b);
+        }
+        Bound::from_live(ops::dot("dot", a, b))
     }
 
     /// The factors' tensor as they are, when the engine forms it (see
     /// `Cipher::mul_output`), else as `*`.
     fn mul_output(&self, rhs: &Self) -> Self {
         match ops::output_product("mul", self, rhs) {
-            Some(product) => Bound(product),
+            Some(product) => Bound::from_live(product),
             None => self.clone() * rhs,
         }
     }
@@ -199,7 +273,10 @@ impl Scalar for Bound {
     /// (none needed when every constant is a small integer), as the
     /// ciphertext does.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
-        Bound(ops::dot_const("dot_const", c, b))
+        if b.iter().any(|x| x.as_const().is_some()) {
+            return super::fold_dot_const(c, b);
+        }
+        Bound::from_live(ops::dot_const("dot_const", c, b))
     }
 }
 

@@ -6,15 +6,14 @@
 use std::sync::Arc;
 
 use super::{Bound, Live};
-use crate::scalar::Fault;
-use crate::scalar::fixed::forward_scalar_ops;
+use crate::scalar::{Fault, Scalar};
 
 /// The live operands, or the first fault among them, or a fault if they were
 /// tracked under different models.
 fn live<'a>(op: &'static str, values: &[&'a Bound]) -> Result<Vec<&'a Live>, Fault> {
     let lives = values
         .iter()
-        .map(|v| v.0.as_ref().map_err(Clone::clone))
+        .map(|v| v.live(op))
         .collect::<Result<Vec<_>, _>>()?;
     if let Some(first) = lives.first()
         && lives
@@ -371,53 +370,53 @@ pub(super) fn dot_const(op: &'static str, c: &[f64], b: &[&Bound]) -> Result<Liv
 }
 
 impl Bound {
-    fn add_ref(&self, rhs: &Bound) -> Bound {
-        Bound(sum("add", self, rhs, 1.0))
+    fn add_value(self, rhs: &Bound) -> Bound {
+        Bound::from_live(sum("add", &self, rhs, 1.0))
     }
 
-    fn sub_ref(&self, rhs: &Bound) -> Bound {
-        Bound(sum("sub", self, rhs, -1.0))
+    fn sub_value(self, rhs: &Bound) -> Bound {
+        Bound::from_live(sum("sub", &self, rhs, -1.0))
     }
 
-    fn mul_ref(&self, rhs: &Bound) -> Bound {
-        Bound(dot("mul", &[self], &[rhs]))
+    fn mul_value(self, rhs: &Bound) -> Bound {
+        Bound::from_live(dot("mul", &[&self], &[rhs]))
     }
 
-    fn neg_ref(&self) -> Bound {
-        Bound(self.0.clone().map(|l| Live {
+    fn neg_value(self) -> Bound {
+        Bound::from_live(self.live("neg").map(|l| Live {
             nominal: l.nominal.map(|a| -a),
-            ..l
+            ..l.clone()
         }))
     }
 
     /// x ± c: the constant is encoded at the value's scale, ε += e_c.
     fn offset(&self, op: &'static str, c: f64, sign: f64) -> Bound {
         if !c.is_finite() {
-            return Bound(Err(Fault::new(op, format!("constant {c} is not finite"))));
+            return Bound::from_fault(Fault::new(op, format!("constant {c} is not finite")));
         }
-        Bound(self.0.clone().and_then(|l| {
+        Bound::from_live(self.live(op).and_then(|l| {
             let e_c = l.model.encode_error(sign * c, l.scale);
             Live {
                 nominal: l.nominal.map(|a| if sign > 0.0 { a + c } else { a - c }),
                 magnitude: l.magnitude + c.abs(),
                 error: l.error + e_c,
-                ..l
+                ..l.clone()
             }
             .checked(op)
         }))
     }
 
-    fn add_const(&self, c: f64) -> Bound {
+    fn add_const(self, c: f64) -> Bound {
         self.offset("add_const", c, 1.0)
     }
 
-    fn sub_const(&self, c: f64) -> Bound {
+    fn sub_const(self, c: f64) -> Bound {
         self.offset("sub_const", c, -1.0)
     }
 
-    fn mul_const(&self, c: f64) -> Bound {
-        Bound(dot_const("mul_const", &[c], &[self]))
+    fn mul_const(self, c: f64) -> Bound {
+        Bound::from_live(dot_const("mul_const", &[c], &[&self]))
     }
 }
 
-forward_scalar_ops!(Bound);
+crate::scalar_ops!(Bound);
