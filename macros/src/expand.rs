@@ -1,6 +1,6 @@
 //! Code generation: the struct, its `FlatSystem` impl and `self_check`.
 
-use crate::rewrite::rewrite;
+use crate::rewrite::{Context, rewrite};
 use crate::spec::Spec;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
@@ -46,8 +46,19 @@ impl Spec {
     }
 
     fn body(&self, e: &Expr, flat: &[(String, usize)], errors: &mut Vec<syn::Error>) -> Expr {
+        self.body_in(e, flat, Context::Real, errors)
+    }
+
+    fn body_in(
+        &self,
+        e: &Expr,
+        flat: &[(String, usize)],
+        context: Context,
+        errors: &mut Vec<syn::Error>,
+    ) -> Expr {
+        let constants: Vec<String> = self.params.iter().map(|p| p.name.to_string()).collect();
         let mut e = e.clone();
-        rewrite(&mut e, flat, errors);
+        rewrite(&mut e, flat, &constants, context, errors);
         e
     }
 
@@ -101,7 +112,7 @@ impl Spec {
         let cloud_exprs: Vec<Expr> = self
             .cloud
             .iter()
-            .map(|f| self.body(&f.expr, &[], &mut errors))
+            .map(|f| self.body_in(&f.expr, &[], Context::Cloud, &mut errors))
             .collect();
         let guard_conds: Vec<Expr> = self
             .guards

@@ -198,7 +198,7 @@ impl Spec {
             return Err(syn::Error::new(
                 outputs[0].0.span(),
                 format!(
-                    "the orders add up to {dim} but there are {} states: the Brunovsky state must have the state's dimension (add a dynamic extension?)",
+                    "the orders add up to {dim} but there are {} states: the Brunovsky state must have the state's dimension (add a dynamic extension? list its states under `extension`, the one Ψ divides by first, with every state a feature needs that Φ computes from derivatives the measured observer start leaves at 0; see docs/flat-systems.md, \"Extension states\")",
                     states.len()
                 ),
             ));

@@ -12,6 +12,8 @@ fn flat_system_errors_are_spanned_compile_errors() {
         "derivative_too_high",
         "unknown_field",
         "orders_do_not_add_up",
+        "cloud_not_polynomial",
+        "cloud_division",
     ] {
         t.compile_fail(format!("tests/errors/{case}.rs"));
     }

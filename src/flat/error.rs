@@ -1,5 +1,7 @@
 //! Why a flatness map could not be evaluated.
 
+use super::check::Equation;
+
 /// Errors of flat systems: singular points (named), wrong shapes, unknown names.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FlatError {
@@ -45,6 +47,41 @@ pub enum FlatError {
     NotAffine {
         /// Index of the cloud output.
         output: usize,
+    },
+    /// The flatness self-check found an equation that Φ and Ψ do not satisfy.
+    #[error(
+        "{system}: flatness self-check failed: {equation} is off by {residual:.3e} (tolerance {tolerance:.0e}) at z = {at:?}"
+    )]
+    SelfCheckFailed {
+        /// System name.
+        system: &'static str,
+        /// The equation with the largest residual (row and name).
+        equation: Equation,
+        /// Its residual, relative to 1 + magnitude.
+        residual: f64,
+        /// The residual allowed.
+        tolerance: f64,
+        /// The Brunovsky state z where it was largest.
+        at: Vec<f64>,
+    },
+    /// A plant-side feature amplifies an error in the estimate without bound
+    /// (atan2(0, 0), a division by a state that is 0) or beyond the limit.
+    #[error(
+        "{system}: feature `{feature}` is ill-conditioned at the estimate through state `{state}` (gain {gain:.3e}{}): list `{state}` under `extension` so the plant uses its own value (docs/flat-systems.md, \"Extension states\"), or start the observer elsewhere",
+        estimate.as_ref().map(|e| format!(" along {e}")).unwrap_or_else(|| ", not finite".into())
+    )]
+    IllConditioned {
+        /// System name.
+        system: &'static str,
+        /// The feature.
+        feature: &'static str,
+        /// The state of x̂ = Φ(ẑ) it goes wrong through.
+        state: &'static str,
+        /// The estimate component the gain is taken along (`None`: the
+        /// feature itself is not finite).
+        estimate: Option<String>,
+        /// |∂feature/∂estimate| (∞ when not finite).
+        gain: f64,
     },
     /// The self-check could not find enough non-singular sample points.
     #[error("{system}: self-check found only {found} of {wanted} non-singular points")]
