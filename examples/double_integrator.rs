@@ -22,11 +22,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         mode: Mode::All,
         config: LoopConfig {
             horizon: 2.0,
-            reference: Reference::FigureEight {
-                center: [0.0, 0.0],
-                size: 1.0,
-                rate: 0.5,
-            },
+            reference: Reference::figure_eight([0.0, 0.0], 1.0, 0.5),
             ..LoopConfig::default()
         },
         // The smallest 128-bit-secure ring for the depth the dry run finds.

@@ -64,18 +64,14 @@ pub(super) fn params_choice(s: &str) -> Result<ParamsChoice, String> {
 fn reference(s: &str, flat_outputs: usize) -> Result<Reference, String> {
     match s {
         "circle" => Ok(Reference::paper_circle()),
-        "eight" => Ok(Reference::FigureEight {
-            center: [0.0, 0.0],
-            size: 1.0,
-            rate: 0.5,
-        }),
-        "rest" => Ok(Reference::RestToRest {
-            from: vec![0.0; flat_outputs],
-            to: vec![1.0; flat_outputs],
-            start: 0.0,
-            duration: 10.0,
-            smoothness: 4,
-        }),
+        "eight" => Ok(Reference::figure_eight([0.0, 0.0], 1.0, 0.5)),
+        "rest" => Ok(Reference::rest_to_rest(
+            vec![0.0; flat_outputs],
+            vec![1.0; flat_outputs],
+            0.0,
+            10.0,
+            4,
+        )),
         other => Err(format!(
             "unknown --reference {other:?} (circle, eight, rest)"
         )),

@@ -12,5 +12,5 @@ pub mod systems;
 pub use brunovsky::brunovsky_state;
 pub use check::SelfCheck;
 pub use error::{FlatError, check_len};
-pub use references::{Reference, ReferenceSample};
+pub use references::{Reference, ReferenceSample, Trajectory, WaypointError, Waypoints};
 pub use system::{FlatSystem, SystemInfo};
