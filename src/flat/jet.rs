@@ -14,7 +14,9 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// A number smooth maps (dynamics, Φ, Ψ, references) are written over: `f64`
 /// for plain evaluation, [`Jet`] for derivatives. Unlike `Scalar` it has
 /// division and transcendental functions, so it is plant-side / design-time only.
-/// Constants go on the right (`x * 2.0`, `-x + 1.0`).
+/// The functions carry num-traits' `Float` names; `Real` is not `Float`
+/// itself, which needs `Copy` (a jet is a heap-allocated series). Constants
+/// go on the right (`x * 2.0`, `-x + 1.0`); `flat_system!` moves them there.
 pub trait Real:
     Clone
     + Debug
@@ -52,6 +54,18 @@ pub trait Real:
     fn recip(self) -> Self;
     /// Integer power (negative powers divide).
     fn powi(self, n: i32) -> Self;
+    /// Real power exp(p ln self) (self > 0).
+    fn powf(self, p: f64) -> Self {
+        (self.ln() * p).exp()
+    }
+    /// |self|: self or −self by the sign of the value (not smooth at 0).
+    fn abs(self) -> Self {
+        if self.value() < 0.0 { -self } else { self }
+    }
+    /// √(self² + other²).
+    fn hypot(self, other: Self) -> Self {
+        (self.clone() * self + other.clone() * other).sqrt()
+    }
 }
 
 impl Real for f64 {
@@ -84,6 +98,15 @@ impl Real for f64 {
     }
     fn powi(self, n: i32) -> Self {
         f64::powi(self, n)
+    }
+    fn powf(self, p: f64) -> Self {
+        f64::powf(self, p)
+    }
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    fn hypot(self, other: Self) -> Self {
+        f64::hypot(self, other)
     }
 }
 
