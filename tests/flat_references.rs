@@ -175,6 +175,21 @@ fn bad_waypoint_files_are_structured_errors() {
         WaypointError::NoOutputs { line: 1 }
     ));
     assert!(matches!(
+        Waypoints::new(vec![0.0, 1.0, 2.0], vec![vec![0.0]; 2], 1),
+        Err(WaypointError::Mismatch {
+            times: 3,
+            points: 2
+        })
+    ));
+    assert!(matches!(
+        Waypoints::new(
+            vec![0.0, 1.0, 2.0],
+            vec![vec![0.0], vec![f64::NAN], vec![1.0]],
+            1
+        ),
+        Err(WaypointError::NotFinite { line: 2, column: 2 })
+    ));
+    assert!(matches!(
         Waypoints::from_csv_file("no/such/file.csv", 2),
         Err(WaypointError::Io { .. })
     ));

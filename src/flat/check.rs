@@ -244,7 +244,7 @@ pub fn verify_with<Sys: FlatSystem>(
     match report
         .worst_rows
         .iter()
-        .find(|w| !(w.residual <= tolerance))
+        .find(|w| w.residual.is_nan() || w.residual > tolerance)
     {
         Some(w) => Err(FlatError::SelfCheckFailed {
             system: sys.info().name,

@@ -355,6 +355,14 @@ pub enum WaypointError {
         /// The previous row's time.
         previous: f64,
     },
+    /// A different number of times and points.
+    #[error("{times} times for {points} points")]
+    Mismatch {
+        /// Times given.
+        times: usize,
+        /// Points given.
+        points: usize,
+    },
     /// Too few waypoints for a spline of the needed smoothness.
     #[error("{got} waypoints, a spline continuous to derivative {order} needs at least {needed}")]
     TooFew {
@@ -402,8 +410,33 @@ impl Waypoints {
                 needed,
             });
         }
+        if points.len() != times.len() {
+            return Err(WaypointError::Mismatch {
+                times: times.len(),
+                points: points.len(),
+            });
+        }
+        let width = points.first().map_or(0, Vec::len);
+        for (i, (t, p)) in times.iter().zip(&points).enumerate() {
+            if width == 0 {
+                return Err(WaypointError::NoOutputs { line: i + 1 });
+            }
+            if p.len() != width {
+                return Err(WaypointError::RowLength {
+                    line: i + 1,
+                    expected: width + 1,
+                    got: p.len() + 1,
+                });
+            }
+            if let Some(c) = std::iter::once(t).chain(p).position(|x| !x.is_finite()) {
+                return Err(WaypointError::NotFinite {
+                    line: i + 1,
+                    column: c + 1,
+                });
+            }
+        }
         for (i, w) in times.windows(2).enumerate() {
-            if !(w[1] > w[0]) {
+            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(WaypointError::NotIncreasing {
                     line: i + 2,
                     time: w[1],
@@ -473,7 +506,7 @@ impl Waypoints {
                 row.push(x);
             }
             if let Some(&previous) = times.last()
-                && !(row[0] > previous)
+                && row[0] <= previous
             {
                 return Err(WaypointError::NotIncreasing {
                     line: line_no,
