@@ -28,6 +28,7 @@ macro_rules! scalar_ops {
     ($t:ty) => {
         impl $t {
             /// `self ∘ rhs` with the constant rules of `scalar::ops`.
+            #[doc(hidden)]
             fn __binary(
                 self,
                 rhs: &$t,
@@ -45,11 +46,13 @@ macro_rules! scalar_ops {
             }
 
             /// x + c, exactly x when c is the constant 0.
+            #[doc(hidden)]
             fn __plus(self, c: f64) -> $t {
                 if c == 0.0 { self } else { self.add_const(c) }
             }
 
             /// x·c: x when c = 1, the constant 0 when c = 0 (a fault wins).
+            #[doc(hidden)]
             fn __times(self, c: f64) -> $t {
                 if c == 1.0 {
                     self
