@@ -14,6 +14,9 @@ impl SystemVisitor for SelfCheckAll {
     fn visit<Sys: FlatSystem>(self, system: &Sys) -> (String, f64) {
         let report = flatcrypt::flat::check::self_check(system, 32, 7).expect("maps evaluate");
         assert_eq!(report.points, 32);
+        // The check a plan runs passes too (it fails only beyond TOLERANCE).
+        let name = system.info().name;
+        flatcrypt::flat::check::verify(system).unwrap_or_else(|e| panic!("{name}: {e}"));
         (system.info().name.to_string(), report.worst())
     }
 }
