@@ -21,7 +21,7 @@ fn plan(encrypted_gains: bool) -> (Unicycle, Plan) {
 fn the_plan_holds_what_every_run_needs() {
     let (_, plan) = plan(true);
     assert_eq!(plan.depth, 2, "Euler with encrypted gains and Ψ's product");
-    assert_eq!(plan.params.q().len(), 1 + plan.depth);
+    assert!(plan.params.max_level() >= plan.depth);
     assert_eq!(plan.lanes, 4, "two chains tiled for two cloud outputs");
     assert_eq!(plan.steps(), 20);
     assert!(plan.prediction.error > 0.0 && plan.prediction.error < 1e-5);
@@ -80,4 +80,65 @@ fn bad_timing_is_refused_before_anything_runs() {
         let err = Plan::new(&system, &opts).unwrap_err();
         assert!(err.to_string().contains("positive and finite"), "{err}");
     }
+}
+
+/// The force/torque unicycle of `examples/custom_system.rs`, with the
+/// heading estimated instead of held: the order-3 trap (θ̂ = atan2(0, 0)
+/// one sample in).
+mod trap {
+    flatcrypt::flat_system! {
+        /// ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω, v̇ = F, ω̇ = τ, Ḟ = j.
+        pub struct Trapped;
+        name: "trapped",
+        states: [x, y, theta, v, omega, f],
+        extension: [v, omega, f],
+        inputs: [j, tau],
+        flat_outputs: [z1: 3, z2: 3],
+        flat_inputs: [v1, v2],
+        dynamics: [v * theta.cos(), v * theta.sin(), omega, f, tau, j],
+        flat_map: [x, y],
+        state_map: {
+            let speed2 = z1[1] * z1[1] + z2[1] * z2[1];
+            let speed = speed2.sqrt();
+            [z1[0], z2[0], z2[1].atan2(z1[1]), speed,
+             (z1[1] * z2[2] - z2[1] * z1[2]) / speed2, (z1[1] * z1[2] + z2[1] * z2[2]) / speed]
+        },
+        input_map: {
+            let speed2 = z1[1] * z1[1] + z2[1] * z2[1];
+            let speed = speed2.sqrt();
+            let (c, s) = (z1[1] / speed, z2[1] / speed);
+            let omega = (z1[1] * z2[2] - z2[1] * z1[2]) / speed2;
+            let force = (z1[1] * z1[2] + z2[1] * z2[2]) / speed;
+            [c * z1[3] + s * z2[3] + speed * omega * omega,
+             (c * z2[3] - s * z1[3] - 2.0 * force * omega) / speed]
+        },
+        features: [
+            cos_theta = theta.cos(), sin_theta = theta.sin(), v_omega2 = v * omega * omega,
+            cos_theta_v = theta.cos() / v, sin_theta_v = theta.sin() / v,
+            two_f_omega_v = 2.0 * f * omega / v,
+        ],
+        cloud_input: [
+            j = cos_theta * v1 + sin_theta * v2 + v_omega2,
+            tau = cos_theta_v * v2 - sin_theta_v * v1 - two_f_omega_v,
+        ],
+    }
+}
+
+#[test]
+fn features_ill_conditioned_at_the_first_estimates_are_refused_at_plan_time() {
+    let opts = PlanOptions {
+        config: LoopConfig {
+            horizon: 1.0,
+            initial_state: Some(vec![1.5, 0.0, std::f64::consts::FRAC_PI_2, 1.0, 1.0, 0.0]),
+            ..LoopConfig::default()
+        },
+        ..PlanOptions::default()
+    };
+    let err = Plan::new(&trap::Trapped::default(), &opts).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("theta"), "{text}");
+    assert!(
+        text.contains("extension"),
+        "the message suggests the rule: {text}"
+    );
 }

@@ -175,17 +175,13 @@ impl LoopArgs {
 fn reference(r: ReferenceArg, flat_outputs: usize) -> Reference {
     match r {
         ReferenceArg::Circle => Reference::paper_circle(),
-        ReferenceArg::Eight => Reference::FigureEight {
-            center: [0.0, 0.0],
-            size: 1.0,
-            rate: 0.5,
-        },
-        ReferenceArg::Rest => Reference::RestToRest {
-            from: vec![0.0; flat_outputs],
-            to: vec![1.0; flat_outputs],
-            start: 0.0,
-            duration: 10.0,
-            smoothness: 4,
-        },
+        ReferenceArg::Eight => Reference::figure_eight([0.0, 0.0], 1.0, 0.5),
+        ReferenceArg::Rest => Reference::rest_to_rest(
+            vec![0.0; flat_outputs],
+            vec![1.0; flat_outputs],
+            0.0,
+            10.0,
+            4,
+        ),
     }
 }

@@ -9,15 +9,19 @@
 //! network programs all start from a `Plan`; [`Plan::public`] is the part a
 //! plant may tell a cloud.
 
+use super::cloud::Downlink;
 use super::config::{LoopConfig, default_poles};
 use super::error::LoopError;
 use super::layout::lanes_for;
+use super::output::progress::Progress;
+use super::output::record::Recording;
 use super::params::ParamsChoice;
 use super::predict::{Prediction, predict, predict_with, worst_case_model};
+use super::run::run;
 use crate::ckks::{DEFAULT_LOG_SCALE, Params, ParamsLiteral};
 use crate::control::{ChainPoles, Chains, CloudGains, Gains, Integrator};
 use crate::flat::FlatSystem;
-use crate::scalar::{Encrypted, NoiseModel, Tightness};
+use crate::scalar::{Clear, Encrypted, NoiseModel, Tightness};
 use serde::{Deserialize, Serialize};
 
 /// Where the loop's gains come from.
@@ -143,6 +147,9 @@ impl Plan {
                 period: cfg.period,
             });
         }
+        // Loud failures first: Φ and Ψ must satisfy the dynamics (the
+        // error names the equation and the state).
+        crate::flat::check::verify(system)?;
         let info = system.info();
         let chains = info.chains()?;
         let gains = opts.design.gains(&chains)?;
@@ -171,6 +178,7 @@ impl Plan {
         plan.params = opts.ckks.ring.params(plan.depth, opts.ckks.log_scale)?;
         plan.noise = noise_model(&plan.params)?;
         plan.config = cfg.clone();
+        check_conditioning(system, &plan)?;
         plan.prediction = predict(system, &plan)?;
         Ok(plan)
     }
@@ -218,6 +226,56 @@ impl Plan {
             downlink_bits: None,
         }
     }
+}
+
+/// The features must not amplify an error of the estimate beyond this
+/// (|∂feature/∂ẑᵢ|): above it, CKKS noise in ẑ decides the command.
+pub const MAX_FEATURE_GAIN: f64 = 1e6;
+
+/// The features at the estimates of the first samples of the clear loop
+/// (where the measured initialization leaves derivatives at exactly 0)
+/// must be well conditioned: an atan2(0, 0) or a division by an estimated
+/// state that starts at 0 is refused before anything is encrypted, naming
+/// the feature, the state and the estimate component.
+fn check_conditioning<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<(), LoopError> {
+    let info = system.info();
+    let samples = info.orders.iter().copied().max().unwrap_or(0) + 1;
+    let probe = Plan {
+        config: LoopConfig {
+            horizon: plan.config.period * samples as f64,
+            ..plan.config.clone()
+        },
+        ..plan.clone()
+    };
+    let mut rec = Recording::new(
+        info.states.iter().copied(),
+        info.states.iter().copied(),
+        info.inputs.iter().copied(),
+    )?;
+    let mut estimates = Vec::new();
+    let hidden = Progress::new(0, "", true);
+    let inspect = |d: &Downlink<f64>| estimates.push(d.z_hat.clone());
+    run(
+        system,
+        &probe,
+        &mut Clear::default(),
+        "clear",
+        &mut rec,
+        &hidden,
+        inspect,
+    )?;
+    let extension: Vec<usize> = info
+        .extension
+        .iter()
+        .filter_map(|e| info.states.iter().position(|s| s == e))
+        .collect();
+    // ẑ of sample k is the reply of sample k − 1; sample 0 uses the exact
+    // initial estimate the plant set itself.
+    for (row, z_hat) in rec.mode_rows("clear").skip(1).zip(&estimates) {
+        let held: Vec<f64> = extension.iter().map(|&i| row.state[i]).collect();
+        crate::flat::check::conditioning(system, z_hat, &held, MAX_FEATURE_GAIN)?;
+    }
+    Ok(())
 }
 
 fn noise_model(params: &Params) -> Result<NoiseModel, LoopError> {
