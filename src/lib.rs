@@ -17,6 +17,7 @@ extern crate self as flatcrypt;
 pub use flatcrypt_macros::flat_system;
 
 pub mod ckks;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod closed_loop;
 pub mod control;

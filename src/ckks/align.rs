@@ -47,7 +47,7 @@ impl Evaluator {
     /// - scales apart by a factor ≥ 2^31 (a product and a value not yet
     ///   multiplied): the higher-level operand is dropped to the other's
     ///   level and the smaller-scale one lifted by the integer K (see
-    ///   [`Evaluator::lift`]) — no level is spent;
+    ///   `Evaluator::lift`) — no level is spent;
     /// - different levels otherwise: the higher one is dropped to the lower
     ///   level, and if the scales differ it is multiplied by the integer
     ///   K = round(s_low·q/s_high) at level+1 and rescaled;

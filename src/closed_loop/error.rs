@@ -1,7 +1,9 @@
 //! Why a closed-loop run stopped.
 
 use super::ode::OdeError;
-use super::output::{plot::PlotError, record::RecordError, report::ReportError};
+#[cfg(feature = "plots")]
+use super::output::plot::PlotError;
+use super::output::{record::RecordError, report::ReportError};
 use crate::control::ControlError;
 use crate::flat::FlatError;
 use crate::scalar::DomainError;
@@ -72,6 +74,7 @@ pub enum LoopError {
     #[error(transparent)]
     Report(#[from] ReportError),
     /// Figures.
+    #[cfg(feature = "plots")]
     #[error(transparent)]
     Plot(#[from] PlotError),
     /// Files.

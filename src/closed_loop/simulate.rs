@@ -102,6 +102,7 @@ fn simulate_system<Sys: FlatSystem>(
     let outcome = run_modes(system, opts, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
+    #[cfg(feature = "plots")]
     files.extend(super::output::figures::write(system, &rec, &opts.out)?);
     let json = opts.out.join("report.json");
     report.write_json(&json)?;

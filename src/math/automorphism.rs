@@ -1,6 +1,6 @@
 //! Galois automorphisms X → X^g (g odd) on polynomials in NTT form: a fixed
 //! permutation of the evaluations, the same for every prime, since every
-//! limb uses the order fwd[j] = a(ψ^(2·bitrev(j)+1)).
+//! limb uses the order `fwd[j] = a(ψ^(2·bitrev(j)+1))`.
 //!
 //! In that order the permutation moves whole aligned blocks of eight: the
 //! low three bits of j are the top three of the natural index i, and
@@ -17,7 +17,7 @@ use super::simd;
 /// Lanes per block.
 const BLOCK: usize = 8;
 
-/// X → X^g as an NTT-domain permutation: out[j] = in[perm[j]].
+/// X → X^g as an NTT-domain permutation: `out[j] = in[perm[j]]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Automorphism {
     element: usize,

@@ -1,4 +1,4 @@
-//! Negacyclic NTTs over Z_p[X]/(X^n + 1).
+//! Negacyclic NTTs over Z_p\[X\]/(X^n + 1).
 //!
 //! [`NttPlan`] wraps `tfhe_ntt::prime64::Plan` (n ≥ 16) and falls back to
 //! the O(n²) [`reference_fwd`] for smaller n. Both use the same output order:
@@ -6,7 +6,7 @@
 //! Galois automorphisms act on NTT vectors as fixed permutations.
 //!
 //! For p < 2^61 on CPUs with AVX-512 IFMA the transforms run on our own
-//! kernel, [`harvey`], instead: its outputs equal tfhe-ntt's bit for bit,
+//! kernel, `harvey`, instead: its outputs equal tfhe-ntt's bit for bit,
 //! and it lifts a single-prime source inside the first forward pass and
 //! reads an out-of-place inverse's source in its first pass. tfhe-ntt
 //! remains the portable path and, in the tests, the kernel's oracle.
@@ -180,7 +180,7 @@ impl NttPlan {
         }
     }
 
-    /// acc[i] += a[i]·b[i] mod p (all inputs < p).
+    /// `acc[i] += a[i]·b[i]` mod p (all inputs < p).
     pub fn mul_acc(&self, acc: &mut [u64], a: &[u64], b: &[u64]) {
         match &*self.engine {
             Engine::Fast(plan, _) => plan.mul_accumulate(acc, a, b),
@@ -220,7 +220,7 @@ fn transform(a: &[u64], pows: &[u64], m: &Modulus, _sign: i32) -> Vec<u64> {
 }
 
 /// The O(n²) negacyclic NTT with root ψ, in the same bit-reversed order as
-/// [`NttPlan::fwd`]: out[j] = a(ψ^(2·bitrev(j)+1)). A test oracle.
+/// [`NttPlan::fwd`]: `out[j] = a(ψ^(2·bitrev(j)+1))`. A test oracle.
 pub fn reference_fwd(a: &[u64], psi: u64, m: &Modulus) -> Vec<u64> {
     let n = a.len();
     let pows: Vec<u64> = (0..2 * n as u64).map(|k| m.pow(psi, k)).collect();

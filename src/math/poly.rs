@@ -1,4 +1,4 @@
-//! Polynomials of Z_Q[X]/(X^N + 1) in RNS form, one limb per modulus.
+//! Polynomials of Z_Q\[X\]/(X^N + 1) in RNS form, one limb per modulus.
 //!
 //! The representation is a type parameter: `RnsPoly<Coeff>` holds
 //! coefficients, `RnsPoly<Ntt>` holds NTT evaluations, and the compiler
@@ -166,7 +166,7 @@ impl<R> RnsPoly<R> {
         out
     }
 
-    /// self += c[i]·other on limb i, over the common limbs (e.g. lifting a
+    /// `self += c[i]·other` on limb i, over the common limbs (e.g. lifting a
     /// Q polynomial to P·x before a fused ModDown).
     pub fn add_scaled_assign(&mut self, other: &Self, c: &[ShoupConst], moduli: &[Modulus]) {
         let n = self.n;
