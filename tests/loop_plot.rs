@@ -1,7 +1,8 @@
 //! Figures from synthetic data: files are written, text is really rendered.
 
+use flatcrypt::closed_loop::output::figures::{axis_label, unwrap};
 use flatcrypt::closed_loop::output::plot::{
-    Panel, PlotError, Role, Series, path_figure, states_figure,
+    Panel, PlotError, Role, Series, errors_figure, inputs_figure, path_figure, states_figure,
 };
 use std::path::PathBuf;
 
@@ -20,7 +21,7 @@ fn synthetic() -> (Vec<Panel>, Vec<Series>) {
         |t: f64| t + std::f64::consts::FRAC_PI_2,
     ];
     let start = [0.5, 3.5, std::f64::consts::FRAC_PI_6];
-    let names = ["x", "y", "θ [rad]"];
+    let names = ["x [m]", "y [m]", "θ [rad]"];
     let mut panels = Vec::new();
     let mut runs = vec![Vec::new(); 4];
     for i in 0..3 {
@@ -102,9 +103,118 @@ fn states_and_path_figures_are_written_with_text() {
         assert!(svg.contains(text), "SVG lacks {text:?}");
     }
 
-    let p = path_figure(&dir, "Path in the plane", &path).unwrap();
+    let p = path_figure(&dir, "Path in the plane", ("x [m]", "y [m]"), &path).unwrap();
     let png = std::fs::read(p).unwrap();
     assert!(png.len() > 10_000);
+}
+
+/// |mode − clear| of the synthetic panels: what the errors figure shows.
+fn deviations(panels: &[Panel]) -> Vec<Panel> {
+    panels
+        .iter()
+        .map(|p| {
+            let clear = &p.series[1].points;
+            Panel {
+                y_label: format!("|Δ{}|", p.y_label),
+                series: p.series[2..]
+                    .iter()
+                    .map(|s| Series {
+                        label: format!("|{} − clear|", s.label),
+                        role: s.role,
+                        points: s
+                            .points
+                            .iter()
+                            .zip(clear)
+                            .map(|(a, b)| (a.0, (a.1 - b.1).abs()))
+                            .collect(),
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn errors_figure_draws_log_scale_deviations_and_both_bounds() {
+    let dir = scratch("plot-errors");
+    let (panels, _) = synthetic();
+    let errors = deviations(&panels);
+    // The first sample of every deviation is exactly 0: no room on a log
+    // axis, so it is left out rather than failing.
+    assert_eq!(errors[0].series[0].points[0].1, 0.0);
+    let files = errors_figure(
+        &dir,
+        "deviation from the clear loop",
+        "t [s]",
+        &errors,
+        Some(4.4e-7),
+        Some(2.5e-4),
+    )
+    .unwrap();
+    assert_eq!(files, vec![dir.join("errors.png"), dir.join("errors.svg")]);
+    let svg = std::fs::read_to_string(dir.join("errors.svg")).unwrap();
+    for text in [
+        "predicted bound",
+        "certified radius",
+        "|encrypted − clear|",
+        "|quantized − clear|",
+        "1e-4",
+    ] {
+        assert!(svg.contains(text), "SVG lacks {text:?}");
+    }
+    // Without bounds the legend names none.
+    errors_figure(&dir, "no bounds", "t [s]", &errors, None, None).unwrap();
+    let svg = std::fs::read_to_string(dir.join("errors.svg")).unwrap();
+    assert!(!svg.contains("predicted bound") && !svg.contains("certified radius"));
+}
+
+#[test]
+fn inputs_figure_is_written() {
+    let dir = scratch("plot-inputs");
+    let (panels, _) = synthetic();
+    let inputs: Vec<Panel> = panels[..2]
+        .iter()
+        .zip(["a [m/s²]", "ω [rad/s]"])
+        .map(|(p, label)| Panel {
+            y_label: label.into(),
+            series: p.series[1..].to_vec(),
+        })
+        .collect();
+    let files = inputs_figure(&dir, "applied inputs", "t [s]", &inputs).unwrap();
+    assert_eq!(files, vec![dir.join("inputs.png"), dir.join("inputs.svg")]);
+    let svg = std::fs::read_to_string(dir.join("inputs.svg")).unwrap();
+    assert!(svg.contains("ω [rad/s]") && svg.contains("a [m/s²]"));
+}
+
+#[test]
+fn angles_unwrap_and_units_follow_the_system() {
+    let tau = std::f64::consts::TAU;
+    // atan2 of a heading turning steadily: a 2π jump every turn.
+    let wrapped: Vec<(f64, f64)> = (0..400)
+        .map(|k| {
+            let t = k as f64 * 0.05;
+            let theta = 1.3 * t;
+            (t, theta.sin().atan2(theta.cos()))
+        })
+        .collect();
+    let unwrapped = unwrap(wrapped.clone());
+    for (k, p) in unwrapped.iter().enumerate() {
+        assert!(
+            (p.1 - 1.3 * k as f64 * 0.05).abs() < 1e-9,
+            "sample {k}: {}",
+            p.1
+        );
+    }
+    assert!(
+        wrapped
+            .windows(2)
+            .any(|w| (w[1].1 - w[0].1).abs() > 0.9 * tau)
+    );
+    assert_eq!(axis_label("unicycle", "x"), "x [m]");
+    assert_eq!(axis_label("unicycle", "theta"), "θ [rad]");
+    assert_eq!(axis_label("unicycle", "omega"), "ω [rad/s]");
+    assert_eq!(axis_label("double-integrator", "px"), "px");
+    assert_eq!(axis_label("pvtol", "theta"), "θ [rad]");
 }
 
 #[test]
@@ -119,7 +229,11 @@ fn empty_input_is_an_error_and_empty_series_draw() {
         series: vec![],
     };
     states_figure(&dir, "nothing", "t", &[panel]).unwrap();
-    path_figure(&dir, "nothing", &[]).unwrap();
+    path_figure(&dir, "nothing", ("x", "y"), &[]).unwrap();
+    assert!(matches!(
+        errors_figure(&dir, "t", "t", &[], Some(1e-7), None),
+        Err(PlotError::Empty)
+    ));
 }
 
 #[test]

@@ -103,7 +103,9 @@ fn simulate_system<Sys: FlatSystem>(
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
     #[cfg(feature = "plots")]
-    files.extend(super::output::figures::write(system, &rec, &opts.out)?);
+    files.extend(super::output::figures::write(
+        system, &rec, &report, &opts.out,
+    )?);
     let json = opts.out.join("report.json");
     report.write_json(&json)?;
     files.push(json);
