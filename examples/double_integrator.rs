@@ -1,7 +1,7 @@
 //! A point mass in the plane through the one-call API:
 //! `closed_loop::simulate::simulate` runs clear, fixed point, CKKS and the
-//! `Bound` dry run side by side, writes the trajectory, figures and report,
-//! and returns the report.
+//! `Bound` dry run side by side, writes the trajectory, the report and (with
+//! the default `plots` feature) the figures, and returns the report.
 //! Run: `cargo run --release --example double_integrator` (about half a minute).
 
 use flatcrypt::closed_loop::LoopConfig;
@@ -14,8 +14,8 @@ fn main() -> Result<(), Box<dyn Error>> {
     // The double integrator is its own Brunovsky form: no features, the
     // cloud returns v itself. Start 0.5 off the reference in x and y (the
     // loop's default for systems other than the unicycle), track a
-    // figure eight, and keep the horizon short: each encrypted sample costs
-    // ~0.1 s.
+    // figure eight over 2 s, which keeps the example quick (what an
+    // encrypted sample costs is measured in docs/performance.md).
     let out = std::env::temp_dir().join("flatcrypt-double-integrator");
     let opts = SimulateOptions {
         system: "double-integrator".into(),

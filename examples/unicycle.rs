@@ -38,9 +38,10 @@ fn worst(d: &Downlink<Bound>, f: impl Fn(&Bound) -> Option<f64>) -> f64 {
 fn main() -> Result<(), Box<dyn Error>> {
     // The paper's Section IV, sampled at T = 10 ms (`LoopConfig::default`):
     // unit circle, poles (−1, −3) / (−4, −6), encrypted gains, Euler on the
-    // cloud, observer started at the first measurement. An encrypted sample
-    // takes ~0.1 s, so the CKKS loop runs over 2 s here; clear and the bound
-    // run over the paper's 15 s.
+    // cloud, observer started at the first measurement. The CKKS loop runs
+    // over 2 s here, one value per ciphertext, to keep the example short
+    // (timings: docs/performance.md); clear and the bound run over the
+    // paper's 15 s.
     let system = Unicycle::default();
     let paper = LoopConfig::default();
     let short = LoopConfig {

@@ -42,8 +42,43 @@ fn unicycle_error_matrix_has_the_designed_poles() {
             assert_eq!(c.p[i][j], c.p[j][i]);
         }
     }
-    println!("{}", c.to_text());
-    println!("{}", serde_json::to_string(&c).unwrap().len());
+    // docs/certificate.md §6: λ_P⁻ = 5.081e-2, λ_P⁺ = 3.111; at δ = 1e-9 the
+    // radius is 9.74e-8 (the paper's literal 4.87e-8, the infimum 4.87e-8),
+    // the convolution radius 3.08e-9.
+    let near = |got: f64, printed: f64, digits: i32| {
+        let unit = 10f64.powi(printed.log10().floor() as i32 - digits + 1);
+        assert!(
+            (got - printed).abs() <= 0.5 * unit,
+            "{got:e} vs {printed:e}"
+        );
+    };
+    near(c.lambda_min, 5.081e-2, 4);
+    near(c.lambda_max, 3.111, 4);
+    near(c.radius_continuous, 9.74e-8, 3);
+    near(c.continuous.radius_paper_literal, 4.87e-8, 3);
+    near(c.continuous.radius_infimum, 4.87e-8, 3);
+    near(c.radius_continuous_convolution, 3.08e-9, 3);
+    // The printout carries the numbers, every eigenvalue and the list of
+    // assumptions; the JSON carries the same numbers back.
+    let text = c.to_text();
+    for line in [
+        format!("radius (Khalil)            {:.6e}", c.radius_continuous),
+        format!(
+            "radius (convolution)       {:.6e}",
+            c.radius_continuous_convolution
+        ),
+        format!("lambda_min = {:.6e}", c.lambda_min),
+        "-6.000000 ".to_string(),
+        "the paper's (28) omits the factor 2".to_string(),
+    ] {
+        assert!(text.contains(&line), "the printout lacks {line:?}:\n{text}");
+    }
+    let json: serde_json::Value = serde_json::to_value(&c).unwrap();
+    assert_eq!(
+        json["radius_continuous"].as_f64(),
+        Some(c.radius_continuous)
+    );
+    assert_eq!(json["eigenvalues"].as_array().map(Vec::len), Some(8));
 }
 
 #[test]

@@ -353,6 +353,10 @@ fn circle_loop(scheme: Integrator) {
 fn unicycle_sampled_certificates_print() {
     // The numbers quoted in docs/certificate.md (δ = 1e-9, T = 0.01, circle reference).
     for scheme in [Integrator::Euler, Integrator::Rk4] {
+        let (rho, lyapunov, noise, reference, entry) = match scheme {
+            Integrator::Euler => (0.98991, 0.657, 2.90e-7, 3.13e-2, 742),
+            _ => (0.99015, 10.6, 2.90e-7, 6.52e-2, 675),
+        };
         let mut s = sampled(
             t_doc(),
             scheme,
@@ -370,8 +374,36 @@ fn unicycle_sampled_certificates_print() {
         let c = certify(&unicycle(Some(s))).unwrap();
         let d = c.sampled.as_ref().unwrap();
         assert!(d.radius_noise.radius < d.lyapunov.radius);
-        println!("{}", c.to_text());
+        // The table of docs/certificate.md §6, to the digits it prints.
+        assert_printed(d.spectral_radius, rho, 5);
+        assert_printed(d.lyapunov.radius, lyapunov, 3);
+        assert_printed(d.radius_noise.radius, noise, 3);
+        assert_printed(d.radius_reference, reference, 3);
+        assert_eq!(d.samples_to_enter, Some(entry));
+        // The printout shows those numbers and says what they leave out.
+        let text = c.to_text();
+        println!("{text}");
+        for line in [
+            format!("spectral radius of A_d     {:.9}", d.spectral_radius),
+            format!("radius (Lyapunov)          {:.6e}", d.lyapunov.radius),
+            format!("radius (series, noise)     {:.6e}", d.radius_noise.radius),
+            format!("radius (series, reference) {:.6e}", d.radius_reference),
+            format!("after {entry} samples"),
+            "sampled plant: v held over each sample".to_string(),
+            "the plant realizes the flat input v exactly".to_string(),
+        ] {
+            assert!(text.contains(&line), "the printout lacks {line:?}:\n{text}");
+        }
     }
+}
+
+/// `got` rounds to `printed` at `digits` significant digits.
+fn assert_printed(got: f64, printed: f64, digits: i32) {
+    let unit = 10f64.powi(printed.abs().log10().floor() as i32 - digits + 1);
+    assert!(
+        (got - printed).abs() <= 0.5 * unit * (1.0 + 1e-9),
+        "{got:e} does not print as {printed:e} at {digits} digits"
+    );
 }
 
 fn t_doc() -> f64 {

@@ -38,10 +38,12 @@ pub fn write<Sys: FlatSystem>(
         let mut reference = rec.series("clear", &format!("{s}_ref"))?;
         if angle {
             // The reference heading comes from atan2 in (−π, π]: unwrap it,
-            // then put it on the branch of the plant's heading at t = 0.
+            // then put it on the branch of the plant's heading at the end of
+            // the run, so a heading that converges modulo 2π (a robot that
+            // turned the other way) is drawn converging.
             reference = unwrap(reference);
-            if let Some(first) = rec.series("clear", s)?.first() {
-                reference = same_branch(reference, first.1);
+            if let Some(last) = unwrap(rec.series("clear", s)?).last() {
+                reference = same_branch(reference, *last);
             }
         }
         let mut series = vec![Series {
@@ -253,12 +255,16 @@ pub fn unwrap(mut points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     points
 }
 
-/// The whole curve moved by the multiple of 2π that brings its first point
-/// within π of `like`.
-fn same_branch(mut points: Vec<(f64, f64)>, like: f64) -> Vec<(f64, f64)> {
+/// The whole curve moved by the multiple of 2π that brings it within π of
+/// `like` = (t, θ) at the sample nearest to t.
+fn same_branch(mut points: Vec<(f64, f64)>, like: (f64, f64)) -> Vec<(f64, f64)> {
     let tau = std::f64::consts::TAU;
-    if let Some(first) = points.iter().find(|p| p.1.is_finite()).map(|p| p.1) {
-        let shift = tau * ((like - first) / tau).round();
+    let nearest = points
+        .iter()
+        .filter(|p| p.1.is_finite())
+        .min_by(|a, b| (a.0 - like.0).abs().total_cmp(&(b.0 - like.0).abs()));
+    if let Some(&(_, theta)) = nearest {
+        let shift = tau * ((like.1 - theta) / tau).round();
         points.iter_mut().for_each(|p| p.1 += shift);
     }
     points

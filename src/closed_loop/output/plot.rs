@@ -295,9 +295,18 @@ fn look(role: Role) -> Look {
     }
 }
 
-/// Drawing order: the encrypted curve last, so it stays visible on top of
-/// an identical clear one.
+/// Drawing order: the wide clear band first, the reference over it (it is
+/// still visible where the loops track it), the encrypted curve last, so it
+/// stays visible on top of an identical clear one.
 const ORDER: [Role; 4] = [
+    Role::Clear,
+    Role::Reference,
+    Role::Quantized,
+    Role::Encrypted,
+];
+
+/// Legend order: the reference, then the modes.
+const LEGEND: [Role; 4] = [
     Role::Reference,
     Role::Clear,
     Role::Quantized,
@@ -413,10 +422,10 @@ fn panel_chart<'a, DB: DrawingBackend, Y: Ranged<ValueType = f64>>(
         .build_cartesian_2d(xs, ys)
 }
 
-/// The roles present, in drawing order, with the label of their first
+/// The roles present, in legend order, with the label of their first
 /// series.
 fn legend_entries(panels: &[Panel]) -> Vec<(String, Look)> {
-    ORDER
+    LEGEND
         .iter()
         .filter_map(|&role| {
             panels

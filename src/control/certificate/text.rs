@@ -21,6 +21,7 @@ pub(super) fn assumptions(input: &CertificateInput) -> Vec<String> {
     }
     if let Some(s) = &input.sampled {
         a.push("sampled plant: v held over each sample and the chains evolve exactly (ZOH); a nonlinear plant with ZOH on u adds an O(T^2) term not included".to_string());
+        a.push("the plant realizes the flat input v exactly: an input map applied with estimated states (the unicycle's (30) with the estimated heading) feeds the estimation error back through the input; that term is NOT bounded, so the radius covers the loop only up to it".to_string());
         a.push("sampled cloud: one explicit RK step per sample on the observer with y(t_k) and v_k held; v_k computed from z_hat_k".to_string());
         if s.a_d.is_some() {
             a.push("A_d supplied by the caller (probed from the cloud code); noise gains still from the built model".to_string());
