@@ -457,7 +457,8 @@ fn draw_legend<DB: DrawingBackend>(
             50 + w as i32 + 28
         })
         .collect();
-    let mut x = (WIDTH as i32 - widths.iter().sum::<i32>()).max(0) / 2;
+    let width = area.dim_in_pixel().0 as i32;
+    let mut x = (width - widths.iter().sum::<i32>()).max(0) / 2;
     for ((label, look), w) in entries.iter().zip(widths) {
         let sample = vec![(x, y), (x + 40, y)];
         draw_sample(area, sample, *look)?;
