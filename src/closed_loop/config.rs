@@ -6,7 +6,8 @@ use crate::flat::Reference;
 use crate::scalar::Decryption;
 
 /// How the observer starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ObserverInit {
     /// ẑ(0) = (z(0), 0, …): the first measurement, zero derivatives (default).
     Measured,

@@ -20,7 +20,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// Which runs `simulate` performs (the `Bound` dry run always runs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Mode {
     /// f64 only.
     Clear,
@@ -180,7 +181,10 @@ fn write_runs<Sys: FlatSystem>(
     let outcome = runs(&plan, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
-    files.extend(super::output::figures::write(system, &rec, &opts.out)?);
+    #[cfg(feature = "plots")]
+    files.extend(super::output::figures::write(
+        system, &rec, &report, &opts.out,
+    )?);
     let json = opts.out.join("report.json");
     report.write_json(&json)?;
     files.push(json);

@@ -22,9 +22,8 @@ use crate::scalar::Scalar;
 use std::str::FromStr;
 
 /// Explicit scheme integrating the observer over one sample.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Integrator {
     /// Explicit Euler: order 1, depth 1.
     Euler,
