@@ -60,12 +60,12 @@ impl Encryptor {
         let n = params.n();
         let u = RnsPoly::from_small(&self.sampler.ternary(n), &lc.qp_moduli).into_ntt(&lc.qp_plans);
         let mut out = [
-            RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
-            RnsPoly::<Ntt>::zero(n, lc.qp_moduli.len()),
+            RnsPoly::<Ntt>::for_overwrite(n, lc.qp_moduli.len()),
+            RnsPoly::<Ntt>::for_overwrite(n, lc.qp_moduli.len()),
         ];
         for (o, key) in out.iter_mut().zip([&self.pk.b, &self.pk.a]) {
             for k in 0..lc.qp_moduli.len() {
-                lc.qp_plans[k].mul_acc(o.limb_mut(k), u.limb(k), key.limb(params.qp_global(l, k)));
+                lc.qp_plans[k].mul_into(o.limb_mut(k), u.limb(k), key.limb(params.qp_global(l, k)));
             }
         }
         let [o0, o1] = out;

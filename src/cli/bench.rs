@@ -58,14 +58,18 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
         } => {
             let params = Params::new(ParamsLiteral::for_depth(log_n, depth, 40))?;
             let rows = bench::run(&params, reps, only.as_deref())?;
+            let simd = crate::math::simd_class::SimdClass::active();
             if json {
-                let obj: serde_json::Map<String, serde_json::Value> = rows
+                let mut obj: serde_json::Map<String, serde_json::Value> = rows
                     .iter()
                     .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
                     .collect();
+                obj.insert("simd".into(), serde_json::json!(simd.name()));
                 println!("{}", serde_json::Value::Object(obj));
             } else {
-                println!("flatcrypt N=2^{log_n} depth={depth} (median ms, single thread)");
+                println!(
+                    "flatcrypt N=2^{log_n} depth={depth} simd={simd} (median ms, single thread)"
+                );
                 for (k, v) in rows {
                     println!("{k:>20} {v:9.3}");
                 }

@@ -51,14 +51,14 @@ enum Kernel {
 }
 
 impl Kernel {
-    /// The widest kernel this CPU runs.
+    /// The widest kernel the SIMD class in force allows.
     fn fastest() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
             if super::simd::avx512_available() {
                 return Kernel::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if super::simd::avx2_available() {
                 return Kernel::Avx2;
             }
         }
@@ -172,8 +172,8 @@ impl<const ROUNDS: usize> Core<ROUNDS> {
         let (key, block) = (&self.key, self.block);
         match self.kernel {
             Kernel::Portable => portable_blocks::<ROUNDS>(key, block, out),
-            // SAFETY: `Kernel::fastest` picks Avx2 only when AVX2 was
-            // detected on this CPU (and tests only where it was).
+            // SAFETY: `Kernel::fastest` picks Avx2 only in a class the CPU
+            // has (and tests only where AVX2 was detected).
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx2 => unsafe { avx2_blocks::<ROUNDS>(key, block, out) },
             // SAFETY: likewise for AVX-512 F, the one feature it enables.

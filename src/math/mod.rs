@@ -11,4 +11,5 @@ pub mod rns;
 pub mod sampler;
 pub(crate) mod scratch;
 pub(crate) mod simd;
+pub use simd::class as simd_class;
 pub(crate) mod words;

@@ -33,7 +33,7 @@ type Own = Option<Box<harvey::Harvey>>;
 type Own = Option<std::convert::Infallible>;
 
 enum Engine {
-    /// tfhe-ntt (always kept: it also serves `mul_acc`), and optionally our
+    /// tfhe-ntt (always kept: it also serves `mul_into`), and optionally our
     /// kernel that replaces its transforms.
     Fast(tfhe_ntt::prime64::Plan, Own),
     /// Powers ψ^0..ψ^(2n−1) for the O(n²) transform.
@@ -180,14 +180,22 @@ impl NttPlan {
         }
     }
 
-    /// acc[i] += a[i]·b[i] mod p (all inputs < p).
-    pub fn mul_acc(&self, acc: &mut [u64], a: &[u64], b: &[u64]) {
+    /// out[i] ← a[i]·b[i] mod p (all inputs < p): on the IFMA kernels of
+    /// the AVX-512 class, else tfhe-ntt's (AVX2 where the CPU has it).
+    pub fn mul_into(&self, out: &mut [u64], a: &[u64], b: &[u64]) {
         match &*self.engine {
-            Engine::Fast(plan, _) => plan.mul_accumulate(acc, a, b),
+            #[cfg(target_arch = "x86_64")]
+            Engine::Fast(..) if super::simd::ifma_available() => {
+                super::simd::dot_products([out], &[a], [&[b]], &self.modulus);
+            }
+            Engine::Fast(plan, _) => {
+                out.fill(0);
+                plan.mul_accumulate(out, a, b);
+            }
             Engine::Reference(_) => {
                 let m = &self.modulus;
-                for ((c, &x), &y) in acc.iter_mut().zip(a).zip(b) {
-                    *c = m.add(*c, m.mul(x, y));
+                for ((c, &x), &y) in out.iter_mut().zip(a).zip(b) {
+                    *c = m.mul(x, y);
                 }
             }
         }
@@ -290,8 +298,8 @@ mod tests {
             let (mut fa, mut fb) = (a.clone(), b.clone());
             plan.fwd(&mut fa);
             plan.fwd(&mut fb);
-            let mut c = vec![0u64; n];
-            plan.mul_acc(&mut c, &fa, &fb);
+            let mut c = vec![7u64; n];
+            plan.mul_into(&mut c, &fa, &fb);
             plan.inv(&mut c);
             prop_assert_eq!(c, schoolbook_negacyclic(&a, &b, plan.modulus()));
         }
@@ -337,7 +345,7 @@ mod tests {
         /// Galois permutations and seeded ciphertexts depend on the exact
         /// output, so our kernel must equal tfhe-ntt bit for bit in both
         /// widths (including on all-(p − 1) inputs, the lazy ranges' worst
-        /// case).
+        /// case), for plans built in every SIMD class this CPU has.
         #[test]
         fn own_kernel_matches_tfhe_bit_for_bit(
             log_n in 4u32..16,
@@ -346,35 +354,34 @@ mod tests {
             seed in any::<u64>(),
             extreme in any::<bool>(),
         ) {
-            let n = 1usize << log_n;
-            let p = ntt_primes(bits, n, 4, &[]).unwrap()[which];
-            let plan = NttPlan::new(n, p).unwrap();
-            #[cfg(target_arch = "x86_64")]
-            prop_assert_eq!(
-                uses_own_kernel(&plan),
-                p < 1 << 61
-                    && crate::math::simd::avx512_available()
-                    && std::is_x86_feature_detected!("avx512bw")
-                    && std::is_x86_feature_detected!("avx512ifma")
-            );
-            let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
-            let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
-            let (mut got, mut want) = (a.clone(), a.clone());
-            plan.fwd(&mut got);
-            oracle.fwd(&mut want);
-            prop_assert_eq!(&got, &want);
-            let e = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed ^ 0xbeef) };
-            let mut into = vec![0u64; n];
-            plan.inv_into(&mut into, &e);
-            let (mut got, mut want) = (e.clone(), e);
-            plan.inv(&mut got);
-            oracle.inv(&mut want);
-            oracle.normalize(&mut want);
-            prop_assert_eq!(&got, &want);
-            prop_assert_eq!(&into, &want);
-            plan.fwd(&mut got);
-            oracle.fwd(&mut want);
-            prop_assert_eq!(got, want);
+            for class in crate::math::simd_class::SimdClass::supported() {
+            class.scope(|| -> Result<(), TestCaseError> {
+                let n = 1usize << log_n;
+                let p = ntt_primes(bits, n, 4, &[]).unwrap()[which];
+                let plan = NttPlan::new(n, p).unwrap();
+                #[cfg(target_arch = "x86_64")]
+                prop_assert_eq!(uses_own_kernel(&plan), p < 1 << 61 && harvey::kernel_available());
+                let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
+                let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
+                let (mut got, mut want) = (a.clone(), a.clone());
+                plan.fwd(&mut got);
+                oracle.fwd(&mut want);
+                prop_assert_eq!(&got, &want);
+                let e = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed ^ 0xbeef) };
+                let mut into = vec![0u64; n];
+                plan.inv_into(&mut into, &e);
+                let (mut got, mut want) = (e.clone(), e);
+                plan.inv(&mut got);
+                oracle.inv(&mut want);
+                oracle.normalize(&mut want);
+                prop_assert_eq!(&got, &want);
+                prop_assert_eq!(&into, &want);
+                plan.fwd(&mut got);
+                oracle.fwd(&mut want);
+                prop_assert_eq!(got, want);
+            Ok(())
+            }).unwrap()?;
+            }
         }
     }
 

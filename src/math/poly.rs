@@ -281,9 +281,9 @@ impl RnsPoly<Ntt> {
     /// The pointwise product a·b (limbs: the fewest of a, b, plans).
     pub fn mul(a: &Self, b: &Self, plans: &[NttPlan]) -> Self {
         let limbs = a.limb_count().min(b.limb_count()).min(plans.len());
-        let mut c = RnsPoly::zero(a.n, limbs);
+        let mut c = RnsPoly::for_overwrite(a.n, limbs);
         for (k, plan) in plans.iter().enumerate().take(limbs) {
-            plan.mul_acc(c.limb_mut(k), a.limb(k), b.limb(k));
+            plan.mul_into(c.limb_mut(k), a.limb(k), b.limb(k));
         }
         c
     }
@@ -293,7 +293,7 @@ impl RnsPoly<Ntt> {
     /// plans); the middle part of a ciphertext tensor is such a sum.
     pub fn dot(terms: &[(&Self, &Self)], plans: &[NttPlan]) -> Self {
         if let [(a, b)] = terms {
-            // One product: the NTT library's kernel is faster than ours.
+            // One product: the plan's pointwise kernel.
             return Self::mul(a, b, plans);
         }
         // No terms: the zero polynomial (over every plan's limb).

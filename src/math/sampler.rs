@@ -264,7 +264,7 @@ mod tests {
                     .collect();
                 assert_eq!(&out[..made], &expected[..]);
                 #[cfg(target_arch = "x86_64")]
-                if simd::avx512_available() && std::is_x86_feature_detected!("avx512ifma") {
+                if simd::ifma_available() {
                     assert!(used > 0);
                 }
             }

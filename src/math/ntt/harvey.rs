@@ -66,11 +66,10 @@ pub(super) struct Harvey {
     n_inv_q: u64,
 }
 
-/// AVX-512 F + DQ (the crate's check) plus BW (byte shuffles) and IFMA.
-fn kernel_available() -> bool {
-    super::super::simd::avx512_available()
-        && std::is_x86_feature_detected!("avx512bw")
-        && std::is_x86_feature_detected!("avx512ifma")
+/// AVX-512 F + DQ + IFMA in force (the crate's checks) plus BW (byte
+/// shuffles).
+pub(super) fn kernel_available() -> bool {
+    super::super::simd::ifma_available() && std::is_x86_feature_detected!("avx512bw")
 }
 
 /// Calls the kernel `$f` for the plan's width.

@@ -1,6 +1,7 @@
 //! The hot modular loops of key switching and basis conversion, each as a
-//! portable scalar kernel (the reference, and the fallback) plus an AVX-512
-//! version picked at run time when the CPU has it (x86-64 only).
+//! portable scalar kernel (the reference, and the fallback) plus vector
+//! versions picked at run time by the class in force ([`class`]: the best
+//! the CPU has, or `FLATCRYPT_SIMD`, or a test's scope).
 //!
 //! Every kernel computes exactly the same integers on both paths; the tests
 //! below check that on random and edge inputs. Slices are limb-major where a
@@ -8,6 +9,7 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+pub mod class;
 #[cfg(target_arch = "x86_64")]
 mod ifma;
 #[cfg(test)]
@@ -18,26 +20,30 @@ pub(crate) use ifma::FoldedLift;
 
 use super::modular::{Modulus, ShoupConst};
 use super::scratch::Scratch;
+pub use class::SimdClass;
 
 /// Most terms [`dot_sub`] sums (the basis converter's source-size limit).
 pub(crate) const MAX_DOT_TERMS: usize = 15;
 
-/// Whether the AVX-512 kernels may run (F and DQ); detected once.
+/// Whether the AVX-512 kernels may run (F and DQ): the class in force
+/// ([`class::active`]) is AVX-512, which only a CPU with it can be in.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn avx512_available() -> bool {
-    use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| {
-        std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq")
-    })
+    class::active() >= SimdClass::Avx512
 }
 
-/// Whether the IFMA (52-bit multiply-add) kernels may run; detected once.
+/// Whether the AVX2 kernels may run (the class in force is AVX2 or wider).
 #[cfg(target_arch = "x86_64")]
-fn ifma_available() -> bool {
+pub(crate) fn avx2_available() -> bool {
+    class::active() >= SimdClass::Avx2
+}
+
+/// Whether the IFMA (52-bit multiply-add) kernels may run.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn ifma_available() -> bool {
     use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| avx512_available() && std::is_x86_feature_detected!("avx512ifma"))
+    static DETECTED: OnceLock<bool> = OnceLock::new();
+    avx512_available() && *DETECTED.get_or_init(|| std::is_x86_feature_detected!("avx512ifma"))
 }
 
 /// Runs the AVX-512 kernel `$f` when available (returning how many leading
@@ -167,14 +173,15 @@ pub(crate) fn lemire48(
     (0, 0)
 }
 
-/// Whether the byte-permute (VBMI) kernels may run; detected once.
+/// Whether the byte-permute (VBMI) kernels may run (within AVX-512).
 #[cfg(target_arch = "x86_64")]
 fn vbmi_available() -> bool {
     use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| {
-        std::is_x86_feature_detected!("avx512bw") && std::is_x86_feature_detected!("avx512vbmi")
-    })
+    static DETECTED: OnceLock<bool> = OnceLock::new();
+    avx512_available()
+        && *DETECTED.get_or_init(|| {
+            std::is_x86_feature_detected!("avx512bw") && std::is_x86_feature_detected!("avx512vbmi")
+        })
 }
 
 /// The first pass of a fast basis conversion, for the k = `from.len()`

@@ -24,6 +24,17 @@ fn values(bound: u64, len: usize, seed: u64) -> Vec<u64> {
         .collect()
 }
 
+/// Runs `body` once per SIMD class this CPU has (each vector class checked
+/// against the oracle; the portable class runs the oracle itself).
+fn each_class(mut body: impl FnMut() -> Result<(), TestCaseError>) -> Result<(), TestCaseError> {
+    for class in SimdClass::supported() {
+        class
+            .scope(&mut body)
+            .map_err(|e| TestCaseError::fail(e.to_string()))??;
+    }
+    Ok(())
+}
+
 fn mulmod(a: u64, b: u64, p: u64) -> u64 {
     (a as u128 * b as u128 % p as u128) as u64
 }
@@ -46,30 +57,33 @@ proptest! {
 
     #[test]
     fn shoup_kernels_match_oracle(m in modulus(), w in any::<u64>(), len in 0usize..70, seed in any::<u64>()) {
-        let p = m.value();
-        let ws = m.shoup(w);
-        let x = values(p, len, seed);
-        let y = values(p, len, seed ^ 1);
+        each_class(|| {
+            let p = m.value();
+            let ws = m.shoup(w);
+            let x = values(p, len, seed);
+            let y = values(p, len, seed ^ 1);
 
-        let mut got = y.clone();
-        mul_shoup_assign(&mut got, &m, ws);
-        let expect: Vec<u64> = y.iter().map(|&v| mulmod(v, ws.w, p)).collect();
-        prop_assert_eq!(&got, &expect);
+            let mut got = y.clone();
+            mul_shoup_assign(&mut got, &m, ws);
+            let expect: Vec<u64> = y.iter().map(|&v| mulmod(v, ws.w, p)).collect();
+            prop_assert_eq!(&got, &expect);
 
-        let mut got = x.clone();
-        add_mul_shoup_assign(&mut got, &y, &m, ws);
-        let expect: Vec<u64> = x.iter().zip(&y).map(|(&a, &b)| m.add(a, mulmod(b, ws.w, p))).collect();
-        prop_assert_eq!(&got, &expect);
+            let mut got = x.clone();
+            add_mul_shoup_assign(&mut got, &y, &m, ws);
+            let expect: Vec<u64> = x.iter().zip(&y).map(|(&a, &b)| m.add(a, mulmod(b, ws.w, p))).collect();
+            prop_assert_eq!(&got, &expect);
 
-        let d = values(p, len, seed ^ 2);
-        let mut got = x.clone();
-        combine_mul_shoup_assign::<false>(&mut got, &d, &m, ws);
-        let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.sub(a, b), ws.w, p)).collect();
-        prop_assert_eq!(&got, &expect);
-        let mut got = x.clone();
-        combine_mul_shoup_assign::<true>(&mut got, &d, &m, ws);
-        let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.add(a, b), ws.w, p)).collect();
-        prop_assert_eq!(&got, &expect);
+            let d = values(p, len, seed ^ 2);
+            let mut got = x.clone();
+            combine_mul_shoup_assign::<false>(&mut got, &d, &m, ws);
+            let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.sub(a, b), ws.w, p)).collect();
+            prop_assert_eq!(&got, &expect);
+            let mut got = x.clone();
+            combine_mul_shoup_assign::<true>(&mut got, &d, &m, ws);
+            let expect: Vec<u64> = x.iter().zip(&d).map(|(&a, &b)| mulmod(m.add(a, b), ws.w, p)).collect();
+            prop_assert_eq!(&got, &expect);
+            Ok(())
+        })?;
     }
 
     /// The fused rotation finish equals combine, add, then the permutation.
@@ -82,44 +96,50 @@ proptest! {
         with_c in any::<bool>(),
         seed in any::<u64>(),
     ) {
-        let (p, n) = (m.value(), 1usize << log_n);
-        let ws = m.shoup(w);
-        let sigma = crate::math::automorphism::Automorphism::new(n, (2 * g as usize + 1) % (2 * n));
-        let (x, d, c) = (values(p, n, seed), values(p, n, seed ^ 1), values(p, n, seed ^ 2));
-        let c = with_c.then_some(&c[..]);
-        let mut y = x.clone();
-        combine_mul_shoup_assign::<false>(&mut y, &d, &m, ws);
-        if let Some(c) = c {
-            y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
-        }
-        let mut expect = vec![0u64; n];
-        permute_blocks(&mut expect, &y, sigma.blocks());
-        let mut got = vec![0u64; n];
-        combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks());
-        prop_assert_eq!(&got, &expect);
-        // The portable kernels on their own (the vector ones take every
-        // block on AVX-512 machines).
-        let mut got = vec![0u64; n];
-        scalar::combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks(), 0);
-        prop_assert_eq!(&got, &expect);
-        let mut moved = vec![0u64; n];
-        scalar::permute_blocks(&mut moved, &y, sigma.blocks(), 0);
-        prop_assert_eq!(&moved, &expect);
-        let poly = crate::math::poly::RnsPoly::<crate::math::poly::Ntt>::from_raw(n, y.clone()).unwrap();
-        let applied = sigma.apply(&poly);
-        prop_assert_eq!(applied.limb(0), &expect[..]);
+        each_class(|| {
+            let (p, n) = (m.value(), 1usize << log_n);
+            let ws = m.shoup(w);
+            let sigma = crate::math::automorphism::Automorphism::new(n, (2 * g as usize + 1) % (2 * n));
+            let (x, d, c) = (values(p, n, seed), values(p, n, seed ^ 1), values(p, n, seed ^ 2));
+            let c = with_c.then_some(&c[..]);
+            let mut y = x.clone();
+            combine_mul_shoup_assign::<false>(&mut y, &d, &m, ws);
+            if let Some(c) = c {
+                y.iter_mut().zip(c).for_each(|(v, &ci)| *v = m.add(*v, ci));
+            }
+            let mut expect = vec![0u64; n];
+            permute_blocks(&mut expect, &y, sigma.blocks());
+            let mut got = vec![0u64; n];
+            combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks());
+            prop_assert_eq!(&got, &expect);
+            // The portable kernels on their own (the vector ones take every
+            // block on AVX-512 machines).
+            let mut got = vec![0u64; n];
+            scalar::combine_mul_shoup_permuted(&mut got, &x, &d, c, &m, ws, sigma.blocks(), 0);
+            prop_assert_eq!(&got, &expect);
+            let mut moved = vec![0u64; n];
+            scalar::permute_blocks(&mut moved, &y, sigma.blocks(), 0);
+            prop_assert_eq!(&moved, &expect);
+            let poly = crate::math::poly::RnsPoly::<crate::math::poly::Ntt>::from_raw(n, y.clone()).unwrap();
+            let applied = sigma.apply(&poly);
+            prop_assert_eq!(applied.limb(0), &expect[..]);
+            Ok(())
+        })?;
     }
 
     #[test]
     fn centered_lift_matches_oracle(q in modulus(), b in modulus(), len in 0usize..70, seed in any::<u64>()) {
-        let x = values(q.value(), len, seed);
-        let mut got = vec![0u64; len];
-        lift_centered(&mut got, &x, q.value(), &b);
-        let expect: Vec<u64> = x
-            .iter()
-            .map(|&v| (q.center(v) as i128).rem_euclid(b.value() as i128) as u64)
-            .collect();
-        prop_assert_eq!(got, expect);
+        each_class(|| {
+            let x = values(q.value(), len, seed);
+            let mut got = vec![0u64; len];
+            lift_centered(&mut got, &x, q.value(), &b);
+            let expect: Vec<u64> = x
+                .iter()
+                .map(|&v| (q.center(v) as i128).rem_euclid(b.value() as i128) as u64)
+                .collect();
+            prop_assert_eq!(got, expect);
+            Ok(())
+        })?;
     }
 
     #[test]
@@ -129,32 +149,35 @@ proptest! {
         n in 1usize..40,
         seed in any::<u64>(),
     ) {
-        let k = qs.len();
-        let x: Vec<u64> = qs.iter().enumerate().flat_map(|(i, q)| values(q.value(), n, seed ^ i as u64)).collect();
-        let inv: Vec<f64> = qs.iter().map(|q| 1.0 / q.value() as f64).collect();
-        let scales: Vec<ShoupConst> = qs.iter().zip(values(u64::MAX, k, seed ^ 5)).map(|(q, s)| q.shoup(s)).collect();
-        let (mut y, mut v) = (vec![0u64; k * n], vec![0u64; n]);
-        scale_and_count(&x, n, &qs, &scales, &inv, &mut y, &mut v);
-        let expect_y: Vec<u64> = (0..k * n).map(|j| mulmod(x[j], scales[j / n].w, qs[j / n].value())).collect();
-        prop_assert_eq!(&y, &expect_y);
-        let (mut y2, mut expect) = (vec![0u64; k * n], vec![0u64; n]);
-        scalar::scale_and_count(&x, n, &qs, &scales, &inv, &mut y2, &mut expect, 0);
-        prop_assert_eq!(&v, &expect);
-        prop_assert!(v.iter().all(|&c| c <= k as u64));
+        each_class(|| {
+            let k = qs.len();
+            let x: Vec<u64> = qs.iter().enumerate().flat_map(|(i, q)| values(q.value(), n, seed ^ i as u64)).collect();
+            let inv: Vec<f64> = qs.iter().map(|q| 1.0 / q.value() as f64).collect();
+            let scales: Vec<ShoupConst> = qs.iter().zip(values(u64::MAX, k, seed ^ 5)).map(|(q, s)| q.shoup(s)).collect();
+            let (mut y, mut v) = (vec![0u64; k * n], vec![0u64; n]);
+            scale_and_count(&x, n, &qs, &scales, &inv, &mut y, &mut v);
+            let expect_y: Vec<u64> = (0..k * n).map(|j| mulmod(x[j], scales[j / n].w, qs[j / n].value())).collect();
+            prop_assert_eq!(&y, &expect_y);
+            let (mut y2, mut expect) = (vec![0u64; k * n], vec![0u64; n]);
+            scalar::scale_and_count(&x, n, &qs, &scales, &inv, &mut y2, &mut expect, 0);
+            prop_assert_eq!(&v, &expect);
+            prop_assert!(v.iter().all(|&c| c <= k as u64));
 
-        let w: Vec<ShoupConst> = values(u64::MAX, k, seed ^ 7).into_iter().map(|x| b.shoup(x)).collect();
-        let mut vq = [0u64; 16];
-        vq.iter_mut().zip(values(b.value(), 16, seed ^ 9)).for_each(|(t, x)| *t = x);
-        let mut got = vec![0u64; n];
-        dot_sub(&mut got, &y, n, &w, &vq, &v, &b, &qs);
-        let expect: Vec<u64> = (0..n)
-            .map(|c| {
-                let s = (0..k).fold(0u128, |a, i| a + y[i * n + c] as u128 * w[i].w as u128);
-                let s = (s % b.value() as u128) as u64;
-                b.sub(s, vq[v[c] as usize])
-            })
-            .collect();
-        prop_assert_eq!(got, expect);
+            let w: Vec<ShoupConst> = values(u64::MAX, k, seed ^ 7).into_iter().map(|x| b.shoup(x)).collect();
+            let mut vq = [0u64; 16];
+            vq.iter_mut().zip(values(b.value(), 16, seed ^ 9)).for_each(|(t, x)| *t = x);
+            let mut got = vec![0u64; n];
+            dot_sub(&mut got, &y, n, &w, &vq, &v, &b, &qs);
+            let expect: Vec<u64> = (0..n)
+                .map(|c| {
+                    let s = (0..k).fold(0u128, |a, i| a + y[i * n + c] as u128 * w[i].w as u128);
+                    let s = (s % b.value() as u128) as u64;
+                    b.sub(s, vq[v[c] as usize])
+                })
+                .collect();
+            prop_assert_eq!(got, expect);
+            Ok(())
+        })?;
     }
 }
 
@@ -163,21 +186,24 @@ proptest! {
 
     #[test]
     fn dot_products_match_u128(m in modulus(), terms in 0usize..20, len in 0usize..40, seed in any::<u64>()) {
-        let p = m.value();
-        let a: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, seed ^ j as u64)).collect();
-        let b: Vec<Vec<Vec<u64>>> = (0..2u64)
-            .map(|t| (0..terms).map(|j| values(p, len, seed ^ (100 * (t + 1)) ^ j as u64)).collect())
-            .collect();
-        let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
-        let br: Vec<Vec<&[u64]>> = b.iter().map(|bt| bt.iter().map(|v| v.as_slice()).collect()).collect();
-        let (mut o0, mut o1) = (vec![7u64; len], vec![7u64; len]);
-        dot_products([&mut o0, &mut o1], &ar, [&br[0], &br[1]], &m);
-        for (t, o) in [o0, o1].iter().enumerate() {
-            let expect: Vec<u64> = (0..len)
-                .map(|c| (0..terms).fold(0u64, |s, j| m.add(s, mulmod(a[j][c], b[t][j][c], p))))
+        each_class(|| {
+            let p = m.value();
+            let a: Vec<Vec<u64>> = (0..terms).map(|j| values(p, len, seed ^ j as u64)).collect();
+            let b: Vec<Vec<Vec<u64>>> = (0..2u64)
+                .map(|t| (0..terms).map(|j| values(p, len, seed ^ (100 * (t + 1)) ^ j as u64)).collect())
                 .collect();
-            prop_assert_eq!(o, &expect);
-        }
+            let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
+            let br: Vec<Vec<&[u64]>> = b.iter().map(|bt| bt.iter().map(|v| v.as_slice()).collect()).collect();
+            let (mut o0, mut o1) = (vec![7u64; len], vec![7u64; len]);
+            dot_products([&mut o0, &mut o1], &ar, [&br[0], &br[1]], &m);
+            for (t, o) in [o0, o1].iter().enumerate() {
+                let expect: Vec<u64> = (0..len)
+                    .map(|c| (0..terms).fold(0u64, |s, j| m.add(s, mulmod(a[j][c], b[t][j][c], p))))
+                    .collect();
+                prop_assert_eq!(o, &expect);
+            }
+            Ok(())
+        })?;
     }
 }
 
@@ -265,12 +291,16 @@ fn long_dot_products_match_u128() {
             let b: Vec<Vec<u64>> = (0..terms).map(|j| operand(97 + j as u64)).collect();
             let ar: Vec<&[u64]> = a.iter().map(|v| v.as_slice()).collect();
             let br: Vec<&[u64]> = b.iter().map(|v| v.as_slice()).collect();
-            let mut o = vec![0u64; len];
-            dot_products([&mut o], &ar, [&br], &m);
             let expect: Vec<u64> = (0..len)
                 .map(|c| (0..terms).fold(0u64, |s, j| m.add(s, mulmod(a[j][c], b[j][c], p))))
                 .collect();
-            assert_eq!(o, expect, "p={p} terms={terms}");
+            for class in SimdClass::supported() {
+                let mut o = vec![0u64; len];
+                class
+                    .scope(|| dot_products([&mut o], &ar, [&br], &m))
+                    .unwrap();
+                assert_eq!(o, expect, "p={p} terms={terms} {class}");
+            }
             #[cfg(target_arch = "x86_64")]
             if avx512_available() && terms <= DOT_PRODUCT_CHUNK {
                 // The plain AVX-512 kernel (shadowed by IFMA here), directly.

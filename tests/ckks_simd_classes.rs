@@ -1,0 +1,99 @@
+//! Every SIMD kernel class this CPU has computes the same ciphertexts, bit
+//! for bit, as the portable class (the oracle): key generation, public-key
+//! and seeded encryption (ChaCha, samplers, NTTs), products with
+//! relinearization and rescale (inner products, basis conversion),
+//! rotations and conjugation (automorphisms), decryption. Parameters, keys
+//! and operations are all built inside each class's scope, so the NTT plans
+//! are that class's too. The bytes compared are the wire encodings.
+mod ckks_support;
+use ckks_support::*;
+use flatcrypt::ckks::*;
+use flatcrypt::math::simd_class::SimdClass;
+use proptest::prelude::*;
+
+/// A 60-bit base, 40-bit scaling primes and a 60-bit special prime (the
+/// shape of the benchmarks), at a size with outer NTT passes; and the
+/// 55/40-bit test preset with two digits.
+fn literals() -> Vec<ParamsLiteral> {
+    let shape = |log_n, moduli: Vec<u32>, special: Vec<u32>, dnum| ParamsLiteral {
+        log_n,
+        moduli: ModuliSpec::Bits(moduli),
+        special: ModuliSpec::Bits(special),
+        log_scale: 40,
+        secret: SecretDistribution::UniformTernary,
+        security: SecurityLevel::Insecure,
+        dnum,
+    };
+    vec![
+        shape(12, vec![60, 40, 40], vec![60], None),
+        shape(11, vec![55, 40, 40, 40], vec![55, 55], Some(2)),
+    ]
+}
+
+/// The wire bytes of everything one pass of operations produces, and the
+/// decrypted slots.
+fn transcript(lit: &ParamsLiteral, s1: u64, s2: u64) -> (Vec<Vec<u8>>, Vec<Vec<f64>>) {
+    let params = Params::new(lit.clone()).unwrap();
+    let mut k = Kit::new(params, &[1, -3]);
+    let n = k.params.slots();
+    let (a, b) = (values(n, s1), values(n, s2));
+    let (ca, cb) = (k.encrypt(&a), k.encrypt(&b));
+    let pt = k
+        .enc
+        .encode(&b, k.params.max_level(), k.params.default_scale())
+        .unwrap();
+    let seeded = k.ske.encrypt_seeded(&pt).unwrap();
+    let ev = &k.ev;
+    let prod = ev.mul_relin_rescale(&ca, &cb).unwrap();
+    let cts = [
+        ca.clone(),
+        cb.clone(),
+        prod.clone(),
+        ev.mul_relin_rescale(&prod, &ca).unwrap(),
+        ev.rotate(&ca, 1).unwrap(),
+        ev.rotate(&prod, -3).unwrap(),
+        ev.conjugate(&cb).unwrap(),
+        ev.mul_const(&ca, 0.7).unwrap(),
+        ev.dot(&[&ca, &cb], &[&cb, &ca]).unwrap(),
+    ];
+    let mut bytes: Vec<Vec<u8>> = cts.iter().map(|c| c.to_bytes(&k.params)).collect();
+    bytes.push(seeded.to_bytes(&k.params));
+    bytes.push(k.pke.encrypt(&pt).unwrap().to_bytes(&k.params));
+    let slots = cts.iter().map(|c| k.decrypt(c)).collect();
+    (bytes, slots)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3))]
+
+    #[test]
+    fn every_class_matches_the_portable_one_bit_for_bit(s1 in any::<u64>(), s2 in any::<u64>()) {
+        for lit in literals() {
+            let oracle = SimdClass::Portable.scope(|| transcript(&lit, s1, s2)).unwrap();
+            for class in SimdClass::supported().into_iter().skip(1) {
+                let got = class.scope(|| transcript(&lit, s1, s2)).unwrap();
+                for (i, (g, o)) in got.0.iter().zip(&oracle.0).enumerate() {
+                    prop_assert!(g == o, "{class}: object {i} differs from the portable class");
+                }
+                for (g, o) in got.1.iter().zip(&oracle.1) {
+                    prop_assert!(g.iter().zip(o).all(|(x, y)| x.to_bits() == y.to_bits()), "{class}: decryption differs");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_class_the_cpu_lacks_is_refused() {
+    for class in SimdClass::ALL {
+        let r = class.scope(SimdClass::active);
+        if class.is_supported() {
+            assert_eq!(r, Ok(class));
+        } else {
+            assert!(matches!(
+                r,
+                Err(flatcrypt::math::simd_class::SimdError::Unsupported { .. })
+            ));
+        }
+    }
+}
