@@ -8,6 +8,8 @@
 //! kernel reads several limbs (`y[i·n + c]` = coefficient c of limb i).
 
 #[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
 mod avx512;
 pub mod class;
 #[cfg(target_arch = "x86_64")]
@@ -36,6 +38,13 @@ pub(crate) fn avx512_available() -> bool {
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn avx2_available() -> bool {
     class::active() >= SimdClass::Avx2
+}
+
+/// Whether the class in force is exactly AVX2 (the AVX2 kernels run where
+/// no AVX-512 one does).
+#[cfg(target_arch = "x86_64")]
+fn avx2_only() -> bool {
+    class::active() == SimdClass::Avx2
 }
 
 /// Whether the IFMA (52-bit multiply-add) kernels may run.
@@ -197,6 +206,12 @@ pub(crate) fn scale_and_count(
     y: &mut [u64],
     v: &mut [u64],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if !from.is_empty() && avx2_only() && from.iter().all(|m| m.value() < avx2::SHOUP_MODULUS) {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        let done = unsafe { avx2::scale_and_count(x, n, from, w, inv, y, v) };
+        return scalar::scale_and_count(x, n, from, w, inv, y, v, done);
+    }
     let done = if from.is_empty() {
         0
     } else {
@@ -227,6 +242,9 @@ pub(crate) fn dot_sub(
     let done = if ifma_available() {
         // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
         unsafe { ifma::dot_sub_ifma(out, y, n, w, vq, v, b, from) }
+    } else if avx2_only() && b.value() < avx2::SHOUP_MODULUS {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        unsafe { avx2::dot_sub(out, y, n, w, vq, v, b) }
     } else {
         vector_prefix!(dot_sub(out, y, n, w, vq, v, b))
     };
@@ -300,8 +318,13 @@ fn dot_products_chunk<const T: usize>(
     } else if ifma_available() {
         // SAFETY: as above.
         unsafe { ifma::dot_products_ifma_wide(out.each_mut().map(|o| &mut **o), a, b, m) }
-    } else {
+    } else if avx512_available() {
         vector_prefix!(dot_products(out.each_mut().map(|o| &mut **o), a, b, m))
+    } else if m.value() < avx2::DOT_MODULUS && a.len() <= DOT_PRODUCT_CHUNK && avx2_only() {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        unsafe { avx2::dot_products(out.each_mut().map(|o| &mut **o), a, b, m) }
+    } else {
+        0
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0usize;
