@@ -312,3 +312,137 @@ pub(super) fn dot_sub(
     }
     end
 }
+
+/// a + b mod p for a, b < p < 2^62.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn add_mod(a: __m256i, b: __m256i, p: __m256i) -> __m256i {
+    cond_sub(_mm256_add_epi64(a, b), p)
+}
+
+/// a − b mod p for a, b < p < 2^62.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn sub_mod(a: __m256i, b: __m256i, p: __m256i) -> __m256i {
+    let r = _mm256_sub_epi64(a, b);
+    let neg = _mm256_cmpgt_epi64(_mm256_setzero_si256(), r);
+    _mm256_add_epi64(r, _mm256_and_si256(neg, p))
+}
+
+/// [`super::mul_shoup_assign`] for p < [`SHOUP_MODULUS`].
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) -> usize {
+    let s = VShoup::new(m, w);
+    let end = x.len() - x.len() % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(x, i, s.mul(load(x, i)));
+    }
+    end
+}
+
+/// [`super::add_mul_shoup_assign`] for p < [`SHOUP_MODULUS`].
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn add_mul_shoup_assign(
+    acc: &mut [u64],
+    y: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup::new(m, w);
+    let len = acc.len().min(y.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        store(acc, i, add_mod(load(acc, i), s.mul(load(y, i)), s.p));
+    }
+    end
+}
+
+/// [`super::combine_mul_shoup_assign`] for p < [`SHOUP_MODULUS`].
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn combine_mul_shoup_assign<const ADD: bool>(
+    x: &mut [u64],
+    d: &[u64],
+    m: &Modulus,
+    w: ShoupConst,
+) -> usize {
+    let s = VShoup::new(m, w);
+    let len = x.len().min(d.len());
+    let end = len - len % LANES;
+    for i in (0..end).step_by(LANES) {
+        let (a, b) = (load(x, i), load(d, i));
+        let t = if ADD {
+            add_mod(a, b, s.p)
+        } else {
+            sub_mod(a, b, s.p)
+        };
+        store(x, i, s.mul(t));
+    }
+    end
+}
+
+/// [`super::combine_mul_shoup_permuted`] for p < [`SHOUP_MODULUS`]: each
+/// block of eight computed in two vectors, then moved to its permuted
+/// place. Returns the coefficients done (every whole block in range).
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn combine_mul_shoup_permuted(
+    out: &mut [u64],
+    x: &[u64],
+    d: &[u64],
+    c: Option<&[u64]>,
+    m: &Modulus,
+    w: ShoupConst,
+    blocks: &[(u32, [u8; 8])],
+) -> usize {
+    let s = VShoup::new(m, w);
+    let len = x.len().min(d.len()).min(c.map_or(usize::MAX, <[u64]>::len));
+    let mut done = 0;
+    let mut y = [0u64; 8];
+    for (b, (to, lanes)) in blocks.iter().enumerate().take(len / 8) {
+        let to = *to as usize;
+        if to + 8 > out.len() {
+            break;
+        }
+        for half in [0, LANES] {
+            let i = 8 * b + half;
+            let v = s.mul(sub_mod(load(x, i), load(d, i), s.p));
+            let v = match c {
+                Some(c) => add_mod(v, load(c, i), s.p),
+                None => v,
+            };
+            store(&mut y, half, v);
+        }
+        for (o, &l) in out[to..to + 8].iter_mut().zip(lanes) {
+            *o = y[l as usize & 7];
+        }
+        done += 8;
+    }
+    done
+}
+
+/// [`super::lift_centered`] for b < [`SHOUP_MODULUS`] and x < q < 2^63:
+/// x mod b (one conditional subtraction when q ≤ 2b, else a Shoup product
+/// with 1), minus q mod b where x > q/2.
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) -> usize {
+    let one = VShoup::new(b, b.shoup(1));
+    let (half, qb) = (splat(q / 2), splat(b.reduce(q)));
+    let len = out.len().min(x.len());
+    let end = len - len % LANES;
+    if q <= 2 * b.value() {
+        // x < q ≤ 2b: one conditional subtraction reduces x.
+        for i in (0..end).step_by(LANES) {
+            let xv = load(x, i);
+            let big = _mm256_cmpgt_epi64(xv, half);
+            let r = sub_mod(cond_sub(xv, one.p), _mm256_and_si256(big, qb), one.p);
+            store(out, i, r);
+        }
+        return end;
+    }
+    for i in (0..end).step_by(LANES) {
+        let xv = load(x, i);
+        let big = _mm256_cmpgt_epi64(xv, half);
+        let r = sub_mod(one.mul(xv), _mm256_and_si256(big, qb), one.p);
+        store(out, i, r);
+    }
+    end
+}

@@ -93,23 +93,49 @@ macro_rules! ifma_or_vector_prefix {
     }};
 }
 
+/// Runs the AVX2 kernel `$f` when the class in force is AVX2 and `$ok`
+/// holds, else evaluates `$other`; either way, how many leading
+/// coefficients were handled.
+macro_rules! avx2_or {
+    ($ok:expr, $f:ident $(::<$g:ident>)? ($($arg:expr),*), $other:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let done = if avx2_only() && $ok {
+            // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+            unsafe { avx2::$f $(::<$g>)? ($($arg),*) }
+        } else {
+            $other
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = $other;
+        done
+    }};
+}
+
 /// Below this bound a modulus takes the 52-bit IFMA paths.
 const IFMA_MODULUS: u64 = 1 << 50;
 
 /// x ← x·w mod p, for x < p.
 pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(ok, mul_shoup_assign_ifma, mul_shoup_assign(x, m, w));
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        mul_shoup_assign(x, m, w),
+        ifma_or_vector_prefix!(ok, mul_shoup_assign_ifma, mul_shoup_assign(x, m, w))
+    );
     scalar::mul_shoup_assign(&mut x[done..], m, w);
 }
 
 /// acc ← acc + y·w mod p, for acc, y < p (common length).
 pub(crate) fn add_mul_shoup_assign(acc: &mut [u64], y: &[u64], m: &Modulus, w: ShoupConst) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        add_mul_shoup_assign_ifma,
-        add_mul_shoup_assign(acc, y, m, w)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        add_mul_shoup_assign(acc, y, m, w),
+        ifma_or_vector_prefix!(
+            ok,
+            add_mul_shoup_assign_ifma,
+            add_mul_shoup_assign(acc, y, m, w)
+        )
     );
     scalar::add_mul_shoup_assign(&mut acc[done..], &y[done.min(y.len())..], m, w);
 }
@@ -122,10 +148,14 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
     w: ShoupConst,
 ) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        combine_mul_shoup_assign_ifma,
-        combine_mul_shoup_assign::<ADD>(x, d, m, w)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        combine_mul_shoup_assign::<ADD>(x, d, m, w),
+        ifma_or_vector_prefix!(
+            ok,
+            combine_mul_shoup_assign_ifma,
+            combine_mul_shoup_assign::<ADD>(x, d, m, w)
+        )
     );
     scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
 }
@@ -144,10 +174,14 @@ pub(crate) fn combine_mul_shoup_permuted(
     blocks: &[(u32, [u8; 8])],
 ) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        combine_mul_shoup_permuted_ifma,
-        combine_mul_shoup_permuted(out, x, d, c, m, w, blocks)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        combine_mul_shoup_permuted(out, x, d, c, m, w, blocks),
+        ifma_or_vector_prefix!(
+            ok,
+            combine_mul_shoup_permuted_ifma,
+            combine_mul_shoup_permuted(out, x, d, c, m, w, blocks)
+        )
     );
     scalar::combine_mul_shoup_permuted(out, x, d, c, m, w, blocks, done);
 }
@@ -157,7 +191,11 @@ pub(crate) fn combine_mul_shoup_permuted(
 pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
     // The IFMA split pays off only where a Shoup reduction is needed (q > 2b).
     let ok = b.value() < IFMA_MODULUS && q > 2 * b.value() && q < 1 << 62;
-    let done = ifma_or_vector_prefix!(ok, lift_centered_ifma, lift_centered(out, x, q, b));
+    let done = avx2_or!(
+        b.value() < avx2::SHOUP_MODULUS && q < 1 << 62,
+        lift_centered(out, x, q, b),
+        ifma_or_vector_prefix!(ok, lift_centered_ifma, lift_centered(out, x, q, b))
+    );
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 
