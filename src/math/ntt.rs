@@ -180,12 +180,12 @@ impl NttPlan {
         }
     }
 
-    /// out[i] ← a[i]·b[i] mod p (all inputs < p): on the IFMA kernels of
-    /// the AVX-512 class, else tfhe-ntt's (AVX2 where the CPU has it).
+    /// out[i] ← a[i]·b[i] mod p (all inputs < p): on our inner-product
+    /// kernel where it is vectorized (IFMA; AVX2 for p < 2^45), else
+    /// tfhe-ntt's (AVX2 where the CPU has it).
     pub fn mul_into(&self, out: &mut [u64], a: &[u64], b: &[u64]) {
         match &*self.engine {
-            #[cfg(target_arch = "x86_64")]
-            Engine::Fast(..) if super::simd::ifma_available() => {
+            Engine::Fast(..) if super::simd::dot_products_vectorized(&self.modulus) => {
                 super::simd::dot_products([out], &[a], [&[b]], &self.modulus);
             }
             Engine::Fast(plan, _) => {

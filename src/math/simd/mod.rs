@@ -294,6 +294,18 @@ pub(crate) fn dot_sub(
     scalar::dot_sub(out, y, n, w, vq, v, b, done);
 }
 
+/// Whether [`dot_products`] runs a vector kernel for modulus m in the class
+/// in force (callers may otherwise prefer tfhe-ntt's pointwise product).
+pub(crate) fn dot_products_vectorized(m: &Modulus) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return ifma_available() || (avx2_only() && m.value() < avx2::DOT_MODULUS);
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = m;
+        false
+    }
+}
+
 /// Most terms one pass of [`dot_products`] accumulates before reducing (the
 /// IFMA kernels are unrolled for each count up to it; 16 products of values
 /// < 2^62 would still stay below 2^128).
