@@ -1,13 +1,17 @@
 //! The hot modular loops of key switching and basis conversion, each as a
-//! portable scalar kernel (the reference, and the fallback) plus an AVX-512
-//! version picked at run time when the CPU has it (x86-64 only).
+//! portable scalar kernel (the reference, and the fallback) plus vector
+//! versions picked at run time by the class in force ([`class`]: the best
+//! the CPU has, or `FLATCRYPT_SIMD`, or a test's scope).
 //!
 //! Every kernel computes exactly the same integers on both paths; the tests
 //! below check that on random and edge inputs. Slices are limb-major where a
 //! kernel reads several limbs (`y[i·n + c]` = coefficient c of limb i).
 
 #[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
 mod avx512;
+pub mod class;
 #[cfg(target_arch = "x86_64")]
 mod ifma;
 #[cfg(test)]
@@ -18,26 +22,37 @@ pub(crate) use ifma::FoldedLift;
 
 use super::modular::{Modulus, ShoupConst};
 use super::scratch::Scratch;
+pub use class::SimdClass;
 
 /// Most terms [`dot_sub`] sums (the basis converter's source-size limit).
 pub(crate) const MAX_DOT_TERMS: usize = 15;
 
-/// Whether the AVX-512 kernels may run (F and DQ); detected once.
+/// Whether the AVX-512 kernels may run (F and DQ): the class in force
+/// ([`class::active`]) is AVX-512, which only a CPU with it can be in.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn avx512_available() -> bool {
-    use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| {
-        std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq")
-    })
+    class::active() >= SimdClass::Avx512
 }
 
-/// Whether the IFMA (52-bit multiply-add) kernels may run; detected once.
+/// Whether the AVX2 kernels may run (the class in force is AVX2 or wider).
 #[cfg(target_arch = "x86_64")]
-fn ifma_available() -> bool {
+pub(crate) fn avx2_available() -> bool {
+    class::active() >= SimdClass::Avx2
+}
+
+/// Whether the class in force is exactly AVX2 (the AVX2 kernels run where
+/// no AVX-512 one does).
+#[cfg(target_arch = "x86_64")]
+fn avx2_only() -> bool {
+    class::active() == SimdClass::Avx2
+}
+
+/// Whether the IFMA (52-bit multiply-add) kernels may run.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn ifma_available() -> bool {
     use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| avx512_available() && std::is_x86_feature_detected!("avx512ifma"))
+    static DETECTED: OnceLock<bool> = OnceLock::new();
+    avx512_available() && *DETECTED.get_or_init(|| std::is_x86_feature_detected!("avx512ifma"))
 }
 
 /// Runs the AVX-512 kernel `$f` when available (returning how many leading
@@ -78,23 +93,49 @@ macro_rules! ifma_or_vector_prefix {
     }};
 }
 
+/// Runs the AVX2 kernel `$f` when the class in force is AVX2 and `$ok`
+/// holds, else evaluates `$other`; either way, how many leading
+/// coefficients were handled.
+macro_rules! avx2_or {
+    ($ok:expr, $f:ident $(::<$g:ident>)? ($($arg:expr),*), $other:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let done = if avx2_only() && $ok {
+            // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+            unsafe { avx2::$f $(::<$g>)? ($($arg),*) }
+        } else {
+            $other
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = $other;
+        done
+    }};
+}
+
 /// Below this bound a modulus takes the 52-bit IFMA paths.
 const IFMA_MODULUS: u64 = 1 << 50;
 
 /// x ← x·w mod p, for x < p.
 pub(crate) fn mul_shoup_assign(x: &mut [u64], m: &Modulus, w: ShoupConst) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(ok, mul_shoup_assign_ifma, mul_shoup_assign(x, m, w));
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        mul_shoup_assign(x, m, w),
+        ifma_or_vector_prefix!(ok, mul_shoup_assign_ifma, mul_shoup_assign(x, m, w))
+    );
     scalar::mul_shoup_assign(&mut x[done..], m, w);
 }
 
 /// acc ← acc + y·w mod p, for acc, y < p (common length).
 pub(crate) fn add_mul_shoup_assign(acc: &mut [u64], y: &[u64], m: &Modulus, w: ShoupConst) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        add_mul_shoup_assign_ifma,
-        add_mul_shoup_assign(acc, y, m, w)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        add_mul_shoup_assign(acc, y, m, w),
+        ifma_or_vector_prefix!(
+            ok,
+            add_mul_shoup_assign_ifma,
+            add_mul_shoup_assign(acc, y, m, w)
+        )
     );
     scalar::add_mul_shoup_assign(&mut acc[done..], &y[done.min(y.len())..], m, w);
 }
@@ -107,10 +148,14 @@ pub(crate) fn combine_mul_shoup_assign<const ADD: bool>(
     w: ShoupConst,
 ) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        combine_mul_shoup_assign_ifma,
-        combine_mul_shoup_assign::<ADD>(x, d, m, w)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        combine_mul_shoup_assign::<ADD>(x, d, m, w),
+        ifma_or_vector_prefix!(
+            ok,
+            combine_mul_shoup_assign_ifma,
+            combine_mul_shoup_assign::<ADD>(x, d, m, w)
+        )
     );
     scalar::combine_mul_shoup_assign::<ADD>(&mut x[done..], &d[done.min(d.len())..], m, w);
 }
@@ -129,10 +174,14 @@ pub(crate) fn combine_mul_shoup_permuted(
     blocks: &[(u32, [u8; 8])],
 ) {
     let ok = m.value() < IFMA_MODULUS;
-    let done = ifma_or_vector_prefix!(
-        ok,
-        combine_mul_shoup_permuted_ifma,
-        combine_mul_shoup_permuted(out, x, d, c, m, w, blocks)
+    let done = avx2_or!(
+        m.value() < avx2::SHOUP_MODULUS,
+        combine_mul_shoup_permuted(out, x, d, c, m, w, blocks),
+        ifma_or_vector_prefix!(
+            ok,
+            combine_mul_shoup_permuted_ifma,
+            combine_mul_shoup_permuted(out, x, d, c, m, w, blocks)
+        )
     );
     scalar::combine_mul_shoup_permuted(out, x, d, c, m, w, blocks, done);
 }
@@ -142,7 +191,11 @@ pub(crate) fn combine_mul_shoup_permuted(
 pub(crate) fn lift_centered(out: &mut [u64], x: &[u64], q: u64, b: &Modulus) {
     // The IFMA split pays off only where a Shoup reduction is needed (q > 2b).
     let ok = b.value() < IFMA_MODULUS && q > 2 * b.value() && q < 1 << 62;
-    let done = ifma_or_vector_prefix!(ok, lift_centered_ifma, lift_centered(out, x, q, b));
+    let done = avx2_or!(
+        b.value() < avx2::SHOUP_MODULUS && q < 1 << 62,
+        lift_centered(out, x, q, b),
+        ifma_or_vector_prefix!(ok, lift_centered_ifma, lift_centered(out, x, q, b))
+    );
     scalar::lift_centered(&mut out[done..], &x[done.min(x.len())..], q, b);
 }
 
@@ -167,14 +220,15 @@ pub(crate) fn lemire48(
     (0, 0)
 }
 
-/// Whether the byte-permute (VBMI) kernels may run; detected once.
+/// Whether the byte-permute (VBMI) kernels may run (within AVX-512).
 #[cfg(target_arch = "x86_64")]
 fn vbmi_available() -> bool {
     use std::sync::OnceLock;
-    static AVAILABLE: OnceLock<bool> = OnceLock::new();
-    *AVAILABLE.get_or_init(|| {
-        std::is_x86_feature_detected!("avx512bw") && std::is_x86_feature_detected!("avx512vbmi")
-    })
+    static DETECTED: OnceLock<bool> = OnceLock::new();
+    avx512_available()
+        && *DETECTED.get_or_init(|| {
+            std::is_x86_feature_detected!("avx512bw") && std::is_x86_feature_detected!("avx512vbmi")
+        })
 }
 
 /// The first pass of a fast basis conversion, for the k = `from.len()`
@@ -190,6 +244,12 @@ pub(crate) fn scale_and_count(
     y: &mut [u64],
     v: &mut [u64],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if !from.is_empty() && avx2_only() && from.iter().all(|m| m.value() < avx2::SHOUP_MODULUS) {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        let done = unsafe { avx2::scale_and_count(x, n, from, w, inv, y, v) };
+        return scalar::scale_and_count(x, n, from, w, inv, y, v, done);
+    }
     let done = if from.is_empty() {
         0
     } else {
@@ -220,6 +280,9 @@ pub(crate) fn dot_sub(
     let done = if ifma_available() {
         // SAFETY: the kernel needs AVX-512 F/DQ/IFMA, detected just above.
         unsafe { ifma::dot_sub_ifma(out, y, n, w, vq, v, b, from) }
+    } else if avx2_only() && b.value() < avx2::SHOUP_MODULUS {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        unsafe { avx2::dot_sub(out, y, n, w, vq, v, b) }
     } else {
         vector_prefix!(dot_sub(out, y, n, w, vq, v, b))
     };
@@ -229,6 +292,18 @@ pub(crate) fn dot_sub(
         0usize
     };
     scalar::dot_sub(out, y, n, w, vq, v, b, done);
+}
+
+/// Whether [`dot_products`] runs a vector kernel for modulus m in the class
+/// in force (callers may otherwise prefer tfhe-ntt's pointwise product).
+pub(crate) fn dot_products_vectorized(m: &Modulus) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return ifma_available() || (avx2_only() && m.value() < avx2::DOT_MODULUS);
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = m;
+        false
+    }
 }
 
 /// Most terms one pass of [`dot_products`] accumulates before reducing (the
@@ -293,8 +368,13 @@ fn dot_products_chunk<const T: usize>(
     } else if ifma_available() {
         // SAFETY: as above.
         unsafe { ifma::dot_products_ifma_wide(out.each_mut().map(|o| &mut **o), a, b, m) }
-    } else {
+    } else if avx512_available() {
         vector_prefix!(dot_products(out.each_mut().map(|o| &mut **o), a, b, m))
+    } else if m.value() < avx2::DOT_MODULUS && a.len() <= DOT_PRODUCT_CHUNK && avx2_only() {
+        // SAFETY: the kernel needs AVX2 and FMA, in the class just checked.
+        unsafe { avx2::dot_products(out.each_mut().map(|o| &mut **o), a, b, m) }
+    } else {
+        0
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0usize;
