@@ -185,3 +185,21 @@ fn the_built_in_unicycle_is_well_conditioned_one_sample_in() {
     );
     assert_eq!(check::brunovsky_names(&sys), ["z1", "z1'", "z2", "z2'"]);
 }
+
+#[test]
+fn a_wrong_phi_fails_at_plan_time() {
+    use flatcrypt::closed_loop::{LoopError, Plan, PlanOptions};
+    let wrong = Held {
+        omega_scale: 1.5,
+        ..Held::default()
+    };
+    match Plan::new(&wrong, &PlanOptions::default()) {
+        Err(LoopError::Setup(FlatError::SelfCheckFailed { equation, .. })) => {
+            assert!(
+                matches!(equation, Equation::Dynamics { .. }),
+                "{equation:?}"
+            );
+        }
+        other => panic!("expected the self-check to fail the plan, got {other:?}"),
+    }
+}

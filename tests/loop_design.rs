@@ -93,3 +93,51 @@ fn a_pole_list_of_the_wrong_length_is_refused_at_plan_time() {
             .unwrap_err();
     assert!(err.to_string().contains("pole"), "{err}");
 }
+
+#[test]
+fn a_waypoint_reference_from_csv_drives_the_loop() {
+    let dir = std::env::temp_dir().join(format!("flatcrypt-waypoints-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The paper's circle, sampled every 0.1 s.
+    let mut csv = String::from("t,z1,z2\n");
+    for k in 0..=40 {
+        let t = 0.1 * k as f64;
+        csv += &format!("{t},{},{}\n", (t / 2.0).cos() * 2.0, (t / 2.0).sin() * 2.0);
+    }
+    let file = dir.join("circle.csv");
+    std::fs::write(&file, csv).unwrap();
+    let run = |file: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_flatcrypt"))
+            .args([
+                "simulate",
+                "unicycle",
+                "--mode",
+                "clear",
+                "--horizon",
+                "3",
+                "--quiet",
+            ])
+            .arg("--reference-file")
+            .arg(file)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap()
+    };
+    let ok = run(&file);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let rows = std::fs::read_to_string(dir.join("out/trajectory.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 300);
+    // A malformed file is refused, naming the line.
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "t,z1,z2\n0,1,2\n0.1,x,2\n").unwrap();
+    let refused = run(&bad);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("line 3"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

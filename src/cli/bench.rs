@@ -80,7 +80,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             json,
         } => {
             let info = crate::flat::systems::by_name(&system)?;
-            let mut plan = run.plan_options(info.orders, info.flat_outputs.len());
+            let mut plan = run.plan_options(info.orders, info.flat_outputs.len())?;
             plan.config.horizon = plan.config.period * steps as f64;
             let opts = SimulateOptions {
                 mode: Mode::Encrypted,

@@ -20,7 +20,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let info = crate::flat::systems::by_name(&a.system)?;
     let cert = certify_system(&CertifyOptions {
         system: a.system,
-        plan: a.run.plan_options(info.orders, info.flat_outputs.len()),
+        plan: a.run.plan_options(info.orders, info.flat_outputs.len())?,
     })?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&cert)?);

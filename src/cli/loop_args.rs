@@ -7,6 +7,7 @@ use crate::closed_loop::params::ParamsChoice;
 use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
 use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
+use crate::flat::references::WaypointError;
 use crate::scalar::Decryption;
 
 fn defaults() -> LoopConfig {
@@ -54,6 +55,10 @@ pub struct LoopArgs {
     /// Flat-output reference.
     #[arg(long, value_enum, default_value_t = ReferenceArg::Circle)]
     pub reference: ReferenceArg,
+    /// Reference from sampled waypoints instead: CSV rows `t, z1, z2, …`
+    /// (an optional header), smoothed to the derivatives the chains need.
+    #[arg(long, conflicts_with = "reference")]
+    pub reference_file: Option<std::path::PathBuf>,
     /// log2 of the CKKS scale Δ (scaling primes of as many bits).
     #[arg(long, default_value_t = DEFAULT_LOG_SCALE)]
     pub scale: u32,
@@ -109,15 +114,25 @@ fn parse_pole_lists(s: &str) -> Result<PoleLists, String> {
 impl LoopArgs {
     /// The plan options these arguments describe; `orders` are the chain
     /// orders of the system (for the default poles of a chain whose other
-    /// list was given).
-    pub fn plan_options(&self, orders: &[usize], flat_outputs: usize) -> PlanOptions {
-        PlanOptions {
+    /// list was given, and the smoothness a waypoint reference needs).
+    pub fn plan_options(
+        &self,
+        orders: &[usize],
+        flat_outputs: usize,
+    ) -> Result<PlanOptions, WaypointError> {
+        let reference = match &self.reference_file {
+            Some(path) => {
+                Reference::from_csv_file(path, orders.iter().copied().max().unwrap_or(1))?
+            }
+            None => reference(self.reference, flat_outputs),
+        };
+        Ok(PlanOptions {
             config: LoopConfig {
                 horizon: self.horizon,
                 period: self.period,
                 integrator: self.integrator,
                 observer_init: self.observer_init,
-                reference: reference(self.reference, flat_outputs),
+                reference,
                 initial_state: self.x0.clone(),
                 encrypted_gains: !self.clear_gains,
                 frac_bits: self.frac_bits,
@@ -133,7 +148,7 @@ impl LoopArgs {
                 ring: self.params,
                 log_scale: self.scale,
             },
-        }
+        })
     }
 
     fn design(&self, orders: &[usize]) -> Design {

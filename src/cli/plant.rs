@@ -42,7 +42,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     link.set_read_timeout(Some(timeout))?;
     let opts = SimulateOptions {
         mode: Mode::Encrypted,
-        plan: a.run.plan_options(info.orders, info.flat_outputs.len()),
+        plan: a.run.plan_options(info.orders, info.flat_outputs.len())?,
         out: a
             .out
             .clone()

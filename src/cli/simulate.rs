@@ -27,7 +27,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let info = crate::flat::systems::by_name(&a.system)?;
     let opts = SimulateOptions {
         mode: a.mode,
-        plan: a.run.plan_options(info.orders, info.flat_outputs.len()),
+        plan: a.run.plan_options(info.orders, info.flat_outputs.len())?,
         out: a
             .out
             .clone()
