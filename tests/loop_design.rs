@@ -98,9 +98,11 @@ fn a_pole_list_of_the_wrong_length_is_refused_at_plan_time() {
 fn a_waypoint_reference_from_csv_drives_the_loop() {
     let dir = std::env::temp_dir().join(format!("flatcrypt-waypoints-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    // The paper's circle, sampled every 0.1 s.
+    // The paper's circle, sampled every 0.1 s from before the loop starts
+    // (a waypoint reference is at rest outside its samples, and a unicycle
+    // at rest has no heading).
     let mut csv = String::from("t,z1,z2\n");
-    for k in 0..=40 {
+    for k in -5..=40 {
         let t = 0.1 * k as f64;
         csv += &format!("{t},{},{}\n", (t / 2.0).cos() * 2.0, (t / 2.0).sin() * 2.0);
     }
