@@ -6,6 +6,8 @@ pub mod config;
 pub mod error;
 pub mod exchange;
 pub mod layout;
+#[cfg(feature = "net")]
+pub mod net;
 pub mod ode;
 pub mod output;
 pub mod params;
