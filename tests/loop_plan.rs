@@ -24,7 +24,9 @@ fn the_plan_holds_what_every_run_needs() {
     assert!(plan.params.max_level() >= plan.depth);
     assert_eq!(plan.lanes, 4, "two chains tiled for two cloud outputs");
     assert_eq!(plan.steps(), 20);
-    assert!(plan.prediction.error > 0.0 && plan.prediction.error < 1e-5);
+    // Flooded decryption (the default) is charged to the bound: within
+    // the 1e-4 precision budget, far above the unflooded error.
+    assert!(plan.prediction.error > 1e-6 && plan.prediction.error < 1e-4);
     assert_eq!(plan.gains.chains[0].k, vec![3.0, 4.0]);
     assert_eq!(plan.gains.chains[0].l, vec![10.0, 24.0]);
 }

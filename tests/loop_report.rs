@@ -102,6 +102,7 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         predicted_error_bound: Some(ErrorBound::Uniform(1e-3)),
         decryption: None,
         final_tracking_error: [("clear".to_string(), 0.0)].into(),
+        commands: None,
         network: None,
         deviation_check: Some(DeviationCheck::of(&rec, "encrypted", "clear", 1.0).unwrap()),
         certificate: None,

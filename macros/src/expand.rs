@@ -127,6 +127,19 @@ impl Spec {
             }
             None => quote! { Ok(#w_src.to_vec()) },
         };
+        let limits = match &self.input_limits {
+            Some(e) => {
+                let e = self.body(e, &[], &mut errors);
+                quote! {
+                    fn input_limits(&self) -> ::std::vec::Vec<(f64, f64)> {
+                        #params_bind
+                        let __l: [(f64, f64); #m] = #e;
+                        ::std::vec::Vec::from(__l)
+                    }
+                }
+            }
+            None => quote! {},
+        };
         if let Some(mut first) = errors.pop() {
             for e in errors {
                 first.combine(e);
@@ -246,6 +259,8 @@ impl Spec {
                     #len_w #params_bind #bind_w
                     #plant
                 }
+
+                #limits
             }
         })
     }

@@ -81,6 +81,11 @@ pub const KEYS: &[(&str, Kind, &str)] = &[
         "input from the cloud outputs (optional)",
     ),
     (
+        "input_limits",
+        Kind::Map,
+        "(low, high) per input: a decrypted command outside is saturated (optional)",
+    ),
+    (
         "singular",
         Kind::Guards,
         "[condition => \"reason\", ...] over z1[0..γ] (optional)",

@@ -27,6 +27,7 @@ pub struct Spec {
     pub features: Vec<Named>,
     pub cloud: Vec<Named>,
     pub plant_input: Option<Expr>,
+    pub input_limits: Option<Expr>,
     pub guards: Vec<Guard>,
 }
 
@@ -142,6 +143,7 @@ impl Spec {
             .into_iter()
             .collect();
         let plant_input = get!("plant_input", Map);
+        let input_limits = get!("input_limits", Map);
         let guards = get!("singular", Guards)
             .map(|g| g.into_iter().collect())
             .unwrap_or_default();
@@ -207,6 +209,9 @@ impl Spec {
         expect_len("flat_map", &flat_map, outputs.len(), "flat outputs")?;
         expect_len("state_map", &state_map, states.len(), "states")?;
         expect_len("input_map", &input_map, inputs.len(), "inputs")?;
+        if let Some(l) = &input_limits {
+            expect_len("input_limits", l, inputs.len(), "inputs")?;
+        }
         match &plant_input {
             Some(p) => expect_len("plant_input", p, inputs.len(), "inputs")?,
             None if cloud.len() != inputs.len() => {
@@ -241,6 +246,7 @@ impl Spec {
             features,
             cloud,
             plant_input,
+            input_limits,
             guards,
         })
     }

@@ -2,6 +2,7 @@
 
 pub mod certify;
 pub mod cloud;
+pub mod command;
 pub mod config;
 pub mod error;
 pub mod exchange;

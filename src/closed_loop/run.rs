@@ -4,6 +4,7 @@
 //! applies the input over the next sample.
 
 use super::cloud::Downlink;
+use super::command::CommandGuard;
 use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
 use super::exchange::{Exchange, Local};
@@ -29,6 +30,10 @@ pub struct RunStats {
     pub bytes_up: usize,
     /// Payload bytes cloud → plant in a sample (the last one).
     pub bytes_down: usize,
+    /// Commands saturated to the system's input limits.
+    pub commands_clipped: u64,
+    /// Commands not applied (not finite); the held last input was.
+    pub commands_rejected: u64,
 }
 
 /// The initial plant state: the configured one, the paper's for the
@@ -186,6 +191,7 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
         let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
         let mut z_hat = initial_estimate(&y0, chains.orders(), cfg.observer_init);
         let mut stats = RunStats::default();
+        let mut guard = CommandGuard::new(system.input_limits(), info.inputs.len());
         let mut previous_extension: Option<Vec<f64>> = None;
 
         for k in 0..cfg.steps() {
@@ -238,7 +244,8 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
             let reply = exchange.sample(&lanes).map_err(to_loop)?;
             let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
-            let u = system.plant_input(&cloud_out).map_err(|e| flat(t, e))?;
+            let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
+            (stats.commands_clipped, stats.commands_rejected) = (guard.clipped, guard.rejected);
             stats.latencies.push(started.elapsed());
             let after = exchange.traffic();
             stats.bytes_up = after.up - before.up;

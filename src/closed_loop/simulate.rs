@@ -5,10 +5,10 @@ use super::error::LoopError;
 use super::output::latency::LatencyMs;
 use super::output::progress::Progress;
 use super::output::record::Recording;
-use super::output::report::NetworkReport;
 use super::output::report::{
     BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, max_abs_state_diff,
 };
+use super::output::report::{CommandReport, NetworkReport};
 use super::plan::{Plan, PlanOptions};
 use super::run::{RunStats, run, run_over};
 use super::session::Remote;
@@ -299,6 +299,10 @@ fn report<Sys: FlatSystem>(
         decryption,
         final_tracking_error: tracking,
         deviation_check,
+        commands: stats.map(|s| CommandReport {
+            commands_clipped: s.commands_clipped,
+            commands_rejected: s.commands_rejected,
+        }),
         network: None,
         certificate: Some(serde_json::to_value(certificate)?),
     })

@@ -121,4 +121,11 @@ pub trait FlatSystem {
     /// Plant side: the input to apply from the decrypted cloud outputs
     /// (identity unless the system declares `plant_input`).
     fn plant_input(&self, cloud: &[f64]) -> Result<Vec<f64>, FlatError>;
+
+    /// (low, high) of each input the actuators accept (`input_limits` in
+    /// `flat_system!`): the plant saturates a decrypted command outside
+    /// them instead of applying it. Empty: no limits.
+    fn input_limits(&self) -> Vec<(f64, f64)> {
+        Vec::new()
+    }
 }

@@ -83,12 +83,25 @@ pub struct Report {
     /// state radius).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deviation_check: Option<DeviationCheck>,
+    /// What the plant's command guard did in the encrypted run (absent
+    /// without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub commands: Option<CommandReport>,
     /// The link to a remote cloud (plant program only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub network: Option<NetworkReport>,
     /// Practical-stability certificate (Theorem 2), when computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certificate: Option<serde_json::Value>,
+}
+
+/// Decrypted commands the plant did not apply as they came.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CommandReport {
+    /// Saturated to the system's input limits.
+    pub commands_clipped: u64,
+    /// Not finite: the held last input was applied instead.
+    pub commands_rejected: u64,
 }
 
 /// What the plant measured of its link to a remote cloud.

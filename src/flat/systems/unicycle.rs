@@ -32,6 +32,9 @@ crate::flat_system! {
         a = cos_theta * v1 + sin_theta * v2,
         omega = cos_theta_v * v2 - sin_theta_v * v1,
     ],
+    // Generous actuator limits: the paper's run peaks at |a| ≈ 12.2 and
+    // |ω| = 12.5 in its first samples.
+    input_limits: [(-20.0, 20.0), (-20.0, 20.0)],
     singular: [
         z1[1] * z1[1] + z2[1] * z2[1] < 1e-12 => "speed v = 0: heading θ and ω = (cos θ v₂ − sin θ v₁)/v are undefined",
     ],
