@@ -71,13 +71,13 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     for f in &sim.files {
         println!("wrote {}", f.display());
     }
-    if let Some(c) = &sim.report.commands {
-        if c.commands_clipped + c.commands_rejected > 0 {
-            eprintln!(
-                "warning: {} decrypted commands saturated to the input limits, {} not finite and replaced by the held input",
-                c.commands_clipped, c.commands_rejected
-            );
-        }
+    if let Some(c) = &sim.report.commands
+        && c.commands_clipped + c.commands_rejected > 0
+    {
+        eprintln!(
+            "warning: {} decrypted commands saturated to the input limits, {} not finite and replaced by the held input",
+            c.commands_clipped, c.commands_rejected
+        );
     }
     Ok(())
 }

@@ -21,6 +21,16 @@ pub trait Exchange {
     fn sample(&mut self, lanes: &SampleLanes) -> Result<Downlink<Vec<f64>>, ExchangeError>;
 }
 
+/// Encodes gain lanes into gains of a domain (again, after new keys).
+pub type EncodeGains<D, G> =
+    fn(&mut D, &CloudGains<Vec<f64>>) -> Result<CloudGains<G>, DomainError>;
+
+/// Gain lanes and how to encode them.
+pub struct Renew<D, G> {
+    lanes: CloudGains<Vec<f64>>,
+    encode: EncodeGains<D, G>,
+}
+
 /// The cloud in the same process: values of a `Domain`, the layout's cloud
 /// circuit called directly, every answer shown to `inspect` before it is
 /// decoded (the `Bound` dry run reads its error bounds there).
@@ -32,9 +42,12 @@ pub struct Local<'a, Sys, D: Domain, G, F> {
     /// The plant's encoder and decoder.
     pub domain: &'a mut D,
     /// The cloud's gains.
-    pub gains: &'a CloudGains<G>,
+    pub gains: CloudGains<G>,
     /// Sees every answer.
     pub inspect: F,
+    /// The gains' lanes and their encoding, when the domain's keys can be
+    /// renewed (the gains are then encoded again under the new keys).
+    renew: Option<Renew<D, G>>,
     /// The coming sample's z_ref and v_ref, encoded.
     reference: Option<[Vec<D::Value>; 2]>,
 }
@@ -45,7 +58,7 @@ impl<'a, Sys, D: Domain, G, F> Local<'a, Sys, D, G, F> {
         system: &'a Sys,
         layout: Layout,
         domain: &'a mut D,
-        gains: &'a CloudGains<G>,
+        gains: CloudGains<G>,
         inspect: F,
     ) -> Self {
         Local {
@@ -54,9 +67,26 @@ impl<'a, Sys, D: Domain, G, F> Local<'a, Sys, D, G, F> {
             domain,
             gains,
             inspect,
+            renew: None,
             reference: None,
         }
     }
+
+    /// Gains encoded from `lanes` by `encode`, encoded again whenever the
+    /// domain renews its keys.
+    pub fn renewing(mut self, lanes: CloudGains<Vec<f64>>, encode: EncodeGains<D, G>) -> Self {
+        self.renew = Some(Renew { lanes, encode });
+        self
+    }
+}
+
+/// Decryptions one sample's reply needs: ẑ's values and the cloud outputs.
+pub fn replies_per_sample(layout: Layout, z_values: usize, cloud_outputs: usize) -> u64 {
+    (z_values
+        + match layout {
+            Layout::PerValue => cloud_outputs,
+            Layout::Packed { .. } => 1,
+        }) as u64
 }
 
 fn encode_all<D: Domain>(d: &mut D, lanes: &[Vec<f64>]) -> Result<Vec<D::Value>, DomainError> {
@@ -79,6 +109,15 @@ where
     }
 
     fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError> {
+        // New keys, if this sample's decryptions would exceed the budget,
+        // before anything of the sample is encoded.
+        let outputs = self.system.info().cloud_outputs.len();
+        let upcoming = replies_per_sample(self.layout, z_ref.len(), outputs);
+        if self.domain.renew_keys(upcoming)?
+            && let Some(r) = &self.renew
+        {
+            self.gains = (r.encode)(self.domain, &r.lanes)?;
+        }
         self.reference = Some([
             encode_all(self.domain, z_ref)?,
             encode_all(self.domain, v_ref)?,
@@ -95,7 +134,7 @@ where
             v_ref,
             features: encode_all(self.domain, &lanes.features)?,
         };
-        let down = self.layout.cloud(self.system, self.gains, &up)?;
+        let down = self.layout.cloud(self.system, &self.gains, &up)?;
         (self.inspect)(&down);
         Ok(Downlink {
             z_hat: decode_all(self.domain, &down.z_hat)?,

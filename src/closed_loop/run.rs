@@ -104,10 +104,12 @@ pub fn run<Sys: FlatSystem, D: Domain>(
             t: 0.0,
             source,
         })?;
-        looped.run(&mut Local::new(system, layout, domain, &gains, inspect))
+        let mut local =
+            Local::new(system, layout, domain, gains, inspect).renewing(lanes, encode_gains::<D>);
+        looped.run(&mut local)
     } else {
         let gains = layout.clear_gains(&plan.step_gains)?;
-        looped.run(&mut Local::new(system, layout, domain, &gains, inspect))
+        looped.run(&mut Local::new(system, layout, domain, gains, inspect))
     }
 }
 

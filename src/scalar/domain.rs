@@ -67,6 +67,15 @@ pub trait Domain {
     fn lanes(&self) -> usize {
         1
     }
+
+    /// Called before a sample whose replies need `upcoming` decryptions:
+    /// replaces the keys when their budget would not cover them, and says
+    /// whether it did (what was encoded under the old keys — the gains —
+    /// must then be encoded again). Domains without keys never do.
+    fn renew_keys(&mut self, upcoming: u64) -> Result<bool, DomainError> {
+        let _ = upcoming;
+        Ok(false)
+    }
 }
 
 /// Cumulative bytes on the wire, as the plant's transport would count them.
@@ -416,6 +425,8 @@ pub struct Encrypted {
     decryptions: u64,
     total_decryptions: u64,
     rekeys: u64,
+    /// The next keys, being generated off the loop's thread.
+    next_keys: Option<std::thread::JoinHandle<Result<SessionKeys, DomainError>>>,
 }
 
 impl Encrypted {
@@ -467,6 +478,7 @@ impl Encrypted {
             decryptions: 0,
             total_decryptions: 0,
             rekeys: 0,
+            next_keys: None,
         })
     }
 
@@ -703,5 +715,31 @@ impl Domain for Encrypted {
 
     fn traffic(&self) -> Traffic {
         self.traffic
+    }
+
+    /// Once half the key's budget is spent, the next keys are generated on
+    /// a thread of their own (keys from OS entropy; a seeded domain derives
+    /// them deterministically when needed), so that the re-key itself only
+    /// installs them and no sample waits for a key generation.
+    fn renew_keys(&mut self, upcoming: u64) -> Result<bool, DomainError> {
+        let (Some(left), Decryption::Flooded(f)) = (self.decryptions_left(), self.decryption)
+        else {
+            return Ok(false);
+        };
+        if self.next_keys.is_none() && self.seed.is_none() && left <= f.budget / 2 {
+            let (params, rotations) = (self.params.clone(), self.rotations.clone());
+            self.next_keys = Some(std::thread::spawn(move || {
+                SessionKeys::generate(&params, &rotations)
+            }));
+        }
+        if left >= upcoming {
+            return Ok(false);
+        }
+        match self.next_keys.take().map(|h| h.join()) {
+            Some(Ok(keys)) => self.install_keys(keys?)?,
+            // Not prepared (seeded), or the preparing thread died: now.
+            _ => self.rekey()?,
+        }
+        Ok(true)
     }
 }

@@ -7,10 +7,11 @@
 use super::SessionError;
 use super::messages::{Kind, Message};
 use crate::closed_loop::cloud::Downlink;
-use crate::closed_loop::exchange::Exchange;
+use crate::closed_loop::exchange::{Exchange, replies_per_sample};
 use crate::closed_loop::layout::{ExchangeError, Lanes, Layout, SampleLanes};
 use crate::closed_loop::plan::Plan;
 use crate::closed_loop::transport::Transport;
+use crate::control::CloudGains;
 use crate::flat::FlatSystem;
 use crate::scalar::{Domain, Encrypted, Traffic};
 
@@ -20,9 +21,14 @@ pub struct Remote<'a, T> {
     link: T,
     layout: Layout,
     fingerprint: u64,
+    /// The public plan as sent at setup.
+    public: Vec<u8>,
+    /// The gains' lanes, when they travel encrypted.
+    gain_lanes: Option<CloudGains<Vec<f64>>>,
+    cloud_outputs: usize,
     seq: u64,
     reference: Vec<Vec<u8>>,
-    /// Setup bytes sent (public plan, evaluation keys, gains).
+    /// Setup bytes sent (public plan, evaluation keys, gains), every setup.
     pub setup_bytes: usize,
     /// Round trip of every sample: from the request sent to the reply read.
     pub round_trips: Vec<std::time::Duration>,
@@ -36,21 +42,46 @@ impl<'a, T: Transport> Remote<'a, T> {
         system: &Sys,
         plan: &Plan,
         plant: &'a mut Encrypted,
-        mut link: T,
+        link: T,
     ) -> Result<Self, SessionError> {
         let info = system.info();
         let layout = Layout::new(info.orders, info.cloud_outputs.len(), plant.lanes())?;
         let mut public = plan.public(system);
         public.downlink_bits = plant.downlink_bits();
-        let fingerprint = public.fingerprint();
+        let gain_lanes = match public.clear_gains {
+            None => Some(layout.gain_lanes(&plan.step_gains)?),
+            Some(_) => None,
+        };
+        let mut remote = Remote {
+            plant,
+            link,
+            layout,
+            fingerprint: public.fingerprint(),
+            public: serde_json::to_vec(&public)?,
+            gain_lanes,
+            cloud_outputs: info.cloud_outputs.len(),
+            seq: 0,
+            reference: Vec::new(),
+            setup_bytes: 0,
+            round_trips: Vec::new(),
+        };
+        remote.setup()?;
+        Ok(remote)
+    }
+
+    /// Sends the setup under the plant's current keys and waits for
+    /// `Ready`; the cloud's session starts over at sample 0.
+    fn setup(&mut self) -> Result<(), SessionError> {
         let mut blobs = vec![
-            serde_json::to_vec(&public)?,
-            plant.cloud().evaluation_keys().to_bytes(plant.params()),
+            self.public.clone(),
+            self.plant
+                .cloud()
+                .evaluation_keys()
+                .to_bytes(self.plant.params()),
         ];
-        if public.clear_gains.is_none() {
-            let lanes = layout.gain_lanes(&plan.step_gains)?;
+        if let Some(lanes) = &self.gain_lanes {
             let mut failed = None;
-            lanes.map(|l| match plant.seal(l) {
+            lanes.map(|l| match self.plant.seal(l) {
                 Ok(b) => blobs.push(b),
                 Err(e) => {
                     failed.get_or_insert(e);
@@ -62,24 +93,16 @@ impl<'a, T: Transport> Remote<'a, T> {
         }
         let setup = Message {
             kind: Kind::Setup,
-            fingerprint,
+            fingerprint: self.fingerprint,
             seq: 0,
             blobs,
         }
         .to_bytes();
-        link.send(&setup)?;
-        let ready = answer(&mut link, Kind::Ready, fingerprint, 0)?;
-        drop(ready);
-        Ok(Remote {
-            plant,
-            link,
-            layout,
-            fingerprint,
-            seq: 0,
-            reference: Vec::new(),
-            setup_bytes: setup.len(),
-            round_trips: Vec::new(),
-        })
+        self.link.send(&setup)?;
+        answer(&mut self.link, Kind::Ready, self.fingerprint, 0)?;
+        self.setup_bytes += setup.len();
+        self.seq = 0;
+        Ok(())
     }
 
     /// Tells the cloud the plant leaves, so it frees the session now rather
@@ -143,6 +166,12 @@ impl<T: Transport> Exchange for Remote<'_, T> {
     }
 
     fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError> {
+        // New keys when this sample would exceed the budget: the cloud gets
+        // a new setup (evaluation keys, gains) before the sample.
+        let upcoming = replies_per_sample(self.layout, z_ref.len(), self.cloud_outputs);
+        if self.plant.renew_keys(upcoming)? {
+            self.setup().map_err(session)?;
+        }
         self.reference = z_ref
             .iter()
             .chain(v_ref)

@@ -19,6 +19,8 @@ pub struct SessionSummary {
     pub refused: u64,
     /// The plant said goodbye (rather than vanishing or timing out).
     pub closed: bool,
+    /// New setups of the same plan (the plant renewed its keys).
+    pub rekeys: u64,
 }
 
 /// Serves the one session on `link`; returns when the plant closes it, the
@@ -68,6 +70,26 @@ pub fn serve<T: Transport>(mut link: T, mut log: impl FnMut(&str)) -> SessionSum
                 out.closed = true;
                 break;
             }
+            // The plant's keys were renewed: the session starts over under
+            // the new evaluation keys and gains.
+            Ok(m) if m.kind == Kind::Setup => match open_builtin(&m) {
+                Ok((fresh, ready)) if fresh.fingerprint() == session.fingerprint() => {
+                    session = fresh;
+                    out.rekeys += 1;
+                    ready
+                }
+                Ok(_) => refuse(
+                    &mut out,
+                    &mut log,
+                    0,
+                    session.fingerprint(),
+                    SessionError::Fingerprint {
+                        expected: session.fingerprint(),
+                        got: m.fingerprint,
+                    },
+                ),
+                Err(e) => refuse(&mut out, &mut log, 0, session.fingerprint(), e),
+            },
             Ok(m) => match session.step(&m) {
                 Ok(reply) => {
                     out.samples += 1;
