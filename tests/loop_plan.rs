@@ -144,3 +144,40 @@ fn features_ill_conditioned_at_the_first_estimates_are_refused_at_plan_time() {
         "the message suggests the rule: {text}"
     );
 }
+
+#[test]
+fn the_initial_state_and_the_observer_start_are_the_users_or_the_systems() {
+    use flatcrypt::closed_loop::run::initial_state;
+    use flatcrypt::flat::FlatSystem;
+    let system = Unicycle::default();
+    let paper = vec![0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0];
+    assert_eq!(system.default_initial_state(), Some(paper.clone()));
+    assert_eq!(
+        initial_state(&system, &LoopConfig::default()).unwrap(),
+        paper
+    );
+    let mine = LoopConfig {
+        initial_state: Some(vec![0.0, 0.0, 0.0, 2.0]),
+        ..LoopConfig::default()
+    };
+    assert_eq!(
+        initial_state(&system, &mine).unwrap(),
+        vec![0.0, 0.0, 0.0, 2.0]
+    );
+    // Lengths are checked, before anything runs.
+    let short = LoopConfig {
+        initial_state: Some(vec![1.0]),
+        ..LoopConfig::default()
+    };
+    assert!(initial_state(&system, &short).is_err());
+    let opts = |z: Vec<f64>| PlanOptions {
+        config: LoopConfig {
+            horizon: 0.1,
+            initial_estimate: Some(z),
+            ..LoopConfig::default()
+        },
+        ..PlanOptions::default()
+    };
+    assert!(Plan::new(&system, &opts(vec![0.0; 3])).is_err());
+    assert!(Plan::new(&system, &opts(vec![0.5, 1.0, 3.5, 0.5])).is_ok());
+}

@@ -69,6 +69,8 @@ fn nalgebra_products_match_f64_within_the_bound() {
 
     let params = Params::insecure_test(); // INSECURE: speed only
     let mut encrypted = Encrypted::from_seed_insecure(&params, [3; 32], 1, &[]).unwrap();
+    // Arithmetic against the worst-case bound: exact decryption (INSECURE).
+    encrypted.set_decryption(flatcrypt::scalar::Decryption::UnfloodedInsecure);
     let cts: Vec<Cipher> = circuit(&mut encrypted);
     let mut predicted =
         Predicted::new(NoiseModel::from_params(&params, FreshEncryption::SecretKey).unwrap());
@@ -94,6 +96,8 @@ fn nalgebra_products_match_f64_within_the_bound() {
 fn constants_materialize_and_never_answer_wrongly() {
     let params = Params::insecure_test(); // INSECURE: speed only
     let mut encrypted = Encrypted::from_seed_insecure(&params, [4; 32], 1, &[]).unwrap();
+    // Arithmetic against the worst-case bound: exact decryption (INSECURE).
+    encrypted.set_decryption(flatcrypt::scalar::Decryption::UnfloodedInsecure);
     let zero_ct = encrypted.encode(&[0.0]).unwrap();
     assert!(Cipher::zero().is_zero());
     assert!(

@@ -140,6 +140,19 @@ impl Spec {
             }
             None => quote! {},
         };
+        let initial = match &self.initial_state {
+            Some(e) => {
+                let e = self.body(e, &[], &mut errors);
+                quote! {
+                    fn default_initial_state(&self) -> ::std::option::Option<::std::vec::Vec<f64>> {
+                        #params_bind
+                        let __x: [f64; #n] = #e;
+                        ::std::option::Option::Some(::std::vec::Vec::from(__x))
+                    }
+                }
+            }
+            None => quote! {},
+        };
         if let Some(mut first) = errors.pop() {
             for e in errors {
                 first.combine(e);
@@ -261,6 +274,8 @@ impl Spec {
                 }
 
                 #limits
+
+                #initial
             }
         })
     }

@@ -81,6 +81,11 @@ pub const KEYS: &[(&str, Kind, &str)] = &[
         "input from the cloud outputs (optional)",
     ),
     (
+        "initial_state",
+        Kind::Map,
+        "the plant's default initial state [expr per state] (optional)",
+    ),
+    (
         "input_limits",
         Kind::Map,
         "(low, high) per input: a decrypted command outside is saturated (optional)",

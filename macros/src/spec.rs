@@ -28,6 +28,7 @@ pub struct Spec {
     pub cloud: Vec<Named>,
     pub plant_input: Option<Expr>,
     pub input_limits: Option<Expr>,
+    pub initial_state: Option<Expr>,
     pub guards: Vec<Guard>,
 }
 
@@ -144,6 +145,7 @@ impl Spec {
             .collect();
         let plant_input = get!("plant_input", Map);
         let input_limits = get!("input_limits", Map);
+        let initial_state = get!("initial_state", Map);
         let guards = get!("singular", Guards)
             .map(|g| g.into_iter().collect())
             .unwrap_or_default();
@@ -212,6 +214,9 @@ impl Spec {
         if let Some(l) = &input_limits {
             expect_len("input_limits", l, inputs.len(), "inputs")?;
         }
+        if let Some(x) = &initial_state {
+            expect_len("initial_state", x, states.len(), "states")?;
+        }
         match &plant_input {
             Some(p) => expect_len("plant_input", p, inputs.len(), "inputs")?,
             None if cloud.len() != inputs.len() => {
@@ -247,6 +252,7 @@ impl Spec {
             cloud,
             plant_input,
             input_limits,
+            initial_state,
             guards,
         })
     }

@@ -87,6 +87,10 @@ pub struct LoopArgs {
     /// (`flatcrypt systems`). Default: the system's own.
     #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
     pub x0: Option<Vec<f64>>,
+    /// The observer's start ẑ(0), comma-separated stacked chains (z1, ż1,
+    /// …, z2, …). Default: from `--observer-init`.
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
+    pub observer_start: Option<Vec<f64>>,
 }
 
 /// Real pole lists, one per chain or one for all.
@@ -134,6 +138,7 @@ impl LoopArgs {
                 observer_init: self.observer_init,
                 reference,
                 initial_state: self.x0.clone(),
+                initial_estimate: self.observer_start.clone(),
                 encrypted_gains: !self.clear_gains,
                 frac_bits: self.frac_bits,
                 pack_chains: !self.no_packing,

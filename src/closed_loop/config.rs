@@ -30,6 +30,9 @@ pub struct LoopConfig {
     pub reference: Reference,
     /// Initial plant state (the system's default when `None`).
     pub initial_state: Option<Vec<f64>>,
+    /// The observer's start ẑ(0), stacked chains (from `observer_init`
+    /// when `None`).
+    pub initial_estimate: Option<Vec<f64>>,
     /// Gains sent encrypted (the paper) or known in the clear to the cloud.
     pub encrypted_gains: bool,
     /// Fractional bits of the quantized mode.
@@ -53,6 +56,7 @@ impl Default for LoopConfig {
             observer_init: ObserverInit::Measured,
             reference: Reference::paper_circle(),
             initial_state: None,
+            initial_estimate: None,
             encrypted_gains: true,
             frac_bits: 24,
             feature_limit: 1e6,

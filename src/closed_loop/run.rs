@@ -36,19 +36,21 @@ pub struct RunStats {
     pub commands_rejected: u64,
 }
 
-/// The initial plant state: the configured one, the paper's for the
-/// unicycle-like systems, else the reference at t = 0 moved by 0.5 in every
-/// flat output.
+/// The initial plant state: the configured one, else the system's own
+/// (`FlatSystem::default_initial_state`), else the reference at t = 0 moved
+/// by 0.5 in every flat output.
 pub fn initial_state<Sys: FlatSystem>(
     system: &Sys,
     cfg: &LoopConfig,
 ) -> Result<Vec<f64>, LoopError> {
-    if let Some(x) = &cfg.initial_state {
-        return Ok(x.clone());
-    }
     let info = system.info();
-    if info.states == ["x", "y", "theta", "v"] {
-        return Ok(vec![0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0]);
+    if let Some(x) = cfg
+        .initial_state
+        .clone()
+        .or_else(|| system.default_initial_state())
+    {
+        crate::flat::check_len(info.name, "initial state", info.states.len(), x.len())?;
+        return Ok(x);
     }
     let chains = info.chains()?;
     let mut z = cfg.reference.sample(0.0, &chains)?.z_ref;
@@ -191,7 +193,13 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             source,
         };
         let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
-        let mut z_hat = initial_estimate(&y0, chains.orders(), cfg.observer_init);
+        let mut z_hat = match &cfg.initial_estimate {
+            Some(z) => {
+                crate::flat::check_len(info.name, "initial estimate", chains.dim(), z.len())?;
+                z.clone()
+            }
+            None => initial_estimate(&y0, chains.orders(), cfg.observer_init),
+        };
         let mut stats = RunStats::default();
         let mut guard = CommandGuard::new(system.input_limits(), info.inputs.len());
         let mut previous_extension: Option<Vec<f64>> = None;

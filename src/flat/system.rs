@@ -128,4 +128,11 @@ pub trait FlatSystem {
     fn input_limits(&self) -> Vec<(f64, f64)> {
         Vec::new()
     }
+
+    /// The plant's initial state when a run gives none (`initial_state` in
+    /// `flat_system!`); `None`: the reference at t = 0 moved by 0.5 in
+    /// every flat output.
+    fn default_initial_state(&self) -> Option<Vec<f64>> {
+        None
+    }
 }

@@ -37,6 +37,8 @@ crate::flat_system! {
         curvature = cos_theta_v2 * v2 - sin_theta_v2 * v1,
     ],
     plant_input: [a, (curvature * wheelbase).atan()],
+    // The unicycle's start of the paper (Section IV).
+    initial_state: [0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0],
     singular: [
         z1[1] * z1[1] + z2[1] * z2[1] < 1e-12 => "speed v = 0: heading and steering angle are undefined",
     ],

@@ -32,6 +32,8 @@ crate::flat_system! {
         a = cos_theta * v1 + sin_theta * v2,
         omega = cos_theta_v * v2 - sin_theta_v * v1,
     ],
+    // The paper's start (Section IV).
+    initial_state: [0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0],
     // Generous actuator limits: the paper's run peaks at |a| ≈ 12.2 and
     // |ω| = 12.5 in its first samples.
     input_limits: [(-20.0, 20.0), (-20.0, 20.0)],
