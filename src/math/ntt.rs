@@ -180,7 +180,7 @@ impl NttPlan {
         }
     }
 
-    /// out[i] ← a[i]·b[i] mod p (all inputs < p): on our inner-product
+    /// `out[i] ← a[i]·b[i]` mod p (all inputs < p): on our inner-product
     /// kernel where it is vectorized (IFMA; AVX2 for p < 2^45), else
     /// tfhe-ntt's (AVX2 where the CPU has it).
     pub fn mul_into(&self, out: &mut [u64], a: &[u64], b: &[u64]) {

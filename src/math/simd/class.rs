@@ -6,7 +6,7 @@
 //! a thread is the one set by [`SimdClass::scope`] around the call, else the
 //! process default: `FLATCRYPT_SIMD=portable|avx2|avx512` if set, else the
 //! best this CPU has. A class is only ever in force where the CPU has it, so
-//! a kernel that checks [`active`] may run its `#[target_feature]` code.
+//! a kernel that checks `active` may run its `#[target_feature]` code.
 //!
 //! NTT plans pick their kernel when they are built ([`crate::math::ntt`]),
 //! so parameters built inside a scope keep that scope's class.
