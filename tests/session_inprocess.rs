@@ -6,7 +6,7 @@ use flatcrypt::closed_loop::output::progress::Progress;
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::run::{run, run_over};
 use flatcrypt::closed_loop::session::messages::{Kind, Message};
-use flatcrypt::closed_loop::session::{Remote, SessionError, open_builtin};
+use flatcrypt::closed_loop::session::{Remote, SessionError, serve};
 use flatcrypt::closed_loop::transport::{InProcess, Transport};
 use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions};
 use flatcrypt::flat::FlatSystem;
@@ -40,31 +40,10 @@ fn plant(plan: &Plan) -> Encrypted {
     plan.plant(Some([9; 32])).unwrap()
 }
 
-/// A cloud on its own thread: one session, answered until the plant closes
-/// it; every refused message is answered with its reason. Returns how many
-/// messages it refused.
-fn cloud(mut link: InProcess) -> thread::JoinHandle<usize> {
-    thread::spawn(move || {
-        let setup = Message::from_bytes(&link.recv().unwrap()).unwrap();
-        let (mut session, ready) = open_builtin(&setup).unwrap();
-        link.send(&ready.to_bytes()).unwrap();
-        let mut refused = 0;
-        while let Ok(frame) = link.recv() {
-            let answer = match Message::from_bytes(&frame) {
-                Ok(m) if m.kind == Kind::Close => break,
-                Ok(m) => session.step(&m).unwrap_or_else(|e| {
-                    refused += 1;
-                    Message::refused(session.fingerprint(), m.seq, &e)
-                }),
-                Err(e) => {
-                    refused += 1;
-                    Message::refused(session.fingerprint(), 0, &e)
-                }
-            };
-            link.send(&answer.to_bytes()).unwrap();
-        }
-        refused
-    })
+/// A cloud on its own thread: the cloud program's own `serve` over one
+/// link. Returns how many messages it refused.
+fn cloud(link: InProcess) -> thread::JoinHandle<u64> {
+    thread::spawn(move || serve(link, |_| ()).refused)
 }
 
 fn same_run_remote_and_local<Sys: FlatSystem>(system: &Sys, encrypted_gains: bool) {

@@ -40,6 +40,8 @@ pub trait Served: Send {
     fn step(&mut self, msg: &Message) -> Result<Message, SessionError>;
     /// The public plan's fingerprint.
     fn fingerprint(&self) -> u64;
+    /// The system the plan names.
+    fn system(&self) -> &str;
 }
 
 fn expect(msg: &Message, kind: Kind) -> Result<(), SessionError> {
@@ -277,6 +279,9 @@ impl<Sys: FlatSystem + Send> Served for CloudSession<Sys> {
     }
     fn fingerprint(&self) -> u64 {
         self.fingerprint
+    }
+    fn system(&self) -> &str {
+        &self.public.system
     }
 }
 

@@ -37,12 +37,9 @@ pub fn serve<T: Transport>(mut link: T, mut log: impl FnMut(&str)) -> SessionSum
             return out;
         }
     };
-    let (mut session, ready) = match setup.and_then(|m| {
-        let name = plan_system(&m);
-        open_builtin(&m).map(|s| (s, name))
-    }) {
-        Ok(((session, ready), name)) => {
-            out.system = name;
+    let (mut session, ready) = match setup.and_then(|m| open_builtin(&m)) {
+        Ok((session, ready)) => {
+            out.system = session.system().to_string();
             (session, ready)
         }
         Err(e) => {
@@ -116,13 +113,4 @@ fn refuse(
     out.refused += 1;
     log(&format!("message refused: {e}"));
     Message::refused(fingerprint, seq, &e)
-}
-
-fn plan_system(setup: &Message) -> String {
-    setup
-        .blobs
-        .first()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(b).ok())
-        .and_then(|v| v["system"].as_str().map(str::to_string))
-        .unwrap_or_default()
 }
