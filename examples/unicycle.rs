@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         plan.params.literal().log_n,
         plan.params.q().len(),
         plan.params.security_bits(),
-        plan.lanes,
+        plan.layout.lanes(),
         plan.prediction.error
     );
 
@@ -86,8 +86,8 @@ fn main() -> Result<(), Box<dyn Error>> {
         "encrypted: {} samples, median {:.1} ms per sample, {} B up / {} B down per sample",
         stats.steps,
         ms[ms.len() / 2],
-        stats.bytes_up,
-        stats.bytes_down
+        stats.bytes.up(),
+        stats.bytes.down()
     );
     let pairs = [("x", "x_ref"), ("y", "y_ref")];
     for mode in ["clear", "encrypted"] {

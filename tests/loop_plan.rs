@@ -1,5 +1,6 @@
 //! A plan is computed once and its public part is what a cloud may know.
 
+use flatcrypt::closed_loop::layout::Layout;
 use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions, PublicPlan};
 use flatcrypt::flat::systems::Unicycle;
 
@@ -20,9 +21,20 @@ fn plan(encrypted_gains: bool) -> (Unicycle, Plan) {
 #[test]
 fn the_plan_holds_what_every_run_needs() {
     let (_, plan) = plan(true);
-    assert_eq!(plan.depth, 2, "Euler with encrypted gains and Ψ's product");
+    assert_eq!(plan.depth, 1, "the sample's linear map is one product");
     assert!(plan.params.max_level() >= plan.depth);
-    assert_eq!(plan.lanes, 4, "two chains tiled for two cloud outputs");
+    // Two chains of order 2, two cloud outputs: a group of 6 lanes (a
+    // chain's inputs) per ẑ value and per chain's share of an output.
+    assert_eq!(
+        plan.layout,
+        Layout::Regions {
+            chains: 2,
+            order: 2,
+            blocks: 2
+        }
+    );
+    assert_eq!(plan.layout.lanes(), (4 + 4) * 6);
+    assert_eq!(plan.layout.reply_terms(), 2 * 6);
     assert_eq!(plan.steps(), 20);
     // Flooded decryption (the default) is charged to the bound: within
     // the 1e-4 precision budget, far above the unflooded error.

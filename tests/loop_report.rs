@@ -3,7 +3,7 @@
 use flatcrypt::closed_loop::output::latency::{LatencyMs, percentile_sorted};
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::output::report::{
-    BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, ReportError,
+    BytesByKind, BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, ReportError,
     final_tracking_error, max_abs_state_diff, tracking_pairs,
 };
 use std::collections::BTreeMap;
@@ -96,6 +96,11 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         bytes_per_step: Some(BytesPerStep {
             up: 1000,
             down: 2000,
+            by_kind: BytesByKind {
+                reference: 0,
+                sample: 1000,
+                reply: 2000,
+            },
         }),
         max_abs_encrypted_minus_clear: max_abs_state_diff(&rec, "encrypted", "clear").unwrap(),
         max_abs_quantized_minus_clear: BTreeMap::new(),

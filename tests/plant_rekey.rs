@@ -88,16 +88,7 @@ fn keys_are_renewed_in_process_and_over_a_link() {
     let cloud = std::thread::spawn(move || serve(cloud_end, |line| panic!("refused: {line}")));
     let mut plant = plan.plant(Some([4; 32])).unwrap();
     let mut remote = Remote::open(&system, &plan, &mut plant, plant_end).unwrap();
-    run_over(
-        &system,
-        &plan,
-        plan.lanes,
-        &mut remote,
-        "remote",
-        &mut rec,
-        &quiet,
-    )
-    .unwrap();
+    run_over(&system, &plan, &mut remote, "remote", &mut rec, &quiet).unwrap();
     remote.close().unwrap();
     let summary = cloud.join().unwrap();
     assert_eq!(

@@ -58,16 +58,7 @@ fn same_run_remote_and_local<Sys: FlatSystem>(system: &Sys, encrypted_gains: boo
     let mut remote_plant = plant(&plan);
     let mut remote = Remote::open(system, &plan, &mut remote_plant, plant_end).unwrap();
     assert!(remote.setup_bytes > 0);
-    let stats = run_over(
-        system,
-        &plan,
-        plan.lanes,
-        &mut remote,
-        "remote",
-        &mut rec,
-        &quiet,
-    )
-    .unwrap();
+    let stats = run_over(system, &plan, &mut remote, "remote", &mut rec, &quiet).unwrap();
     remote.close().unwrap();
     assert_eq!(server.join().unwrap(), 0);
     assert_eq!(stats.steps, plan.steps());
@@ -98,7 +89,6 @@ fn the_cloud_refuses_what_does_not_belong_and_serves_on() {
     let server = cloud(cloud_end);
     // Open a session by hand through the plant side, then talk raw bytes.
     let mut p = plant(&plan);
-    let lanes = plan.lanes;
     let mut public = plan.public(&system);
     public.downlink_bits = p.downlink_bits();
     let fingerprint = public.fingerprint();
@@ -106,9 +96,7 @@ fn the_cloud_refuses_what_does_not_belong_and_serves_on() {
         serde_json::to_vec(&public).unwrap(),
         p.cloud().evaluation_keys().to_bytes(p.params()),
     ];
-    let layout =
-        flatcrypt::closed_loop::layout::Layout::new(system.info().orders, 2, lanes).unwrap();
-    layout
+    plan.layout
         .gain_lanes(&plan.step_gains)
         .unwrap()
         .map(|l| setup_blobs.push(p.seal(l).unwrap()));

@@ -122,8 +122,10 @@ impl Decryptor {
 pub const DEFAULT_STAT_BITS: u32 = 30;
 
 /// Flooded decryptions a secret key may serve by default (τ) before it is
-/// replaced: 2^16, 11 minutes of a loop at 100 Hz.
-pub const DEFAULT_DECRYPTION_BUDGET: u64 = 1 << 16;
+/// replaced: 2^14, 2.7 minutes of a loop at 100 Hz that decrypts one reply
+/// per sample (the flooding grows with √τ, and keys renew themselves in
+/// the background).
+pub const DEFAULT_DECRYPTION_BUDGET: u64 = 1 << 14;
 
 /// Largest flooding noise per slot (decoded units) accepted by default:
 /// beyond it the flooding would swamp values of size 1 to a few bits, and

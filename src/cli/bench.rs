@@ -100,7 +100,8 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                     "{}",
                     serde_json::json!({"system": system, "log_n": r.params.log_n, "steps": r.steps,
                         "p50_ms": latency.p50, "p99_ms": latency.p99,
-                        "bytes_up": bytes.up, "bytes_down": bytes.down})
+                        "bytes_up": bytes.up, "bytes_down": bytes.down,
+                        "bytes_by_kind": bytes.by_kind})
                 );
             } else {
                 println!(

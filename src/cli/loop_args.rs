@@ -3,6 +3,7 @@
 //! defaults are the library's own.
 
 use crate::ckks::DEFAULT_LOG_SCALE;
+use crate::closed_loop::layout::Packing;
 use crate::closed_loop::params::ParamsChoice;
 use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
 use crate::control::{ChainPoles, Integrator, real_poles};
@@ -68,9 +69,10 @@ pub struct LoopArgs {
     /// Gains known to the cloud in the clear instead of encrypted.
     #[arg(long)]
     pub clear_gains: bool,
-    /// One value per ciphertext instead of the chains packed into slots.
-    #[arg(long)]
-    pub no_packing: bool,
+    /// How a sample is laid out in ciphertexts: one per sample each way
+    /// (regions), one per field (lanes) or one per scalar (per-value).
+    #[arg(long, value_enum, default_value_t = Packing::default())]
+    pub packing: Packing,
     /// Fractional bits of the quantized run.
     #[arg(long, default_value_t = defaults().frac_bits)]
     pub frac_bits: u32,
@@ -141,7 +143,7 @@ impl LoopArgs {
                 initial_estimate: self.observer_start.clone(),
                 encrypted_gains: !self.clear_gains,
                 frac_bits: self.frac_bits,
-                pack_chains: !self.no_packing,
+                packing: self.packing,
                 decryption: match self.decrypt {
                     DecryptArg::Flooded => Decryption::default(),
                     DecryptArg::Unflooded => Decryption::UnfloodedInsecure,

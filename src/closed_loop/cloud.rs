@@ -1,5 +1,4 @@
-//! What crosses the boundary in one sample, as values of the cloud's
-//! scalar: the uplink the cloud computes on and the downlink it answers
+//! The inputs of one sample's circuit, as values of the cloud's scalar
 //! (the circuit itself is `Layout::cloud`).
 
 use crate::flat::FlatError;
@@ -16,14 +15,6 @@ pub struct Uplink<S> {
     pub v_ref: Vec<S>,
     /// Plant-side features of Ψ.
     pub features: Vec<S>,
-}
-
-/// What the cloud answers.
-pub struct Downlink<S> {
-    /// ẑ at the next sample.
-    pub z_hat: Vec<S>,
-    /// The cloud outputs of Ψ (the plant input, or its polynomial part).
-    pub input: Vec<S>,
 }
 
 /// Error of a cloud step, before the loop adds the time and mode.

@@ -1,6 +1,7 @@
 //! What a closed-loop run needs: system-independent options with the
 //! paper's defaults.
 
+use super::layout::Packing;
 use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
 use crate::scalar::Decryption;
@@ -39,9 +40,9 @@ pub struct LoopConfig {
     pub frac_bits: u32,
     /// Features beyond this magnitude count as a singularity.
     pub feature_limit: f64,
-    /// Encrypted runs carry the chains in the slots of one ciphertext (when
-    /// every chain has the same order) instead of one value per ciphertext.
-    pub pack_chains: bool,
+    /// How encrypted runs lay a sample out in ciphertexts (when every chain
+    /// has the same order; one value per ciphertext otherwise).
+    pub packing: Packing,
     /// How the plant decrypts the cloud's replies (flooded by default).
     pub decryption: Decryption,
 }
@@ -60,7 +61,7 @@ impl Default for LoopConfig {
             encrypted_gains: true,
             frac_bits: 24,
             feature_limit: 1e6,
-            pack_chains: true,
+            packing: Packing::default(),
             decryption: Decryption::default(),
         }
     }

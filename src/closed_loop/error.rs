@@ -78,20 +78,41 @@ pub enum LoopError {
         /// The offending entry.
         value: f64,
     },
-    /// The packed layout needs chains of one order, one lane per chain and
-    /// cloud output.
+    /// A packed layout needs chains of one order, as many chains and cloud
+    /// outputs as it was made for.
     #[error(
-        "a domain of {lanes} lanes packs chains of one order, one per lane and cloud output \
-         ({blocks}); the chains have orders {orders:?}"
+        "layout {layout:?} does not fit chains of orders {orders:?} with {blocks} cloud \
+         output(s) (packed layouts need chains of one order)"
     )]
     Packing {
-        /// Lanes of the domain.
-        lanes: usize,
+        /// The layout.
+        layout: crate::closed_loop::layout::Layout,
         /// Cloud outputs.
         blocks: usize,
         /// Chain orders.
         orders: Vec<usize>,
     },
+    /// A domain whose values carry another number of lanes than the layout.
+    #[error("layout {layout:?} carries {expected} lane(s) per value; the domain carries {got}")]
+    Lanes {
+        /// The plan's layout.
+        layout: crate::closed_loop::layout::Layout,
+        /// Its lanes per value.
+        expected: usize,
+        /// The domain's.
+        got: usize,
+    },
+    /// A sample of the cloud circuit is not linear in its inputs, so the
+    /// regions layout cannot carry it as a matrix.
+    #[error("the cloud sample is not linear in its inputs (output {output})")]
+    NotLinear {
+        /// The output (ẑ⁺'s values, then v) that is not.
+        output: usize,
+    },
+    /// The regions layout's coefficients differ per lane; public gains are
+    /// plain constants that multiply every lane alike.
+    #[error("public (clear) gains cannot run the regions layout: use lanes or per-value packing")]
+    ClearGainsInRegions,
     /// Clear gains multiply every lane alike, so packed chains must share them.
     #[error("clear gains with packed chains need the same gains on every chain")]
     UnevenClearGains,

@@ -4,9 +4,8 @@
 //! cloud's half of the layout in the same process, a network session sends
 //! the encrypted lanes to a remote cloud running the same half.
 
-use super::cloud::{Downlink, Uplink};
-use super::layout::{ExchangeError, Lanes, Layout, SampleLanes};
-use crate::control::{CloudGains, Gain};
+use super::layout::{ExchangeError, Lanes, Layout, LayoutGains, SampleLanes};
+use crate::control::Gain;
 use crate::flat::FlatSystem;
 use crate::scalar::{Domain, DomainError, Traffic};
 
@@ -14,20 +13,23 @@ use crate::scalar::{Domain, DomainError, Traffic};
 pub trait Exchange {
     /// Bytes that crossed the boundary so far.
     fn traffic(&self) -> Traffic;
-    /// Takes the reference of the coming sample (known in advance, so it is
-    /// encoded before the sample's clock starts).
-    fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError>;
-    /// Sends a sample's values and returns the decoded reply.
-    fn sample(&mut self, lanes: &SampleLanes) -> Result<Downlink<Vec<f64>>, ExchangeError>;
+    /// Takes the lanes of the coming sample's reference values (known in
+    /// advance, so they are encoded before the sample's clock starts; none
+    /// when the layout carries the reference in the sample's value), after
+    /// renewing the keys if the sample's decryptions would exceed their
+    /// budget.
+    fn reference(&mut self, lanes: &Lanes) -> Result<(), ExchangeError>;
+    /// Sends a sample's values and returns the reply's values, decoded.
+    fn sample(&mut self, lanes: &SampleLanes) -> Result<Lanes, ExchangeError>;
 }
 
 /// Encodes gain lanes into gains of a domain (again, after new keys).
 pub type EncodeGains<D, G> =
-    fn(&mut D, &CloudGains<Vec<f64>>) -> Result<CloudGains<G>, DomainError>;
+    fn(&mut D, &LayoutGains<Vec<f64>>) -> Result<LayoutGains<G>, DomainError>;
 
 /// Gain lanes and how to encode them.
 pub struct Renew<D, G> {
-    lanes: CloudGains<Vec<f64>>,
+    lanes: LayoutGains<Vec<f64>>,
     encode: EncodeGains<D, G>,
 }
 
@@ -42,14 +44,14 @@ pub struct Local<'a, Sys, D: Domain, G, F> {
     /// The plant's encoder and decoder.
     pub domain: &'a mut D,
     /// The cloud's gains.
-    pub gains: CloudGains<G>,
+    pub gains: LayoutGains<G>,
     /// Sees every answer.
     pub inspect: F,
     /// The gains' lanes and their encoding, when the domain's keys can be
     /// renewed (the gains are then encoded again under the new keys).
     renew: Option<Renew<D, G>>,
-    /// The coming sample's z_ref and v_ref, encoded.
-    reference: Option<[Vec<D::Value>; 2]>,
+    /// The coming sample's reference values, encoded.
+    reference: Vec<D::Value>,
 }
 
 impl<'a, Sys, D: Domain, G, F> Local<'a, Sys, D, G, F> {
@@ -58,7 +60,7 @@ impl<'a, Sys, D: Domain, G, F> Local<'a, Sys, D, G, F> {
         system: &'a Sys,
         layout: Layout,
         domain: &'a mut D,
-        gains: CloudGains<G>,
+        gains: LayoutGains<G>,
         inspect: F,
     ) -> Self {
         Local {
@@ -68,25 +70,22 @@ impl<'a, Sys, D: Domain, G, F> Local<'a, Sys, D, G, F> {
             gains,
             inspect,
             renew: None,
-            reference: None,
+            reference: Vec::new(),
         }
     }
 
     /// Gains encoded from `lanes` by `encode`, encoded again whenever the
     /// domain renews its keys.
-    pub fn renewing(mut self, lanes: CloudGains<Vec<f64>>, encode: EncodeGains<D, G>) -> Self {
+    pub fn renewing(mut self, lanes: LayoutGains<Vec<f64>>, encode: EncodeGains<D, G>) -> Self {
         self.renew = Some(Renew { lanes, encode });
         self
     }
 }
 
-/// Decryptions one sample's reply needs: ẑ's values and the cloud outputs.
-pub fn replies_per_sample(layout: Layout, z_values: usize, cloud_outputs: usize) -> u64 {
-    (z_values
-        + match layout {
-            Layout::PerValue => cloud_outputs,
-            Layout::Packed { .. } => 1,
-        }) as u64
+/// Decryptions one sample's reply needs, for `system` under `layout`.
+pub fn replies_per_sample<Sys: FlatSystem>(layout: Layout, system: &Sys) -> u64 {
+    let info = system.info();
+    layout.reply_values(info.orders.iter().sum(), info.cloud_outputs.len()) as u64
 }
 
 fn encode_all<D: Domain>(d: &mut D, lanes: &[Vec<f64>]) -> Result<Vec<D::Value>, DomainError> {
@@ -102,43 +101,32 @@ where
     Sys: FlatSystem,
     D: Domain,
     G: Gain<D::Value>,
-    F: FnMut(&Downlink<D::Value>),
+    F: FnMut(&[D::Value]),
 {
     fn traffic(&self) -> Traffic {
         self.domain.traffic()
     }
 
-    fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError> {
+    fn reference(&mut self, lanes: &Lanes) -> Result<(), ExchangeError> {
         // New keys, if this sample's decryptions would exceed the budget,
         // before anything of the sample is encoded.
-        let outputs = self.system.info().cloud_outputs.len();
-        let upcoming = replies_per_sample(self.layout, z_ref.len(), outputs);
+        let upcoming = replies_per_sample(self.layout, self.system);
         if self.domain.renew_keys(upcoming)?
             && let Some(r) = &self.renew
         {
             self.gains = (r.encode)(self.domain, &r.lanes)?;
         }
-        self.reference = Some([
-            encode_all(self.domain, z_ref)?,
-            encode_all(self.domain, v_ref)?,
-        ]);
+        self.reference = encode_all(self.domain, lanes)?;
         Ok(())
     }
 
-    fn sample(&mut self, lanes: &SampleLanes) -> Result<Downlink<Vec<f64>>, ExchangeError> {
-        let [z_ref, v_ref] = self.reference.take().unwrap_or_default();
-        let up = Uplink {
-            z_hat: encode_all(self.domain, &lanes.z_hat)?,
-            y: encode_all(self.domain, &lanes.y)?,
-            z_ref,
-            v_ref,
-            features: encode_all(self.domain, &lanes.features)?,
-        };
-        let down = self.layout.cloud(self.system, &self.gains, &up)?;
-        (self.inspect)(&down);
-        Ok(Downlink {
-            z_hat: decode_all(self.domain, &down.z_hat)?,
-            input: decode_all(self.domain, &down.input)?,
-        })
+    fn sample(&mut self, lanes: &SampleLanes) -> Result<Lanes, ExchangeError> {
+        let reference = std::mem::take(&mut self.reference);
+        let sample = encode_all(self.domain, &lanes.values)?;
+        let reply = self
+            .layout
+            .cloud(self.system, &self.gains, &reference, &sample)?;
+        (self.inspect)(&reply);
+        Ok(decode_all(self.domain, &reply)?)
     }
 }

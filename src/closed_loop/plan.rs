@@ -9,10 +9,9 @@
 //! network programs all start from a `Plan`; [`Plan::public`] is the part a
 //! plant may tell a cloud.
 
-use super::cloud::Downlink;
 use super::config::{LoopConfig, default_poles};
 use super::error::LoopError;
-use super::layout::lanes_for;
+use super::layout::Layout;
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::params::ParamsChoice;
@@ -124,8 +123,8 @@ pub struct Plan {
     pub gains: Gains<f64>,
     /// The gains of one sample of the chosen integrator (T folded in).
     pub step_gains: CloudGains<f64>,
-    /// Lanes one encrypted value carries (1: one value per ciphertext).
-    pub lanes: usize,
+    /// Where an encrypted run's (and its dry run's) values sit.
+    pub layout: Layout,
     /// Levels one sample consumes.
     pub depth: usize,
     /// The CKKS parameters for that depth.
@@ -154,7 +153,12 @@ impl Plan {
         let chains = info.chains()?;
         let gains = opts.design.gains(&chains)?;
         let step_gains = CloudGains::design(&chains, &gains, cfg.period, cfg.integrator)?;
-        let lanes = lanes_for(cfg.pack_chains, info.orders, info.cloud_outputs.len());
+        let layout = Layout::choose(
+            cfg.packing,
+            info.orders,
+            info.cloud_outputs.len(),
+            cfg.encrypted_gains,
+        );
 
         // The depth: one sample dry-run on a chain deep enough for any loop.
         let generous = Params::new(ParamsLiteral::for_depth(15, 12, opts.ckks.log_scale))?;
@@ -166,7 +170,7 @@ impl Plan {
             },
             gains,
             step_gains,
-            lanes,
+            layout,
             depth: 0,
             noise: noise_model(&generous)?,
             params: generous,
@@ -188,6 +192,20 @@ impl Plan {
         self.config.steps()
     }
 
+    /// The layout a domain of `lanes` lanes runs: one value per scalar for
+    /// a single lane, else the plan's (whose lane count it must have).
+    pub fn layout_for(&self, lanes: usize) -> Result<Layout, LoopError> {
+        match lanes {
+            1 => Ok(Layout::PerValue),
+            n if n == self.layout.lanes() => Ok(self.layout),
+            _ => Err(LoopError::Lanes {
+                layout: self.layout,
+                expected: self.layout.lanes(),
+                got: lanes,
+            }),
+        }
+    }
+
     /// The plant's CKKS domain for this plan: fresh keys (from OS entropy,
     /// or from `seed` — reproducible and INSECURE), told what the dry run
     /// predicts: the bound of every value the cloud returns (so replies
@@ -195,8 +213,10 @@ impl Plan {
     /// (checked and flooded on decryption), and the decryption policy.
     pub fn plant(&self, seed: Option<[u8; 32]>) -> Result<Encrypted, LoopError> {
         let mut plant = match seed {
-            Some(seed) => Encrypted::from_seed_insecure(&self.params, seed, self.lanes, &[]),
-            None => Encrypted::generate(&self.params, self.lanes, &[]),
+            Some(seed) => {
+                Encrypted::from_seed_insecure(&self.params, seed, self.layout.lanes(), &[])
+            }
+            None => Encrypted::generate(&self.params, self.layout.lanes(), &[]),
         }
         .map_err(LoopError::Keys)?;
         plant.compact_downlink(self.prediction.magnitude);
@@ -221,7 +241,7 @@ impl Plan {
             log_scale: lit.log_scale,
             params_fingerprint: self.params.fingerprint(),
             depth: self.depth,
-            lanes: self.lanes,
+            layout: self.layout,
             clear_gains: (!self.config.encrypted_gains).then(|| self.step_gains.clone().into()),
             downlink_bits: None,
         }
@@ -254,7 +274,8 @@ fn check_conditioning<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<(), 
     )?;
     let mut estimates = Vec::new();
     let hidden = Progress::new(0, "", true);
-    let inspect = |d: &Downlink<f64>| estimates.push(d.z_hat.clone());
+    let dim = info.chains()?.dim();
+    let inspect = |reply: &[f64]| estimates.push(reply[..dim.min(reply.len())].to_vec());
     run(
         system,
         &probe,
@@ -310,8 +331,8 @@ pub struct PublicPlan {
     pub params_fingerprint: u64,
     /// Levels one sample consumes.
     pub depth: usize,
-    /// Lanes per value.
-    pub lanes: usize,
+    /// Where the values sit (which lanes hold what).
+    pub layout: Layout,
     /// The step gains, when they are public.
     pub clear_gains: Option<PublicGains>,
     /// The cloud drops what it returns to the lowest level holding values of

@@ -1,7 +1,6 @@
 //! The dry run with `Bound`: the depth a loop consumes per sample and the
 //! error it can accumulate, before anything is encrypted.
 
-use super::cloud::Downlink;
 use super::error::LoopError;
 use super::output::progress::Progress;
 use super::output::record::Recording;
@@ -17,8 +16,10 @@ pub struct Prediction {
     /// Levels one sample needs: the most any value the cloud returns
     /// consumed, plus one if it is a pending product.
     pub depth: usize,
-    /// Largest error bound of any value the plant decrypts, decoded units,
-    /// the flooding of the plan's decryption policy included.
+    /// Largest error bound of any value the plant reads off a reply,
+    /// decoded units, the flooding of the plan's decryption policy
+    /// included (a value the plant sums from several decrypted lanes, as
+    /// in the regions layout, carries each lane's).
     pub error: f64,
     /// Largest |value| + error bound of any value the cloud returns.
     pub magnitude: f64,
@@ -64,14 +65,15 @@ pub fn predict_with<Sys: FlatSystem>(
 ) -> Result<Prediction, LoopError> {
     let model = NoiseModel::from_params_with(&plan.params, FreshEncryption::SecretKey, tightness)?
         .with_decryption_noise(decryption_noise);
-    let mut domain = Predicted::with_lanes(model, plan.lanes);
+    let mut domain = Predicted::with_lanes(model, plan.layout.lanes());
+    let terms = plan.layout.reply_terms() as f64;
     let mut out = Prediction::default();
-    let mut inspect = |d: &Downlink<Bound>| {
-        for b in d.z_hat.iter().chain(&d.input) {
+    let mut inspect = |reply: &[Bound]| {
+        for b in reply {
             out.replies.observe(b);
             if let (Ok(l), Ok(e), Ok(m)) = (b.levels_needed(), b.decrypted_error(), b.magnitude()) {
                 out.depth = out.depth.max(l);
-                out.error = out.error.max(e);
+                out.error = out.error.max(terms * e);
                 out.magnitude = out.magnitude.max(m + e);
             }
         }

@@ -3,17 +3,16 @@
 //! observer and feedback; the plant decodes, refreshes its estimate and
 //! applies the input over the next sample.
 
-use super::cloud::Downlink;
 use super::command::CommandGuard;
 use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
 use super::exchange::{Exchange, Local};
-use super::layout::{ExchangeError, Layout, SampleIn};
+use super::layout::{ExchangeError, Layout, LayoutGains, SampleIn};
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
-use crate::control::{CloudGains, Secret};
+use crate::control::Secret;
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
@@ -25,15 +24,36 @@ pub struct RunStats {
     pub steps: usize,
     /// Plant encode + cloud + plant decode, per sample.
     pub latencies: Vec<Duration>,
-    /// Payload bytes plant → cloud in a sample (the last one; the reference
-    /// included, the gains — sent once at setup — not).
-    pub bytes_up: usize,
-    /// Payload bytes cloud → plant in a sample (the last one).
-    pub bytes_down: usize,
+    /// Payload bytes of a sample (the last one), per kind of value; the
+    /// gains and keys, sent once at setup, not.
+    pub bytes: SampleBytes,
     /// Commands saturated to the system's input limits.
     pub commands_clipped: u64,
     /// Commands not applied (not finite); the held last input was.
     pub commands_rejected: u64,
+}
+
+/// Payload bytes of one sample, per kind of value.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SampleBytes {
+    /// Plant → cloud: the reference values encoded ahead of the sample
+    /// (0 when the layout carries the reference in the sample's value).
+    pub reference: usize,
+    /// Plant → cloud: the sample's own values.
+    pub sample: usize,
+    /// Cloud → plant: the reply.
+    pub reply: usize,
+}
+
+impl SampleBytes {
+    /// Plant → cloud in all.
+    pub fn up(&self) -> usize {
+        self.reference + self.sample
+    }
+    /// Cloud → plant in all.
+    pub fn down(&self) -> usize {
+        self.reply
+    }
 }
 
 /// The initial plant state: the configured one, else the system's own
@@ -76,9 +96,8 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
 /// Runs the loop in one domain (`mode` names it in records and errors).
 /// Every completed sample is recorded even if a later one fails.
 /// `inspect` sees every cloud answer (the `Bound` run reads its error bounds
-/// there). A domain with one lane per chain and cloud output
-/// (`Domain::lanes`) runs the packed layout (chains in slots); one with a
-/// single lane runs one value per scalar.
+/// there: the reply's values). A domain of one lane runs one value per
+/// scalar; one with the lanes of the plan's layout runs that layout.
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
     plan: &Plan,
@@ -86,10 +105,9 @@ pub fn run<Sys: FlatSystem, D: Domain>(
     mode: &str,
     rec: &mut Recording,
     progress: &Progress,
-    inspect: impl FnMut(&Downlink<D::Value>),
+    inspect: impl FnMut(&[D::Value]),
 ) -> Result<RunStats, LoopError> {
-    let info = system.info();
-    let layout = Layout::new(info.orders, info.cloud_outputs.len(), domain.lanes())?;
+    let layout = plan.layout_for(domain.lanes())?;
     let mut looped = Looped {
         system,
         plan,
@@ -116,19 +134,16 @@ pub fn run<Sys: FlatSystem, D: Domain>(
 }
 
 /// Runs the loop with the cloud behind `exchange` (a network session, say)
-/// carrying values of `lanes` lanes; the plan and the records are as in
-/// [`run`].
+/// in the plan's layout; the plan and the records are as in [`run`].
 pub fn run_over<Sys: FlatSystem>(
     system: &Sys,
     plan: &Plan,
-    lanes: usize,
     exchange: &mut impl Exchange,
     mode: &str,
     rec: &mut Recording,
     progress: &Progress,
 ) -> Result<RunStats, LoopError> {
-    let info = system.info();
-    let layout = Layout::new(info.orders, info.cloud_outputs.len(), lanes)?;
+    let layout = plan.layout;
     Looped {
         system,
         plan,
@@ -143,8 +158,8 @@ pub fn run_over<Sys: FlatSystem>(
 /// Gains of the domain's values; the first encoding failure is the error.
 fn encode_gains<D: Domain>(
     domain: &mut D,
-    lanes: &CloudGains<Vec<f64>>,
-) -> Result<CloudGains<Secret<D::Value>>, DomainError> {
+    lanes: &LayoutGains<Vec<f64>>,
+) -> Result<LayoutGains<Secret<D::Value>>, DomainError> {
     let mut failed = None;
     let gains = lanes.map(|l| {
         Secret(domain.encode(l).unwrap_or_else(|e| {
@@ -232,10 +247,9 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             let before = exchange.traffic();
             // The reference is known in advance: it is encrypted off the
             // critical path (its bytes still count).
-            let (z_ref_lanes, v_ref_lanes) = layout.reference_lanes(&z_ref, &v_ref);
-            exchange
-                .reference(&z_ref_lanes, &v_ref_lanes)
-                .map_err(to_loop)?;
+            let reference = layout.reference_lanes(&z_ref, &v_ref);
+            exchange.reference(&reference).map_err(to_loop)?;
+            let referenced = exchange.traffic();
 
             let started = Instant::now();
             // Plant: features from the estimate, with the extension states
@@ -250,6 +264,8 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 z_hat: &z_hat,
                 y: &y,
                 features: &features,
+                z_ref: &z_ref,
+                v_ref: &v_ref,
             };
             let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
             let reply = exchange.sample(&lanes).map_err(to_loop)?;
@@ -258,8 +274,11 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             (stats.commands_clipped, stats.commands_rejected) = (guard.clipped, guard.rejected);
             stats.latencies.push(started.elapsed());
             let after = exchange.traffic();
-            stats.bytes_up = after.up - before.up;
-            stats.bytes_down = after.down - before.down;
+            stats.bytes = SampleBytes {
+                reference: referenced.up - before.up,
+                sample: after.up - referenced.up,
+                reply: after.down - before.down,
+            };
 
             let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
             self.rec.push(mode, t, plant.state(), &x_ref, &u)?;

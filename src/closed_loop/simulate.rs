@@ -132,15 +132,7 @@ pub fn run_plant<Sys: FlatSystem, T: Transport>(
         let mut remote = Remote::open(system, plan, &mut plant, link).map_err(session)?;
         let setup_ms = started.elapsed().as_secs_f64() * 1e3;
         let progress = Progress::new(plan.steps() as u64, "encrypted", opts.quiet);
-        let stats = run_over(
-            system,
-            plan,
-            plan.lanes,
-            &mut remote,
-            "encrypted",
-            rec,
-            &progress,
-        );
+        let stats = run_over(system, plan, &mut remote, "encrypted", rec, &progress);
         progress.finish();
         let network = LatencyMs::from_durations(&remote.round_trips).map(|rtt_ms| NetworkReport {
             rtt_ms,
@@ -289,10 +281,7 @@ fn report<Sys: FlatSystem>(
         steps: plan.steps(),
         period: plan.config.period,
         latency_ms: stats.and_then(|s| LatencyMs::from_durations(&s.latencies)),
-        bytes_per_step: stats.map(|s| BytesPerStep {
-            up: s.bytes_up as u64,
-            down: s.bytes_down as u64,
-        }),
+        bytes_per_step: stats.map(|s| BytesPerStep::from(s.bytes)),
         max_abs_encrypted_minus_clear: diff("encrypted")?,
         max_abs_quantized_minus_clear: diff("quantized")?,
         predicted_error_bound: Some(ErrorBound::Uniform(plan.prediction.error)),

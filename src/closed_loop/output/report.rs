@@ -32,6 +32,35 @@ pub struct BytesPerStep {
     pub up: u64,
     /// Cloud → plant.
     pub down: u64,
+    /// The same bytes per kind of value.
+    pub by_kind: BytesByKind,
+}
+
+/// A sample's payload bytes per kind of value: what a layout sends where.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct BytesByKind {
+    /// Plant → cloud: reference values encoded ahead of the sample (0 when
+    /// the layout carries the reference inside the sample's value).
+    pub reference: u64,
+    /// Plant → cloud: the sample's own values (estimate, measurements,
+    /// features — and the reference, in the regions layout).
+    pub sample: u64,
+    /// Cloud → plant: the reply.
+    pub reply: u64,
+}
+
+impl From<crate::closed_loop::run::SampleBytes> for BytesPerStep {
+    fn from(b: crate::closed_loop::run::SampleBytes) -> Self {
+        BytesPerStep {
+            up: b.up() as u64,
+            down: b.down() as u64,
+            by_kind: BytesByKind {
+                reference: b.reference as u64,
+                sample: b.sample as u64,
+                reply: b.reply as u64,
+            },
+        }
+    }
 }
 
 /// A predicted error bound: one number for all states, or one per state.

@@ -6,8 +6,7 @@
 use super::SessionError;
 use super::messages::{Kind, Message};
 use crate::ckks::{EvaluationKeys, Evaluator, Params, SeededCiphertext};
-use crate::closed_loop::cloud::{Downlink, Uplink};
-use crate::closed_loop::layout::Layout;
+use crate::closed_loop::layout::{Layout, LayoutGains};
 use crate::closed_loop::plan::PublicPlan;
 use crate::closed_loop::{LoopError, PublicGains};
 use crate::control::{Chains, CloudGains, Secret, StepGains};
@@ -17,8 +16,8 @@ use crate::scalar::{Cipher, DomainError, Fault, Scalar};
 use std::sync::Arc;
 
 enum Gains {
-    Clear(CloudGains<f64>),
-    Secret(CloudGains<Secret<Cipher>>),
+    Clear(LayoutGains<f64>),
+    Secret(LayoutGains<Secret<Cipher>>),
 }
 
 /// One plant's session on the cloud.
@@ -66,13 +65,14 @@ fn count(what: &'static str, expected: usize, got: usize) -> Result<(), SessionE
 }
 
 /// The gain structure the cloud expects (entry values are positions).
-fn gain_template(public: &PublicPlan, layout: Layout) -> Result<CloudGains<()>, LoopError> {
+fn gain_template(public: &PublicPlan, layout: Layout) -> Result<LayoutGains<()>, LoopError> {
     let orders = match layout {
+        Layout::Regions { .. } => return Ok(LayoutGains::Map(())),
         Layout::PerValue => public.orders.clone(),
         Layout::Packed { order, .. } => vec![order],
     };
     let horner = public.integrator.order().saturating_sub(1);
-    Ok(CloudGains {
+    Ok(LayoutGains::Step(CloudGains {
         chains: Chains::new(&orders)?,
         per_chain: orders
             .iter()
@@ -84,13 +84,7 @@ fn gain_template(public: &PublicPlan, layout: Layout) -> Result<CloudGains<()>, 
                 horner_l: vec![vec![(); g]; horner],
             })
             .collect(),
-    })
-}
-
-fn entries<G>(g: &CloudGains<G>) -> usize {
-    let mut n = 0;
-    g.map(|_| n += 1);
-    n
+    }))
 }
 
 /// Public gains back into step gains of every chain.
@@ -160,7 +154,7 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
         let params = public.params()?;
         let evaluator =
             Arc::new(EvaluationKeys::from_bytes(&params, keys)?.into_evaluator(&params)?);
-        let layout = Layout::new(&public.orders, public.cloud_outputs, public.lanes)?;
+        let layout = public.layout.check(&public.orders, public.cloud_outputs)?;
         let gains = match &public.clear_gains {
             Some(g) => {
                 count("encrypted gains", 0, gain_blobs.len())?;
@@ -168,7 +162,7 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
             }
             None => {
                 let template = gain_template(&public, layout)?;
-                count("encrypted gains", entries(&template), gain_blobs.len())?;
+                count("encrypted gains", template.values(), gain_blobs.len())?;
                 let mut values = gain_blobs
                     .iter()
                     .map(|b| expand(&params, &evaluator, b))
@@ -198,15 +192,6 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
     }
 
     /// Values per uplink field: z_ref, v_ref, z_hat, y, features.
-    fn uplink_counts(&self) -> [usize; 5] {
-        let n: usize = self.public.orders.iter().sum();
-        let p = self.public.orders.len();
-        match self.layout {
-            Layout::PerValue => [n, p, n, p, self.system.info().features.len()],
-            Layout::Packed { order, .. } => [order, 1, order, 1, 1],
-        }
-    }
-
     fn answer(&mut self, msg: &Message) -> Result<Message, SessionError> {
         expect(msg, Kind::Sample)?;
         if msg.fingerprint != self.fingerprint {
@@ -221,25 +206,19 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
                 got: msg.seq,
             });
         }
-        let counts = self.uplink_counts();
-        count("sample values", counts.iter().sum(), msg.blobs.len())?;
-        let mut values = msg
+        let (reference, sample) = self
+            .layout
+            .uplink_values(&self.public.orders, self.system.info().features.len());
+        count("sample values", reference + sample, msg.blobs.len())?;
+        let values = msg
             .blobs
             .iter()
             .map(|b| expand(&self.params, &self.evaluator, b))
-            .collect::<Result<Vec<_>, _>>()?
-            .into_iter();
-        let mut field = |n: usize| values.by_ref().take(n).collect::<Vec<Cipher>>();
-        let up = Uplink {
-            z_ref: field(counts[0]),
-            v_ref: field(counts[1]),
-            z_hat: field(counts[2]),
-            y: field(counts[3]),
-            features: field(counts[4]),
-        };
+            .collect::<Result<Vec<_>, _>>()?;
+        let (reference, sample) = values.split_at(reference);
         let down = match &self.gains {
-            Gains::Clear(g) => self.layout.cloud(&self.system, g, &up),
-            Gains::Secret(g) => self.layout.cloud(&self.system, g, &up),
+            Gains::Clear(g) => self.layout.cloud(&self.system, g, reference, sample),
+            Gains::Secret(g) => self.layout.cloud(&self.system, g, reference, sample),
         }
         .map_err(|e| match e {
             crate::closed_loop::cloud::CloudError::Control(c) => LoopError::Control(c),
@@ -257,10 +236,9 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
 
     /// Every returned value dropped to the lowest level that holds it (the
     /// plan's downlink bound), in wire form.
-    fn reply_blobs(&self, down: &Downlink<Cipher>) -> Result<Vec<Vec<u8>>, SessionError> {
-        down.z_hat
+    fn reply_blobs(&self, reply: &[Cipher]) -> Result<Vec<Vec<u8>>, SessionError> {
+        reply
             .iter()
-            .chain(&down.input)
             .map(|v| {
                 let ct = v.ciphertext().map_err(DomainError::from)?;
                 let ct = match self.public.downlink_bits {

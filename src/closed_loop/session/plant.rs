@@ -6,12 +6,10 @@
 
 use super::SessionError;
 use super::messages::{Kind, Message};
-use crate::closed_loop::cloud::Downlink;
-use crate::closed_loop::exchange::{Exchange, replies_per_sample};
-use crate::closed_loop::layout::{ExchangeError, Lanes, Layout, SampleLanes};
+use crate::closed_loop::exchange::Exchange;
+use crate::closed_loop::layout::{ExchangeError, Lanes, LayoutGains, SampleLanes};
 use crate::closed_loop::plan::Plan;
 use crate::closed_loop::transport::Transport;
-use crate::control::CloudGains;
 use crate::flat::FlatSystem;
 use crate::scalar::{Domain, Encrypted, Traffic};
 
@@ -19,13 +17,12 @@ use crate::scalar::{Domain, Encrypted, Traffic};
 pub struct Remote<'a, T> {
     plant: &'a mut Encrypted,
     link: T,
-    layout: Layout,
     fingerprint: u64,
     /// The public plan as sent at setup.
     public: Vec<u8>,
     /// The gains' lanes, when they travel encrypted.
-    gain_lanes: Option<CloudGains<Vec<f64>>>,
-    cloud_outputs: usize,
+    gain_lanes: Option<LayoutGains<Vec<f64>>>,
+    replies: usize,
     seq: u64,
     reference: Vec<Vec<u8>>,
     /// Setup bytes sent (public plan, evaluation keys, gains), every setup.
@@ -45,7 +42,7 @@ impl<'a, T: Transport> Remote<'a, T> {
         link: T,
     ) -> Result<Self, SessionError> {
         let info = system.info();
-        let layout = Layout::new(info.orders, info.cloud_outputs.len(), plant.lanes())?;
+        let layout = plan.layout_for(plant.lanes())?;
         let mut public = plan.public(system);
         public.downlink_bits = plant.downlink_bits();
         let gain_lanes = match public.clear_gains {
@@ -55,11 +52,10 @@ impl<'a, T: Transport> Remote<'a, T> {
         let mut remote = Remote {
             plant,
             link,
-            layout,
             fingerprint: public.fingerprint(),
             public: serde_json::to_vec(&public)?,
             gain_lanes,
-            cloud_outputs: info.cloud_outputs.len(),
+            replies: layout.reply_values(info.orders.iter().sum(), info.cloud_outputs.len()),
             seq: 0,
             reference: Vec::new(),
             setup_bytes: 0,
@@ -165,24 +161,20 @@ impl<T: Transport> Exchange for Remote<'_, T> {
         self.plant.traffic()
     }
 
-    fn reference(&mut self, z_ref: &Lanes, v_ref: &Lanes) -> Result<(), ExchangeError> {
-        // New keys when this sample would exceed the budget: the cloud gets
-        // a new setup (evaluation keys, gains) before the sample.
-        let upcoming = replies_per_sample(self.layout, z_ref.len(), self.cloud_outputs);
-        if self.plant.renew_keys(upcoming)? {
+    fn reference(&mut self, lanes: &Lanes) -> Result<(), ExchangeError> {
+        if self.plant.renew_keys(self.replies as u64)? {
             self.setup().map_err(session)?;
         }
-        self.reference = z_ref
+        self.reference = lanes
             .iter()
-            .chain(v_ref)
             .map(|l| self.plant.seal(l))
             .collect::<Result<_, _>>()?;
         Ok(())
     }
 
-    fn sample(&mut self, lanes: &SampleLanes) -> Result<Downlink<Vec<f64>>, ExchangeError> {
+    fn sample(&mut self, lanes: &SampleLanes) -> Result<Lanes, ExchangeError> {
         let mut blobs = std::mem::take(&mut self.reference);
-        for l in lanes.z_hat.iter().chain(&lanes.y).chain(&lanes.features) {
+        for l in &lanes.values {
             blobs.push(self.plant.seal(l)?);
         }
         let msg = Message {
@@ -199,26 +191,17 @@ impl<T: Transport> Exchange for Remote<'_, T> {
             answer(&mut self.link, Kind::Reply, self.fingerprint, self.seq).map_err(session)?;
         self.round_trips.push(sent.elapsed());
         self.seq += 1;
-        let z = match self.layout {
-            Layout::PerValue => lanes.z_hat.len(),
-            Layout::Packed { order, .. } => order,
-        };
-        if reply.blobs.len() < z {
+        if reply.blobs.len() != self.replies {
             return Err(session(SessionError::Count {
                 what: "reply values",
-                expected: z,
+                expected: self.replies,
                 got: reply.blobs.len(),
             }));
         }
-        let mut opened = reply
+        Ok(reply
             .blobs
             .iter()
             .map(|b| self.plant.open(b))
-            .collect::<Result<Vec<_>, _>>()?;
-        let input = opened.split_off(z);
-        Ok(Downlink {
-            z_hat: opened,
-            input,
-        })
+            .collect::<Result<Vec<_>, _>>()?)
     }
 }
