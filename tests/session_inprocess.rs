@@ -161,15 +161,14 @@ fn the_cloud_refuses_what_does_not_belong_and_serves_on() {
             kind: Kind::Sample,
             fingerprint,
             seq: 0,
-            blobs: vec![vec![7; 64]; 7],
+            blobs: vec![vec![7; 64]],
         }
         .to_bytes()),
         "",
     );
-    // A real sample is answered; the same sample again is a replay.
-    let values: Vec<Vec<u8>> = (0..7)
-        .map(|_| p.seal(&vec![0.25; lanes]).unwrap())
-        .collect();
+    // A real sample (one value in the regions layout) is answered; the
+    // same sample again is a replay.
+    let values = vec![p.seal(&vec![0.25; plan.layout.lanes()]).unwrap()];
     let sample = Message {
         kind: Kind::Sample,
         fingerprint,

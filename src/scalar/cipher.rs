@@ -271,6 +271,12 @@ impl Scalar for Cipher {
         self.clone() * rhs
     }
 
+    /// A degree-2 tensor relinearized, its scale kept.
+    fn relinearized(&self) -> Self {
+        self.clone()
+            .linear(&[], "relinearize", |ev, a, _| ev.relinearize(a))
+    }
+
     /// All constants encoded at once, left pending.
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {
         if b.iter().any(|x| x.as_const().is_some()) {

@@ -134,6 +134,15 @@ pub trait Scalar:
         self.clone() * rhs
     }
 
+    /// The value as a reply leaves the cloud in its smallest form: a
+    /// ciphertext's pending degree-2 tensor relinearized at its scale (one
+    /// key switch, one polynomial fewer on the wire; the key switch's error
+    /// is negligible at a product's scale), never rescaled. Plain scalars
+    /// are already in that form.
+    fn relinearized(&self) -> Self {
+        self.clone()
+    }
+
     /// The linear combination Σ cᵢ·bᵢ with plain constants (gains known in
     /// the clear). Same length rules as [`Scalar::dot`].
     fn dot_const(c: &[f64], b: &[&Self]) -> Self {

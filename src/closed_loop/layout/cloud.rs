@@ -54,7 +54,7 @@ impl Layout {
                 let [x] = sample else {
                     return Err(dimension("sample values", 1, sample.len()));
                 };
-                Ok(vec![c.times(x)])
+                Ok(vec![c.times(x).relinearized()])
             }
             (None, LayoutGains::Step(g)) => {
                 let up = self.uplink(system, reference, sample)?;

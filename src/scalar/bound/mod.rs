@@ -281,6 +281,12 @@ impl Scalar for Bound {
         }
     }
 
+    /// A degree-2 tensor charged the relinearization's key switch at its
+    /// own scale, as `Cipher::relinearized` performs it.
+    fn relinearized(&self) -> Self {
+        Bound::from_live(ops::relinearized("relinearize", self))
+    }
+
     /// Constants encoded at the operands' scale, the rescale deferred
     /// (none needed when every constant is a small integer), as the
     /// ciphertext does.

@@ -295,6 +295,25 @@ pub(super) fn dot(op: &'static str, a: &[&Bound], b: &[&Bound]) -> Result<Live, 
     settle(op, sum_all(op, products)?)
 }
 
+/// `a` relinearized at its scale: a degree-2 tensor gets the key switch's
+/// error and degree 1; level and scale unchanged (no rescale).
+pub(super) fn relinearized(op: &'static str, a: &Bound) -> Result<Live, Fault> {
+    let x = live(op, &[a])?[0];
+    match x.degree {
+        1 => Ok(x.clone()),
+        2 => Live {
+            error: x.error + x.model.relinearize_noise(x.level) / x.scale,
+            degree: 1,
+            ..x.clone()
+        }
+        .checked(op),
+        d => Err(Fault::new(
+            op,
+            format!("relinearize: unsupported ciphertext degree {d}"),
+        )),
+    }
+}
+
 /// a·b with neither factor settled, when the engine's `Cipher::mul_output`
 /// forms it that way — a lazy (CKKS) model, both at one level, degree
 /// ≤ 3, scale below Q_ℓ — with the error of Lemma 1; `None` otherwise (the
