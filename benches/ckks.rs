@@ -1,6 +1,8 @@
 //! Criterion benchmarks of the CKKS core at Params::paper() (N = 2^14,
 //! q = 60, 40, 40 bits, one 60-bit special prime), single-threaded.
-//! Run: `cargo bench --bench ckks` (`-- math/` for the ring kernels only).
+//! Run: `cargo bench --bench ckks` (`-- math/` for the ring kernels only,
+//! `-- hoisting/` for six rotations one by one vs hoisted at the Δ = 2^56
+//! chain).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flatcrypt::ckks::*;
@@ -111,10 +113,42 @@ fn math(c: &mut Criterion) {
     g.finish();
 }
 
+/// Six rotations of one ciphertext, one by one vs hoisted (one ModUp of
+/// c1 shared), at N = 2^14, the Δ = 2^56 chain of depth 2 (q = 60, 20, 56,
+/// 56 bits, P = 60 bits: four single-prime digits), top level.
+fn hoisting(c: &mut Criterion) {
+    let params = Params::new(ParamsLiteral::for_depth(14, 2, 56)).unwrap();
+    let steps = [1i64, 2, 3, 4, 5, 6];
+    let mut kg = KeyGenerator::from_seed_insecure(&params, [42; 32]);
+    let sk = Arc::new(kg.secret_key());
+    let gk = kg.galois_keys(&sk, &steps, false).unwrap();
+    let mut ske = SymmetricEncryptor::from_seed_insecure(&params, sk, [2; 32]).unwrap();
+    let ev = Evaluator::new(&params, None, gk).unwrap();
+    let values: Vec<f64> = (0..params.slots()).map(|i| (i % 7) as f64 / 7.0).collect();
+    let pt = Encoder::new(&params)
+        .encode(&values, params.max_level(), params.default_scale())
+        .unwrap();
+    let ct = ske.encrypt(&pt).unwrap();
+    let mut g = c.benchmark_group("hoisting");
+    g.sample_size(10);
+    g.bench_function("rotate_6_one_by_one", |b| {
+        b.iter(|| {
+            steps
+                .iter()
+                .map(|&s| ev.rotate(black_box(&ct), s).unwrap())
+                .collect::<Vec<_>>()
+        })
+    });
+    g.bench_function("rotate_6_hoisted", |b| {
+        b.iter(|| ev.rotate_many(black_box(&ct), &steps).unwrap())
+    });
+    g.finish();
+}
+
 // No plots: the machine has no system fonts for criterion's plotters backend.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = ckks, math
+    targets = ckks, math, hoisting
 }
 criterion_main!(benches);

@@ -87,6 +87,26 @@ proptest! {
     }
 
     #[test]
+    fn hoisted_rotations_equal_one_by_one_bit_for_bit(s1 in any::<u64>(), s2 in any::<u64>()) {
+        let mut k = kit().lock().unwrap();
+        let n = k.params.slots() as i64;
+        let (ca, cb) = (k.encrypt(&values(n as usize, s1)), k.encrypt(&values(n as usize, s2)));
+        let low = k.ev.mul_relin_rescale(&ca, &cb).unwrap(); // a lower level, another scale
+        let steps = [1i64, 5, -3, 0, n, 1 - n];
+        for ct in [&ca, &low] {
+            let many = k.ev.rotate_many(ct, &steps).unwrap();
+            prop_assert_eq!(many.len(), steps.len());
+            for (r, &step) in many.iter().zip(&steps) {
+                prop_assert_eq!(r, &k.ev.rotate(ct, step).unwrap(), "step {}", step);
+            }
+        }
+        prop_assert!(k.ev.rotate_many(&ca, &[]).unwrap().is_empty());
+        prop_assert_eq!(k.ev.rotate_many(&ca, &[1, 2, 4]).unwrap_err(), CkksError::MissingGaloisKey { step: 2 });
+        let t = k.ev.tensor(&ca, &cb).unwrap();
+        prop_assert_eq!(k.ev.rotate_many(&t, &[1]).unwrap_err(), CkksError::Degree { op: "rotate", degree: 2 });
+    }
+
+    #[test]
     fn addition_across_levels_aligns_scales_exactly(s1 in any::<u64>(), s2 in any::<u64>()) {
         let mut k = kit().lock().unwrap();
         let n = k.params.slots();

@@ -57,6 +57,19 @@ fn transcript(lit: &ParamsLiteral, s1: u64, s2: u64) -> (Vec<Vec<u8>>, Vec<Vec<f
         ev.dot(&[&ca, &cb], &[&cb, &ca]).unwrap(),
     ];
     let mut bytes: Vec<Vec<u8>> = cts.iter().map(|c| c.to_bytes(&k.params)).collect();
+    // Hoisted rotations (one decomposition shared by both steps) are the
+    // one-by-one rotations in every class.
+    for ct in [&ca, &prod] {
+        let many = ev.rotate_many(ct, &[1, -3]).unwrap();
+        for (r, step) in many.iter().zip([1, -3]) {
+            assert_eq!(
+                r,
+                &ev.rotate(ct, step).unwrap(),
+                "hoisted rotation by {step}"
+            );
+        }
+        bytes.extend(many.iter().map(|c| c.to_bytes(&k.params)));
+    }
     bytes.push(seeded.to_bytes(&k.params));
     bytes.push(k.pke.encrypt(&pt).unwrap().to_bytes(&k.params));
     let slots = cts.iter().map(|c| k.decrypt(c)).collect();

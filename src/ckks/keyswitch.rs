@@ -7,9 +7,12 @@
 //! limb is one pass summing every digit's product with a single reduction
 //! ([`simd::dot_products`]); temporaries come from [`Scratch`]. A rotation
 //! also divides and permutes each limb as soon as it is formed
-//! ([`key_switch_permuted`]).
+//! ([`key_switch_permuted`]). Several rotations of one ciphertext share
+//! one decomposition ([`ModUp::hoisted`], [`key_switch_permuted_with`]): σ
+//! is applied after the key switch, so the digits do not depend on it.
 
 use super::keys::KeySwitchKey;
+use super::levels::Partition;
 use super::params::Params;
 use crate::math::automorphism::Automorphism;
 use crate::math::modular::ShoupConst;
@@ -18,6 +21,7 @@ use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
 use crate::math::scratch::Scratch;
 use crate::math::simd;
+use std::ops::Range;
 
 /// (k0, k1) over Q_ℓ with k0 + k1·s = d·s' + e_ks, for a key from s' to s.
 pub(crate) fn key_switch(
@@ -43,10 +47,10 @@ pub(crate) fn key_switch_ext(
 ) -> [RnsPoly<Ntt>; 2] {
     let n = params.n();
     let total = params.level(level).qp_moduli.len();
-    let mut up = ModUp::new(params, level, d, key);
+    let mut up = ModUp::new(params, level, d, key.partition, false);
     let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, total));
     for k in 0..total {
-        up.dot_into(k, [a0.limb_mut(k), a1.limb_mut(k)]);
+        up.dot_into(key, k, [a0.limb_mut(k), a1.limb_mut(k)]);
     }
     [a0, a1]
 }
@@ -64,22 +68,72 @@ pub(crate) fn key_switch_permuted(
     c: &RnsPoly<Ntt>,
     sigma: &Automorphism,
 ) -> [RnsPoly<Ntt>; 2] {
-    let blocks = sigma.blocks();
-    if blocks.is_empty() {
-        // No block form (n < 8): switch, divide, add and permute apart.
-        let [mut k0, k1] = key_switch(params, level, d, key);
-        k0.add_assign(c, params.q_moduli(level));
-        return [sigma.apply(&k0), sigma.apply(&k1)];
+    if sigma.blocks().is_empty() {
+        return key_switch_permuted_small(params, level, d, key, c, sigma);
     }
+    let mut up = ModUp::new(params, level, d, key.partition, false);
+    key_switch_permuted_with(&mut up, key, c, sigma)
+}
+
+/// [`key_switch_permuted`] without the block form of σ (n < 8): switch,
+/// divide, add and permute apart.
+fn key_switch_permuted_small(
+    params: &Params,
+    level: usize,
+    d: &RnsPoly<Ntt>,
+    key: &KeySwitchKey,
+    c: &RnsPoly<Ntt>,
+    sigma: &Automorphism,
+) -> [RnsPoly<Ntt>; 2] {
+    let [mut k0, k1] = key_switch(params, level, d, key);
+    k0.add_assign(c, params.q_moduli(level));
+    [sigma.apply(&k0), sigma.apply(&k1)]
+}
+
+/// [`key_switch_permuted`] for every (key, σ) of `keys` (all over the
+/// same partition), sharing one [`ModUp::hoisted`] decomposition of d:
+/// each result is bit-identical to its own [`key_switch_permuted`].
+pub(crate) fn key_switch_permuted_many(
+    params: &Params,
+    level: usize,
+    d: &RnsPoly<Ntt>,
+    keys: &[(&KeySwitchKey, &Automorphism)],
+    c: &RnsPoly<Ntt>,
+) -> Vec<[RnsPoly<Ntt>; 2]> {
+    let Some(&(first, _)) = keys.first() else {
+        return Vec::new();
+    };
+    if keys.iter().any(|(_, sigma)| sigma.blocks().is_empty()) {
+        return keys
+            .iter()
+            .map(|&(key, sigma)| key_switch_permuted_small(params, level, d, key, c, sigma))
+            .collect();
+    }
+    debug_assert!(keys.iter().all(|(k, _)| k.partition == first.partition));
+    let mut up = ModUp::new(params, level, d, first.partition, true);
+    keys.iter()
+        .map(|&(key, sigma)| key_switch_permuted_with(&mut up, key, c, sigma))
+        .collect()
+}
+
+/// The body of [`key_switch_permuted`] on a decomposition `up` of d
+/// (σ has a block form).
+fn key_switch_permuted_with(
+    up: &mut ModUp<'_>,
+    key: &KeySwitchKey,
+    c: &RnsPoly<Ntt>,
+    sigma: &Automorphism,
+) -> [RnsPoly<Ntt>; 2] {
+    let (params, level) = (up.params, up.level);
+    let blocks = sigma.blocks();
     let lc = params.level(level);
     let (n, kept, total) = (params.n(), level + 1, lc.qp_moduli.len());
-    let mut up = ModUp::new(params, level, d, key);
     let specials = (total - kept) * n;
     let mut top = [Scratch::take(specials), Scratch::take(specials)];
     for k in kept..total {
         let at = (k - kept) * n..(k - kept + 1) * n;
         let [t0, t1] = &mut top;
-        up.dot_into(k, [&mut t0[at.clone()], &mut t1[at]]);
+        up.dot_into(key, k, [&mut t0[at.clone()], &mut t1[at]]);
     }
     for t in &mut top {
         for (limb, plan) in t.chunks_exact_mut(n).zip(&lc.qp_plans[kept..]) {
@@ -92,7 +146,7 @@ pub(crate) fn key_switch_permuted(
     let mut out = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, kept));
     let [mut x0, mut x1] = [Scratch::take(n), Scratch::take(n)];
     for k in 0..kept {
-        up.dot_into(k, [&mut x0[..], &mut x1[..]]);
+        up.dot_into(key, k, [&mut x0[..], &mut x1[..]]);
         let plan = &lc.qp_plans[k];
         let (m, w) = (plan.modulus(), lc.p_inv[k]);
         let [o0, o1] = &mut out;
@@ -104,26 +158,40 @@ pub(crate) fn key_switch_permuted(
 }
 
 /// c1 brought up to Q_ℓ ∪ P digit by digit, for the inner product with a
-/// key one limb at a time ([`ModUp::dot_into`]).
+/// key one limb at a time ([`ModUp::dot_into`]). It depends on the key's
+/// partition only, so one serves every key over that partition.
 struct ModUp<'a> {
     params: &'a Params,
     level: usize,
     d: &'a RnsPoly<Ntt>,
-    key: &'a KeySwitchKey,
+    partition: Partition,
     /// d in coefficient form (every limb of Q_ℓ).
     d_coeff: Scratch,
-    /// Digits of several primes, brought up by one basis conversion each:
+    /// Digits brought up ahead of time (by one basis conversion each for
+    /// several primes; every single-prime digit too when hoisted):
     /// ups[offsets[j]..] holds, in NTT form, the limbs outside digit j.
     ups: Scratch,
     offsets: Vec<usize>,
+    /// Whether single-prime digits are in `ups` (hoisted, for several
+    /// keys) rather than lifted into `slots` limb by limb (one key).
+    hoisted: bool,
     /// One limb per digit for the single-prime digits lifted to limb k.
     slots: Scratch,
 }
 
 impl<'a> ModUp<'a> {
-    fn new(params: &'a Params, level: usize, d: &'a RnsPoly<Ntt>, key: &'a KeySwitchKey) -> Self {
+    /// The decomposition of d over `partition`; `hoisted` lifts every
+    /// digit up front (once for several keys) instead of limb by limb
+    /// inside [`ModUp::dot_into`] (cache-friendlier for a single key).
+    fn new(
+        params: &'a Params,
+        level: usize,
+        d: &'a RnsPoly<Ntt>,
+        partition: Partition,
+        hoisted: bool,
+    ) -> Self {
         let lc = params.level(level);
-        let part = lc.digits(key.partition);
+        let part = lc.digits(partition);
         let (n, total) = (params.n(), lc.qp_moduli.len());
         let mut d_coeff = Scratch::take(d.data().len());
         for ((limb, src), plan) in d_coeff
@@ -133,11 +201,12 @@ impl<'a> ModUp<'a> {
         {
             plan.inv_into(limb, src);
         }
+        let ahead = |digit: &Range<usize>| hoisted || digit.len() > 1;
         let mut ups = Scratch::take(
             part.ranges
                 .iter()
                 .zip(&part.modup)
-                .filter(|(digit, _)| digit.len() > 1)
+                .filter(|(digit, _)| ahead(digit))
                 .map(|(_, c)| c.to_len() * n)
                 .sum(),
         );
@@ -145,14 +214,23 @@ impl<'a> ModUp<'a> {
         let mut at = 0;
         for (digit, conv) in part.ranges.iter().zip(&part.modup) {
             offsets.push(at);
-            if digit.len() == 1 {
+            if !ahead(digit) {
                 continue;
             }
             let buf = &mut ups[at..at + conv.to_len() * n];
-            conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
             let outside = (0..total).filter(|k| !digit.contains(k));
-            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                lc.qp_plans[k].fwd(limb);
+            let src = &d_coeff[digit.start * n..digit.end * n];
+            if digit.len() == 1 {
+                // The same lift-and-transform dot_into does per limb.
+                let q = lc.qp_moduli[digit.start].value();
+                for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+                    lc.qp_plans[k].fwd_lifted(limb, src, q);
+                }
+            } else {
+                conv.convert(src, buf);
+                for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
+                    lc.qp_plans[k].fwd(limb);
+                }
             }
             at += conv.to_len() * n;
         }
@@ -160,37 +238,43 @@ impl<'a> ModUp<'a> {
             params,
             level,
             d,
-            key,
+            partition,
             d_coeff,
             ups,
             offsets,
-            slots: Scratch::take(part.ranges.len() * n),
+            hoisted,
+            slots: Scratch::take(if hoisted { 0 } else { part.ranges.len() * n }),
         }
     }
 
-    /// Limb k of the inner product with the key, (a0, a1) into `out`:
-    /// single-prime digits are lifted to limb k and transformed just before
-    /// it reads them (still in cache), and all digits are summed at once.
-    fn dot_into(&mut self, k: usize, out: [&mut [u64]; 2]) {
+    /// Limb k of the inner product with `key` (over this partition),
+    /// (a0, a1) into `out`: single-prime digits not yet lifted are lifted
+    /// to limb k and transformed just before it reads them (still in
+    /// cache), and all digits are summed at once.
+    fn dot_into(&mut self, key: &KeySwitchKey, k: usize, out: [&mut [u64]; 2]) {
+        debug_assert!(key.partition == self.partition);
         let lc = self.params.level(self.level);
-        let part = lc.digits(self.key.partition);
+        let part = lc.digits(self.partition);
         let n = self.params.n();
         let plan = &lc.qp_plans[k];
-        for (slot, digit) in self.slots.chunks_exact_mut(n).zip(&part.ranges) {
-            if digit.len() == 1 && !digit.contains(&k) {
-                let q = lc.qp_moduli[digit.start].value();
-                plan.fwd_lifted(slot, &self.d_coeff[digit.start * n..digit.end * n], q);
+        if !self.hoisted {
+            for (slot, digit) in self.slots.chunks_exact_mut(n).zip(&part.ranges) {
+                if digit.len() == 1 && !digit.contains(&k) {
+                    let q = lc.qp_moduli[digit.start].value();
+                    plan.fwd_lifted(slot, &self.d_coeff[digit.start * n..digit.end * n], q);
+                }
             }
         }
+        let mut slots = self.slots.chunks_exact(n);
         let src: Vec<&[u64]> = part
             .ranges
             .iter()
             .zip(&self.offsets)
-            .zip(self.slots.chunks_exact(n))
-            .map(|((digit, &off), slot)| {
+            .map(|(digit, &off)| {
+                let slot = if self.hoisted { None } else { slots.next() };
                 if digit.contains(&k) {
                     self.d.limb(k)
-                } else if digit.len() == 1 {
+                } else if let Some(slot) = slot.filter(|_| digit.len() == 1) {
                     slot
                 } else {
                     let t = if k < digit.start { k } else { k - digit.len() };
@@ -199,7 +283,7 @@ impl<'a> ModUp<'a> {
             })
             .collect();
         let g = self.params.qp_global(self.level, k);
-        let digits = &self.key.digits[..src.len()];
+        let digits = &key.digits[..src.len()];
         let kb: Vec<&[u64]> = digits.iter().map(|[kb, _]| kb.limb(g)).collect();
         let ka: Vec<&[u64]> = digits.iter().map(|[_, ka]| ka.limb(g)).collect();
         simd::dot_products(out, &src, [&kb, &ka], &lc.qp_moduli[k]);
