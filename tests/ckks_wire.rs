@@ -565,6 +565,15 @@ fn brief_fuzz_run_with_the_fuzz_target_oracle() {
         t.evk.relin.as_ref().unwrap().to_bytes(p),
         t.evk.galois.to_bytes(p),
         t.evk.to_bytes(p),
+        t.ct.to_trimmed_bytes(
+            p,
+            Trim {
+                c0_bits: 6,
+                c1_bits: 2,
+            },
+        )
+        .unwrap(),
+        t.seeded.to_trimmed_bytes(p, 4).unwrap(),
     ];
     for c in &corpus {
         assert_eq!(

@@ -27,7 +27,7 @@ fuzz_target!(|data: &[u8]| {
     if let Some((&k, body)) = data.split_first() {
         let mut framed = MAGIC.to_vec();
         framed.extend_from_slice(&VERSION.to_le_bytes());
-        framed.extend_from_slice(&[k % 7 + 1, 0]);
+        framed.extend_from_slice(&[k % 9 + 1, 0]);
         framed.extend_from_slice(&params().fingerprint().to_le_bytes());
         framed.extend_from_slice(body);
         check(&framed);

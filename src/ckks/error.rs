@@ -147,6 +147,13 @@ pub enum CkksError {
         slot_std: f64,
         max_slot_std: f64,
     },
+    /// A wire trim above what the level allows (see `Trim::max_bits`).
+    #[error("{poly}: a trim of {bits} bits exceeds the {max} allowed at this level")]
+    TrimOutOfRange {
+        poly: &'static str,
+        bits: u32,
+        max: u32,
+    },
     /// Bytes from a peer that the wire decoder refused.
     #[error("wire format: {0}")]
     Wire(#[from] super::wire::WireError),

@@ -64,6 +64,7 @@ mod presets;
 mod products;
 mod rotation;
 mod security;
+mod trim;
 pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};
@@ -80,4 +81,5 @@ pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, Rel
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
 pub use presets::{BASE_MAGNITUDE_BITS, DEFAULT_LOG_SCALE, SECURE_LOG_N};
 pub use security::{SecurityLevel, max_log_qp};
+pub use trim::{Trim, TrimNoise};
 pub use wire::{EvaluationKeys, WireError};

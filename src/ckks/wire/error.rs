@@ -23,6 +23,12 @@ pub enum ObjectKind {
     GaloisKeys = 6,
     /// The evaluation-key bundle (relinearization + Galois keys).
     EvaluationKeys = 7,
+    /// A full ciphertext with the low bits of c0's and c1's coefficients
+    /// rounded away (`Ciphertext::to_trimmed_bytes`).
+    TrimmedCiphertext = 8,
+    /// A seeded ciphertext with the low bits of c0's coefficients rounded
+    /// away (`SeededCiphertext::to_trimmed_bytes`).
+    TrimmedSeededCiphertext = 9,
 }
 
 impl ObjectKind {
@@ -37,6 +43,8 @@ impl ObjectKind {
             RelinKey,
             GaloisKeys,
             EvaluationKeys,
+            TrimmedCiphertext,
+            TrimmedSeededCiphertext,
         ]
         .into_iter()
         .find(|k| *k as u8 == tag)
@@ -154,6 +162,25 @@ pub enum WireError {
         "Galois element {element} at byte {offset} is repeated or out of order (rotations by increasing step, then conjugation)"
     )]
     NonCanonicalGaloisOrder { offset: usize, element: u32 },
+    /// A trim (low bits dropped per coefficient) above the level's limit:
+    /// every coefficient keeps at least one bit, and the field is a byte.
+    #[error("{poly}: trim of {bits} bits at byte {offset} exceeds the {max} allowed at this level")]
+    TrimOutOfRange {
+        offset: usize,
+        poly: &'static str,
+        bits: u32,
+        max: u32,
+    },
+    /// A trimmed coefficient whose multiple of 2^trim is not below Q_ℓ.
+    #[error(
+        "{poly}: trimmed coefficient {index} (from byte {offset}) times 2^{trim} is not below Q of its level"
+    )]
+    TrimmedCoefficientOutOfRange {
+        offset: usize,
+        poly: &'static str,
+        index: usize,
+        trim: u32,
+    },
     /// A well-formed ciphertext whose header (level, scale, degree) is none
     /// of those the receiver expects for the message: rescaled, re-leveled
     /// or of another degree, it would decrypt to another value.

@@ -36,8 +36,9 @@ pub struct RoundTripMismatch {
 
 /// Decodes `bytes` as every wire type; returns how many accepted them, or
 /// the first type whose accepted object does not re-encode to `bytes`.
-/// Accepted seeded ciphertexts are also expanded and accepted evaluation
-/// keys loaded into an evaluator, so those paths are fuzzed too.
+/// Accepted seeded ciphertexts (plain or trimmed) are also expanded and
+/// accepted evaluation keys loaded into an evaluator, so those paths are
+/// fuzzed too. The trimmed forms re-encode with the trim they carried.
 pub fn check_all_decoders(params: &Params, bytes: &[u8]) -> Result<usize, RoundTripMismatch> {
     let mut accepted = 0;
     let mut check = |kind: ObjectKind, reencoded: Option<Vec<u8>>| match reencoded {
@@ -74,5 +75,21 @@ pub fn check_all_decoders(params: &Params, bytes: &[u8]) -> Result<usize, RoundT
     try_type!(EvaluationKeys, |x: &EvaluationKeys| {
         let _ = x.clone().into_evaluator(params);
     });
+    check(
+        ObjectKind::TrimmedCiphertext,
+        Ciphertext::from_trimmed_bytes(params, bytes)
+            .ok()
+            .map(|(x, trim)| x.to_trimmed_bytes(params, trim).unwrap_or_default()),
+    )?;
+    check(
+        ObjectKind::TrimmedSeededCiphertext,
+        SeededCiphertext::from_trimmed_bytes(params, bytes)
+            .ok()
+            .map(|(x, c0_bits)| {
+                let reencoded = x.to_trimmed_bytes(params, c0_bits).unwrap_or_default();
+                let _ = x.expand(params);
+                reencoded
+            }),
+    )?;
     Ok(accepted)
 }

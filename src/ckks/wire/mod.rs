@@ -17,6 +17,7 @@ mod error;
 pub mod fuzzing;
 mod keys;
 pub(crate) mod object;
+pub(crate) mod trimmed;
 
 pub use ciphertexts::Expect;
 pub use codec::{HEADER_LEN, MAGIC, VERSION};
