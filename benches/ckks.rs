@@ -2,7 +2,7 @@
 //! q = 60, 40, 40 bits, one 60-bit special prime), single-threaded.
 //! Run: `cargo bench --bench ckks` (`-- math/` for the ring kernels only,
 //! `-- hoisting/` for six rotations one by one vs hoisted at the Δ = 2^56
-//! chain).
+//! chain, `-- wire/` for the plain vs trimmed wire forms there).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flatcrypt::ckks::*;
@@ -145,10 +145,48 @@ fn hoisting(c: &mut Criterion) {
     g.finish();
 }
 
+/// The downlink's wire forms at the Δ = 2^56 chain, level 1 (Q ≈ 2^81):
+/// plain (NTT residues) vs trimmed (c0 by 30 bits, c1 by 24: CRT, rounding,
+/// packing and back).
+fn wire(c: &mut Criterion) {
+    let params = Params::new(ParamsLiteral::for_depth(14, 2, 56)).unwrap();
+    let mut kg = KeyGenerator::from_seed_insecure(&params, [42; 32]);
+    let sk = Arc::new(kg.secret_key());
+    let mut ske = SymmetricEncryptor::from_seed_insecure(&params, sk, [2; 32]).unwrap();
+    let values: Vec<f64> = (0..params.slots()).map(|i| (i % 7) as f64 / 7.0).collect();
+    let pt = Encoder::new(&params)
+        .encode(&values, 1, params.default_scale())
+        .unwrap();
+    let ct = ske.encrypt(&pt).unwrap();
+    let trim = Trim {
+        c0_bits: 30,
+        c1_bits: 24,
+    };
+    let (plain, trimmed) = (
+        ct.to_bytes(&params),
+        ct.to_trimmed_bytes(&params, trim).unwrap(),
+    );
+    let mut g = c.benchmark_group("wire");
+    g.sample_size(20);
+    g.bench_function("level1_encode_plain", |b| {
+        b.iter(|| black_box(&ct).to_bytes(&params))
+    });
+    g.bench_function("level1_encode_trimmed", |b| {
+        b.iter(|| black_box(&ct).to_trimmed_bytes(&params, trim).unwrap())
+    });
+    g.bench_function("level1_decode_plain", |b| {
+        b.iter(|| Ciphertext::from_bytes(&params, black_box(&plain)).unwrap())
+    });
+    g.bench_function("level1_decode_trimmed", |b| {
+        b.iter(|| Ciphertext::from_trimmed_bytes(&params, black_box(&trimmed)).unwrap())
+    });
+    g.finish();
+}
+
 // No plots: the machine has no system fonts for criterion's plotters backend.
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = ckks, math, hoisting
+    targets = ckks, math, hoisting, wire
 }
 criterion_main!(benches);

@@ -4,7 +4,7 @@
 //! INSECURE by design.
 
 use flatcrypt::ckks::wire::fuzzing::{check_all_decoders, tiny_insecure_params};
-use flatcrypt::ckks::wire::{HEADER_LEN, ObjectKind};
+use flatcrypt::ckks::wire::{Expect, HEADER_LEN, ObjectKind};
 use flatcrypt::ckks::*;
 use std::sync::{Arc, OnceLock};
 
@@ -401,4 +401,37 @@ fn trimmed_encodings_pass_the_fuzz_oracle() {
             assert!(check_all_decoders(p, &b).is_ok(), "flip of bit {i}");
         }
     }
+}
+
+#[test]
+fn a_receiver_refuses_a_larger_trim_or_another_header_than_it_planned() {
+    let f = tiny();
+    let p = &f.params;
+    let trim = Trim {
+        c0_bits: 6,
+        c1_bits: 2,
+    };
+    let b = f.ct.to_trimmed_bytes(p, trim).unwrap();
+    let here = Expect {
+        level: f.ct.level(),
+        scale: f.ct.scale(),
+        degree: 1,
+    };
+    let other = Expect { level: 0, ..here };
+    let (ct, got, i) =
+        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[other, here], trim).unwrap();
+    assert_eq!((got, i), (trim, 1));
+    assert_eq!(ct, Ciphertext::from_trimmed_bytes(p, &b).unwrap().0);
+    let less = Trim { c1_bits: 1, ..trim };
+    assert_eq!(
+        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[here], less).unwrap_err(),
+        WireError::UnexpectedTrim {
+            found: trim,
+            max: less
+        }
+    );
+    assert!(matches!(
+        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[other], trim),
+        Err(WireError::UnexpectedHeader { .. })
+    ));
 }

@@ -7,7 +7,7 @@ use super::codec::{Reader, Writer, poly_fits, poly_len};
 use super::error::{ObjectKind, WireError};
 use super::object::{WireObject, wire_methods};
 use crate::ckks::ciphertext::{MAX_PARTS, MIN_PARTS};
-use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext};
+use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext, Trim};
 
 /// Whether `level` exists and each polynomial has its limbs q_0..q_ℓ.
 fn fits_level(
@@ -172,14 +172,41 @@ impl Ciphertext {
         expected: &[Expect],
     ) -> Result<(Ciphertext, usize), WireError> {
         let ct = Ciphertext::from_bytes(params, bytes)?;
-        match expected.iter().position(|e| e.matches(&ct)) {
-            Some(i) => Ok((ct, i)),
-            None => Err(WireError::UnexpectedHeader {
-                level: ct.level,
-                log2_scale: ct.scale.log2(),
-                degree: ct.degree(),
-                expected: expected.len(),
-            }),
-        }
+        let i = expected_index(&ct, expected)?;
+        Ok((ct, i))
     }
+
+    /// [`Ciphertext::from_trimmed_bytes`], then refused unless its header is
+    /// one of `expected` and it trims no more than `max_trim` (a larger trim
+    /// than the receiver planned for would add more error than its bound
+    /// charges); returns the ciphertext, its trim and the expectation's index.
+    pub fn from_trimmed_bytes_expecting(
+        params: &Params,
+        bytes: &[u8],
+        expected: &[Expect],
+        max_trim: Trim,
+    ) -> Result<(Ciphertext, Trim, usize), WireError> {
+        let (ct, trim) = Ciphertext::from_trimmed_bytes(params, bytes)?;
+        let i = expected_index(&ct, expected)?;
+        if trim.c0_bits > max_trim.c0_bits || trim.c1_bits > max_trim.c1_bits {
+            return Err(WireError::UnexpectedTrim {
+                found: trim,
+                max: max_trim,
+            });
+        }
+        Ok((ct, trim, i))
+    }
+}
+
+/// The index of the first expectation `ct`'s header meets.
+fn expected_index(ct: &Ciphertext, expected: &[Expect]) -> Result<usize, WireError> {
+    expected
+        .iter()
+        .position(|e| e.matches(ct))
+        .ok_or(WireError::UnexpectedHeader {
+            level: ct.level,
+            log2_scale: ct.scale.log2(),
+            degree: ct.degree(),
+            expected: expected.len(),
+        })
 }

@@ -181,6 +181,16 @@ pub enum WireError {
         index: usize,
         trim: u32,
     },
+    /// A well-formed trimmed ciphertext that drops more low bits than the
+    /// receiver planned for (its error bound would not hold).
+    #[error(
+        "trim of {}/{} bits (c0/c1) exceeds the {}/{} the receiver expects",
+        found.c0_bits, found.c1_bits, max.c0_bits, max.c1_bits
+    )]
+    UnexpectedTrim {
+        found: crate::ckks::Trim,
+        max: crate::ckks::Trim,
+    },
     /// A well-formed ciphertext whose header (level, scale, degree) is none
     /// of those the receiver expects for the message: rescaled, re-leveled
     /// or of another degree, it would decrypt to another value.

@@ -60,9 +60,8 @@ impl<'a> Crt<'a> {
         }
     }
 
-    /// x ∈ [0, Q) with x ≡ r[i] mod q_i, into `out` (`words` long);
-    /// `digits` is scratch of one word per limb.
-    fn lift(&self, r: &[u64], digits: &mut [u64], out: &mut [u64]) {
+    /// Garner's digits v_i < q_i of x = v_0 + q_0·(v_1 + q_1·(…)).
+    fn mixed_radix(&self, r: &[u64], digits: &mut [u64]) {
         for (i, mi) in self.moduli.iter().enumerate() {
             let mut t = r[i];
             for (j, &v) in digits[..i].iter().enumerate() {
@@ -70,11 +69,32 @@ impl<'a> Crt<'a> {
             }
             digits[i] = t;
         }
+    }
+
+    /// x ∈ [0, Q) with x ≡ r[i] mod q_i, into `out` (`words` long);
+    /// `digits` is scratch of one word per limb.
+    fn lift(&self, r: &[u64], digits: &mut [u64], out: &mut [u64]) {
+        self.mixed_radix(r, digits);
         out.fill(0);
         for (m, &v) in self.moduli.iter().zip(&*digits).rev() {
             mul_add(out, m.value(), v); // < Q: nothing carried out
         }
     }
+
+    /// [`Crt::lift`] for Q < 2^127, as a u128.
+    fn lift128(&self, r: &[u64], digits: &mut [u64]) -> u128 {
+        self.mixed_radix(r, digits);
+        let mut x = 0u128;
+        for (m, &v) in self.moduli.iter().zip(&*digits).rev() {
+            x = x * m.value() as u128 + v as u128; // < Q < 2^127
+        }
+        x
+    }
+}
+
+/// The first two words as a u128.
+fn words_to_u128(x: &[u64]) -> u128 {
+    x.first().copied().unwrap_or(0) as u128 | (x.get(1).copied().unwrap_or(0) as u128) << 64
 }
 
 /// x ← x·m + a; returns the word carried out of x.
@@ -155,9 +175,18 @@ fn write_trimmed(
     let mut bits = BitWriter::new(packed_len(params, crt.bits, k));
     let (mut r, mut digits) = (vec![0u64; crt.moduli.len()], vec![0u64; crt.moduli.len()]);
     let (mut x, mut y) = (vec![0u64; crt.words], vec![0u64; crt.words]);
+    // Q < 2^127 (the low levels a downlink uses): the same steps in u128.
+    let small = (crt.words <= 2).then(|| words_to_u128(&y_max));
     for j in 0..n {
         for (i, ri) in r.iter_mut().enumerate() {
             *ri = coeff.limb(i)[j];
+        }
+        if let Some(y_max) = small {
+            let x = crt.lift128(&r, &mut digits);
+            let y = if k > 0 { (x + (1 << (k - 1))) >> k } else { x };
+            let y = if y > y_max { 0 } else { y };
+            bits.put(&[y as u64, (y >> 64) as u64], width);
+            continue;
         }
         crt.lift(&r, &mut digits, &mut x);
         if k > 0 {
@@ -208,26 +237,33 @@ impl BitWriter {
                 break;
             }
             let take = left.min(64);
-            let v = if take == 64 {
-                w
-            } else {
-                w & ((1u64 << take) - 1)
-            };
-            self.acc |= (v as u128) << self.fill;
-            self.fill += take;
+            self.put64(w, take);
             left -= take;
-            while self.fill >= 8 {
-                self.out.push(self.acc as u8);
-                self.acc >>= 8;
-                self.fill -= 8;
-            }
+        }
+    }
+
+    /// The low `take` ≤ 64 bits of `w`.
+    #[inline]
+    fn put64(&mut self, w: u64, take: u32) {
+        let v = if take == 64 {
+            w
+        } else {
+            w & ((1u64 << take) - 1)
+        };
+        // fill < 64 here, so v << fill fits the accumulator.
+        self.acc |= (v as u128) << self.fill;
+        self.fill += take;
+        if self.fill >= 64 {
+            self.out.extend_from_slice(&(self.acc as u64).to_le_bytes());
+            self.acc >>= 64;
+            self.fill -= 64;
         }
     }
 
     fn finish(mut self) -> Vec<u8> {
-        if self.fill > 0 {
-            self.out.push(self.acc as u8);
-        }
+        let tail = self.fill.div_ceil(8) as usize;
+        self.out
+            .extend_from_slice(&(self.acc as u64).to_le_bytes()[..tail]);
         self.out
     }
 }
@@ -268,6 +304,13 @@ fn read_trimmed(
                 index: j,
                 trim: k,
             });
+        }
+        if crt.words <= 2 {
+            let y = words_to_u128(&y);
+            for (i, m) in crt.moduli.iter().enumerate() {
+                coeff.limb_mut(i)[j] = m.mul_shoup(m.reduce_u128(y), pow2[i]);
+            }
+            continue;
         }
         for (i, m) in crt.moduli.iter().enumerate() {
             let rem = y.iter().rev().fold(0u64, |acc, &w| {
