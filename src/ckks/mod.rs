@@ -41,6 +41,8 @@
 //! - key switching (relinearize, rotate): √(N/2)·√(dnum·N·σ²·(Q_j/P)²/12 + (1 + 2N/3)/12),
 //!   with Q_j the largest digit product — ≈ 1.1·N when Q_j ≈ P, dnum = 3;
 //!   in `mul_relin_rescale` it is then divided by q_ℓ;
+//! - trimmed wire forms (k0, k1 low bits dropped from c0, c1; [`Trim`]):
+//!   √(N/2·(v(k0) + (2N/3)·v(k1))), v(k) = (4^k − 1)/12;
 //! - constants in `mul_const`: |c − round(c·s)/s| ≤ 1/(2·s) per unit of |x|;
 //!   in `add_const`: ≤ 1/(2·scale) absolute.
 //!

@@ -83,6 +83,11 @@ impl<'a> Crt<'a> {
 
     /// [`Crt::lift`] for Q < 2^127, as a u128.
     fn lift128(&self, r: &[u64], digits: &mut [u64]) -> u128 {
+        if let [m0, m1] = self.moduli {
+            // x = r_0 + q_0·((r_1 − r_0)·q_0^{-1} mod q_1).
+            let v1 = m1.mul_shoup(m1.sub(r[1], m1.reduce(r[0])), self.inv[1][0]);
+            return r[0] as u128 + m0.value() as u128 * v1 as u128;
+        }
         self.mixed_radix(r, digits);
         let mut x = 0u128;
         for (m, &v) in self.moduli.iter().zip(&*digits).rev() {
@@ -294,23 +299,43 @@ fn read_trimmed(
         .collect();
     let limbs = crt.moduli.len();
     let mut coeff = RnsPoly::<Coeff>::for_overwrite(n, limbs);
+    let out_of_range = |j: usize| WireError::TrimmedCoefficientOutOfRange {
+        offset: start + j * width as usize / 8,
+        poly,
+        index: j,
+        trim: k,
+    };
+    if width <= 120 && crt.words <= 2 {
+        // Each quotient inside one 16-byte window (a copy padded with 16
+        // zero bytes serves the last ones).
+        let y_max = words_to_u128(&y_max);
+        let mut padded = src.to_vec();
+        padded.resize(src.len() + 16, 0);
+        let mask = (1u128 << width) - 1;
+        let ys = (0..n)
+            .map(|j| {
+                let bit = j * width as usize;
+                let w: [u8; 16] = padded[bit / 8..bit / 8 + 16].try_into().unwrap_or([0; 16]);
+                let y = (u128::from_le_bytes(w) >> (bit % 8)) & mask;
+                if y > y_max {
+                    Err(out_of_range(j))
+                } else {
+                    Ok(y)
+                }
+            })
+            .collect::<Result<Vec<u128>, _>>()?;
+        for (i, m) in crt.moduli.iter().enumerate() {
+            for (c, &y) in coeff.limb_mut(i).iter_mut().zip(&ys) {
+                *c = m.mul_shoup(m.reduce_u128(y), pow2[i]);
+            }
+        }
+        return Ok(coeff.into_ntt(params.q_plans(level)));
+    }
     let mut y = vec![0u64; crt.words];
     for j in 0..n {
         get_bits(src, j * width as usize, width, &mut y);
         if greater(&y, &y_max) {
-            return Err(WireError::TrimmedCoefficientOutOfRange {
-                offset: start + j * width as usize / 8,
-                poly,
-                index: j,
-                trim: k,
-            });
-        }
-        if crt.words <= 2 {
-            let y = words_to_u128(&y);
-            for (i, m) in crt.moduli.iter().enumerate() {
-                coeff.limb_mut(i)[j] = m.mul_shoup(m.reduce_u128(y), pow2[i]);
-            }
-            continue;
+            return Err(out_of_range(j));
         }
         for (i, m) in crt.moduli.iter().enumerate() {
             let rem = y.iter().rev().fold(0u64, |acc, &w| {
