@@ -147,7 +147,7 @@ fn hoisting(c: &mut Criterion) {
 
 /// The downlink's wire forms at the Δ = 2^56 chain, level 1 (Q ≈ 2^81):
 /// plain (NTT residues) vs trimmed (c0 by 30 bits, c1 by 24: CRT, rounding,
-/// packing and back).
+/// packing and back); and the trimmed seeded uplink at the top level.
 fn wire(c: &mut Criterion) {
     let params = Params::new(ParamsLiteral::for_depth(14, 2, 56)).unwrap();
     let mut kg = KeyGenerator::from_seed_insecure(&params, [42; 32]);
@@ -179,6 +179,18 @@ fn wire(c: &mut Criterion) {
     });
     g.bench_function("level1_decode_trimmed", |b| {
         b.iter(|| Ciphertext::from_trimmed_bytes(&params, black_box(&trimmed)).unwrap())
+    });
+    // The uplink: a seeded ciphertext at the top level (Q ≈ 2^193), c0 by 28 bits.
+    let top = Encoder::new(&params)
+        .encode(&values, params.max_level(), params.default_scale())
+        .unwrap();
+    let seeded = ske.encrypt_seeded(&top).unwrap();
+    let up = seeded.to_trimmed_bytes(&params, 28).unwrap();
+    g.bench_function("top_seeded_encode_trimmed", |b| {
+        b.iter(|| black_box(&seeded).to_trimmed_bytes(&params, 28).unwrap())
+    });
+    g.bench_function("top_seeded_decode_trimmed", |b| {
+        b.iter(|| SeededCiphertext::from_trimmed_bytes(&params, black_box(&up)).unwrap())
     });
     g.finish();
 }

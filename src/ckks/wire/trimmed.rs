@@ -60,38 +60,36 @@ impl<'a> Crt<'a> {
         }
     }
 
-    /// Garner's digits v_i < q_i of x = v_0 + q_0·(v_1 + q_1·(…)).
-    fn mixed_radix(&self, r: &[u64], digits: &mut [u64]) {
-        for (i, mi) in self.moduli.iter().enumerate() {
-            let mut t = r[i];
-            for (j, &v) in digits[..i].iter().enumerate() {
-                t = mi.mul_shoup(mi.sub(t, mi.reduce(v)), self.inv[i][j]);
+    /// Garner's digits, in place: `data` holds the residues of n integers
+    /// limb-major (limb i: n residues mod q_i) and receives their digits
+    /// v_i < q_i with x = v_0 + q_0·(v_1 + q_1·(…)). One pass per (i, j)
+    /// over every coefficient, so the steps of different coefficients
+    /// overlap.
+    fn mixed_radix(&self, data: &mut [u64], n: usize) {
+        for (i, mi) in self.moduli.iter().enumerate().skip(1) {
+            let (lower, rest) = data.split_at_mut(i * n);
+            let t = &mut rest[..n];
+            for (dj, &w) in lower.chunks_exact(n).zip(&self.inv[i]) {
+                for (t, &v) in t.iter_mut().zip(dj) {
+                    *t = mi.mul_shoup(mi.sub(*t, mi.reduce(v)), w);
+                }
             }
-            digits[i] = t;
         }
     }
 
-    /// x ∈ [0, Q) with x ≡ r[i] mod q_i, into `out` (`words` long);
-    /// `digits` is scratch of one word per limb.
-    fn lift(&self, r: &[u64], digits: &mut [u64], out: &mut [u64]) {
-        self.mixed_radix(r, digits);
+    /// x from its digits (`digit(i)` = v_i), into `out` (`words` long).
+    fn horner(&self, digit: impl Fn(usize) -> u64, out: &mut [u64]) {
         out.fill(0);
-        for (m, &v) in self.moduli.iter().zip(&*digits).rev() {
-            mul_add(out, m.value(), v); // < Q: nothing carried out
+        for (i, m) in self.moduli.iter().enumerate().rev() {
+            mul_add(out, m.value(), digit(i)); // < Q: nothing carried out
         }
     }
 
-    /// [`Crt::lift`] for Q < 2^127, as a u128.
-    fn lift128(&self, r: &[u64], digits: &mut [u64]) -> u128 {
-        if let [m0, m1] = self.moduli {
-            // x = r_0 + q_0·((r_1 − r_0)·q_0^{-1} mod q_1).
-            let v1 = m1.mul_shoup(m1.sub(r[1], m1.reduce(r[0])), self.inv[1][0]);
-            return r[0] as u128 + m0.value() as u128 * v1 as u128;
-        }
-        self.mixed_radix(r, digits);
+    /// [`Crt::horner`] for Q < 2^127, as a u128.
+    fn horner128(&self, digit: impl Fn(usize) -> u64) -> u128 {
         let mut x = 0u128;
-        for (m, &v) in self.moduli.iter().zip(&*digits).rev() {
-            x = x * m.value() as u128 + v as u128; // < Q < 2^127
+        for (i, m) in self.moduli.iter().enumerate().rev() {
+            x = x * m.value() as u128 + digit(i) as u128; // < Q < 2^127
         }
         x
     }
@@ -178,22 +176,21 @@ fn write_trimmed(
     let mut y_max = vec![0u64; crt.words];
     shr(&q_minus_1, k, &mut y_max);
     let mut bits = BitWriter::new(packed_len(params, crt.bits, k));
-    let (mut r, mut digits) = (vec![0u64; crt.moduli.len()], vec![0u64; crt.moduli.len()]);
+    let mut digits = coeff;
+    crt.mixed_radix(&mut digits.data, n);
     let (mut x, mut y) = (vec![0u64; crt.words], vec![0u64; crt.words]);
     // Q < 2^127 (the low levels a downlink uses): the same steps in u128.
     let small = (crt.words <= 2).then(|| words_to_u128(&y_max));
     for j in 0..n {
-        for (i, ri) in r.iter_mut().enumerate() {
-            *ri = coeff.limb(i)[j];
-        }
+        let digit = |i: usize| digits.data[i * n + j];
         if let Some(y_max) = small {
-            let x = crt.lift128(&r, &mut digits);
+            let x = crt.horner128(digit);
             let y = if k > 0 { (x + (1 << (k - 1))) >> k } else { x };
             let y = if y > y_max { 0 } else { y };
             bits.put(&[y as u64, (y >> 64) as u64], width);
             continue;
         }
-        crt.lift(&r, &mut digits, &mut x);
+        crt.horner(digit, &mut x);
         if k > 0 {
             add_pow2(&mut x, k - 1);
         }
@@ -331,17 +328,20 @@ fn read_trimmed(
         }
         return Ok(coeff.into_ntt(params.q_plans(level)));
     }
-    let mut y = vec![0u64; crt.words];
-    for j in 0..n {
-        get_bits(src, j * width as usize, width, &mut y);
-        if greater(&y, &y_max) {
+    let words = crt.words;
+    let mut ys = vec![0u64; n * words];
+    for (j, y) in ys.chunks_exact_mut(words).enumerate() {
+        get_bits(src, j * width as usize, width, y);
+        if greater(y, &y_max) {
             return Err(out_of_range(j));
         }
-        for (i, m) in crt.moduli.iter().enumerate() {
+    }
+    for (i, m) in crt.moduli.iter().enumerate() {
+        for (c, y) in coeff.limb_mut(i).iter_mut().zip(ys.chunks_exact(words)) {
             let rem = y.iter().rev().fold(0u64, |acc, &w| {
                 m.reduce_u128((acc as u128) << 64 | w as u128)
             });
-            coeff.limb_mut(i)[j] = m.mul_shoup(rem, pow2[i]);
+            *c = m.mul_shoup(rem, pow2[i]);
         }
     }
     Ok(coeff.into_ntt(params.q_plans(level)))
@@ -542,8 +542,10 @@ mod tests {
             let q: u128 = moduli.iter().map(|m| m.value() as u128).product();
             let x = x % q;
             let r: Vec<u64> = moduli.iter().map(|m| (x % m.value() as u128) as u64).collect();
-            let (mut digits, mut out) = (vec![0; 3], vec![0; crt.words]);
-            crt.lift(&r, &mut digits, &mut out);
+            let (mut digits, mut out) = (r.clone(), vec![0; crt.words]);
+            crt.mixed_radix(&mut digits, 1);
+            crt.horner(|i| digits[i], &mut out);
+            prop_assert_eq!(crt.horner128(|i| digits[i]), x);
             prop_assert_eq!(out[0] as u128 | (out[1] as u128) << 64, x);
             prop_assert!(out[2..].iter().all(|&w| w == 0));
             prop_assert_eq!(crt.bits, 128 - q.leading_zeros());
