@@ -58,6 +58,47 @@ impl ParamsLiteral {
     }
 }
 
+impl ParamsLiteral {
+    /// The chain for a circuit that never rescales and leaves its products
+    /// pending at the top level, `depth` multiplications deep (scale
+    /// Δ^(depth+1)): no prime has to match Δ, so the chain is only the
+    /// capacity such a product needs — (depth + 1)·log_scale +
+    /// BASE_MAGNITUDE_BITS + HEADROOM_BITS + 1 bits — in 60-bit primes and
+    /// a remainder (at least 20 bits), the smallest first and a 60-bit prime
+    /// on top (the engine wants the top prime above Δ). For the regions
+    /// layout at Δ = 2^56 that is [20, 41, 60], 121 bits where
+    /// [`ParamsLiteral::for_depth`]'s rescaling chain takes [60, 20, 56], 136:
+    /// 15 bits fewer in every coefficient sent either way.
+    pub fn for_pending(log_n: u32, depth: usize, log_scale: u32) -> ParamsLiteral {
+        let capacity =
+            (depth as u32 + 1) * log_scale + BASE_MAGNITUDE_BITS + super::HEADROOM_BITS + 1;
+        let mut rest = capacity.saturating_sub(PRIME_BITS);
+        let mut moduli = Vec::new();
+        while rest > PRIME_BITS {
+            moduli.push(PRIME_BITS);
+            rest -= PRIME_BITS;
+        }
+        if rest > 0 {
+            if rest < MIN_PRIME_BITS {
+                // Too small for a prime of its own: split the last 60 bits
+                // and the remainder into two primes of at least 20 bits.
+                let last = moduli.pop().unwrap_or(0);
+                let total = last + rest;
+                moduli.push(MIN_PRIME_BITS.max(total.saturating_sub(MIN_PRIME_BITS)));
+                moduli.push(MIN_PRIME_BITS);
+            } else {
+                moduli.push(rest);
+            }
+        }
+        moduli.sort_unstable();
+        moduli.push(PRIME_BITS);
+        ParamsLiteral {
+            moduli: ModuliSpec::Bits(moduli),
+            ..ParamsLiteral::for_depth(log_n, depth, log_scale)
+        }
+    }
+}
+
 impl Params {
     /// The parameters of the paper: N = 2^14, q = 60, 40, 40 bits, one
     /// 60-bit special prime, Δ = 2^40, 128-bit secure (log2 QP ≈ 200 ≤ 438).
@@ -92,9 +133,17 @@ impl Params {
     /// The smallest ring in [`SECURE_LOG_N`] whose [`ParamsLiteral::for_depth`]
     /// chain is 128-bit secure; the largest ring's error when none is.
     pub fn smallest_secure(depth: usize, log_scale: u32) -> Result<Params, ParamsError> {
+        Params::smallest_secure_of(|log_n| ParamsLiteral::for_depth(log_n, depth, log_scale))
+    }
+
+    /// The smallest ring of [`SECURE_LOG_N`] whose chain `literal(log_n)`
+    /// is 128-bit secure (and otherwise valid).
+    pub fn smallest_secure_of(
+        literal: impl Fn(u32) -> ParamsLiteral,
+    ) -> Result<Params, ParamsError> {
         let mut last = None;
         for log_n in SECURE_LOG_N {
-            match Params::new(ParamsLiteral::for_depth(log_n, depth, log_scale)) {
+            match Params::new(literal(log_n)) {
                 Ok(p) => return Ok(p),
                 Err(e) => last = Some(e),
             }

@@ -18,7 +18,9 @@ use super::wire::trimmed::max_trim;
 /// form (`Ciphertext::to_trimmed_bytes`; a seeded ciphertext trims c0
 /// only). Chosen below the noise, they cost nothing in precision and save
 /// up to half the downlink.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub struct Trim {
     /// Bits dropped from each coefficient of c0 (error δ0, |δ0| ≤ 2^(k0−1)).
     pub c0_bits: u32,

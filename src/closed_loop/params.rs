@@ -16,11 +16,26 @@ pub enum ParamsChoice {
 
 impl ParamsChoice {
     /// Checked parameters for a loop of `depth` levels per sample at scale
-    /// 2^`log_scale`.
-    pub fn params(self, depth: usize, log_scale: u32) -> Result<Params, ParamsError> {
+    /// 2^`log_scale`: the rescaling chain of [`ParamsLiteral::for_depth`],
+    /// or, for a loop that never rescales (`rescales` false: every reply a
+    /// pending product at the top level), the capacity chain of
+    /// [`ParamsLiteral::for_pending`].
+    pub fn params(
+        self,
+        depth: usize,
+        log_scale: u32,
+        rescales: bool,
+    ) -> Result<Params, ParamsError> {
+        let literal = |log_n| {
+            if rescales {
+                ParamsLiteral::for_depth(log_n, depth, log_scale)
+            } else {
+                ParamsLiteral::for_pending(log_n, depth, log_scale)
+            }
+        };
         match self {
-            ParamsChoice::Seed => Params::new(ParamsLiteral::for_depth(14, depth, log_scale)),
-            ParamsChoice::Auto => Params::smallest_secure(depth, log_scale),
+            ParamsChoice::Seed => Params::new(literal(14)),
+            ParamsChoice::Auto => Params::smallest_secure_of(literal),
         }
     }
 }

@@ -176,10 +176,14 @@ impl Plan {
             params: generous,
             prediction: Prediction::default(),
         };
-        plan.depth = predict_with(system, &plan, Tightness::WorstCase, 0.0)?.depth;
+        let sample = predict_with(system, &plan, Tightness::WorstCase, 0.0)?;
+        plan.depth = sample.depth;
 
         // Then the parameters for that depth, and the whole horizon's bound.
-        plan.params = opts.ckks.ring.params(plan.depth, opts.ckks.log_scale)?;
+        plan.params = opts
+            .ckks
+            .ring
+            .params(plan.depth, opts.ckks.log_scale, sample.rescales)?;
         plan.noise = noise_model(&plan.params)?;
         plan.config = cfg.clone();
         check_conditioning(system, &plan)?;
@@ -220,6 +224,7 @@ impl Plan {
         }
         .map_err(LoopError::Keys)?;
         plant.compact_downlink(self.prediction.magnitude);
+        plant.trim_replies(self.prediction.reply_trim);
         plant.set_decryption(self.config.decryption);
         plant.expect_replies(&self.prediction.replies);
         Ok(plant)
@@ -244,6 +249,7 @@ impl Plan {
             layout: self.layout,
             clear_gains: (!self.config.encrypted_gains).then(|| self.step_gains.clone().into()),
             downlink_bits: None,
+            reply_trim: self.prediction.reply_trim,
         }
     }
 }
@@ -340,6 +346,9 @@ pub struct PublicPlan {
     /// encoder's headroom), when the plant asks for compact replies. It
     /// tells the cloud a bound on the size of the loop's values.
     pub downlink_bits: Option<f64>,
+    /// The low bits of every coefficient the cloud drops from a
+    /// relinearized reply (the trimmed wire form), when the plan trims.
+    pub reply_trim: Option<crate::ckks::Trim>,
 }
 
 /// Step gains in a serializable form (per chain: K, T·K, T·L, Horner factors).

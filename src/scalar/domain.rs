@@ -10,7 +10,7 @@ use super::{Bound, Cipher, Fault, Fixed, NoiseModel, Scalar};
 use crate::ckks::wire::Expect;
 use crate::ckks::{
     Ciphertext, CkksError, Decryptor, Encoder, Evaluator, Flooding, KeyGenerator, Params,
-    SecretKey, SeededCiphertext, SymmetricEncryptor,
+    SecretKey, SeededCiphertext, SymmetricEncryptor, Trim,
 };
 use std::sync::Arc;
 
@@ -314,6 +314,13 @@ impl Replies {
         }
     }
 
+    /// Every reply's bound raised by `extra` (error the downlink adds after
+    /// the cloud computed it, e.g. its trimming), so that the flooding
+    /// covers it too.
+    pub fn add_error(&mut self, extra: f64) {
+        self.0.iter_mut().for_each(|r| r.bound += extra);
+    }
+
     /// The replies seen.
     pub fn as_slice(&self) -> &[Reply] {
         &self.0
@@ -401,6 +408,27 @@ impl SessionKeys {
     }
 }
 
+/// A reply in its wire form: trimmed by `trim` (at most what its level
+/// allows) when it is relinearized and a trim is set, else whole. What a
+/// cloud sends and what the in-process exchange counts.
+pub fn reply_bytes(
+    params: &Params,
+    ct: &Ciphertext,
+    trim: Option<Trim>,
+) -> Result<Vec<u8>, DomainError> {
+    match trim {
+        Some(t) if ct.degree() == 1 => {
+            let max = Trim::max_bits(params, ct.level());
+            let t = Trim {
+                c0_bits: t.c0_bits.min(max),
+                c1_bits: t.c1_bits.min(max),
+            };
+            Ok(ct.to_trimmed_bytes(params, t)?)
+        }
+        _ => Ok(ct.to_bytes(params)),
+    }
+}
+
 /// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
 /// (the uplink ciphertexts can travel seeded, at half size) and decrypts —
 /// flooded by default ([`Decryption`]), each reply checked against the
@@ -416,6 +444,8 @@ pub struct Encrypted {
     traffic: Traffic,
     /// Bound on log2 |value| of everything the cloud returns, if known.
     downlink_bits: Option<f64>,
+    /// The low bits replies travel without (relinearized replies), if any.
+    reply_trim: Option<Trim>,
     decryption: Decryption,
     /// The headers replies may have, with their noise estimates.
     replies: Vec<Reply>,
@@ -471,6 +501,7 @@ impl Encrypted {
             lanes,
             traffic: Traffic::default(),
             downlink_bits: None,
+            reply_trim: None,
             decryption: Decryption::default(),
             replies: Vec::new(),
             rotations: rotations.to_vec(),
@@ -491,6 +522,19 @@ impl Encrypted {
             self.downlink_bits =
                 Some(magnitude.log2().max(0.0) + crate::ckks::HEADROOM_BITS as f64);
         }
+    }
+
+    /// Lets relinearized replies travel in the trimmed wire form, `trim`'s
+    /// low bits of every coefficient dropped (the prediction charges the
+    /// error it adds, see `Trim::added_error`); a reply that trims more is
+    /// refused.
+    pub fn trim_replies(&mut self, trim: Option<Trim>) {
+        self.reply_trim = trim;
+    }
+
+    /// The trim replies travel with, if any.
+    pub fn reply_trim(&self) -> Option<Trim> {
+        self.reply_trim
     }
 
     /// Sets how replies are decrypted (flooded by default).
@@ -606,7 +650,12 @@ impl Encrypted {
     /// counted against the key's budget. Returns every slot.
     pub fn decode_reply(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
         let expected: Vec<Expect> = self.replies.iter().map(|r| self.arrival(r)).collect();
-        let (ct, reply) = if expected.is_empty() {
+        let (ct, reply) = if let Some(max) = self.reply_trim {
+            let (ct, _, i) =
+                Ciphertext::from_trimmed_bytes_expecting(&self.params, bytes, &expected, max)
+                    .map_err(CkksError::from)?;
+            (ct, Some(self.replies[i]))
+        } else if expected.is_empty() {
             (
                 Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?,
                 None,
@@ -706,7 +755,8 @@ impl Domain for Encrypted {
             Some(bits) => self.keys.cloud.drop_to_fit(ct, bits)?,
             None => std::borrow::Cow::Borrowed(ct),
         };
-        self.open(&ct.to_bytes(&self.params))
+        let bytes = reply_bytes(&self.params, &ct, self.reply_trim)?;
+        self.open(&bytes)
     }
 
     fn lanes(&self) -> usize {

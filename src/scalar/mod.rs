@@ -27,7 +27,7 @@ mod domain;
 pub use cipher::Cipher;
 pub use domain::{
     Clear, Decryption, DecryptionReport, Domain, DomainError, Encrypted, Predicted, Quantized,
-    Replies, Reply, SessionKeys, Traffic,
+    Replies, Reply, SessionKeys, Traffic, reply_bytes,
 };
 
 use num_traits::{One, Zero};

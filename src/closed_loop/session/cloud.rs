@@ -12,7 +12,7 @@ use crate::closed_loop::{LoopError, PublicGains};
 use crate::control::{Chains, CloudGains, Secret, StepGains};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{Cipher, DomainError, Fault, Scalar};
+use crate::scalar::{Cipher, DomainError, Fault, Scalar, reply_bytes};
 use std::sync::Arc;
 
 enum Gains {
@@ -245,7 +245,7 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
                     Some(bits) => self.evaluator.drop_to_fit(ct, bits)?,
                     None => std::borrow::Cow::Borrowed(ct),
                 };
-                Ok(ct.to_bytes(&self.params))
+                Ok(reply_bytes(&self.params, &ct, self.public.reply_trim)?)
             })
             .collect()
     }
