@@ -227,8 +227,10 @@ fn flooded_decryptions_have_the_standard_deviation_of_the_formula() {
             .sum::<f64>();
     }
     let std = (sum_sq / (repeats * slots) as f64).sqrt();
-    // √(12·2^16)·2^15·B·√(N/2), the formula spelled out.
-    let formula = (12.0 * 65536f64).sqrt() * 2f64.powi(15) * noise * (n as f64 / 2.0).sqrt();
+    // √(12·τ)·2^15·B·√(N/2), the formula spelled out (τ = 2^14 by default).
+    let tau = 16384f64;
+    assert_eq!(flooding.budget, tau as u64);
+    let formula = (12.0 * tau).sqrt() * 2f64.powi(15) * noise * (n as f64 / 2.0).sqrt();
     assert_eq!(flooding.slot_std(n, noise), formula);
     assert!((std / formula - 1.0).abs() < 0.2, "{std:e} vs {formula:e}");
 }

@@ -146,7 +146,7 @@ fn coarse_parameters_certify_a_larger_radius_that_still_holds() {
     );
 }
 
-/// The default: every reply flooded (30 bits, 2^16 decryptions per key) at
+/// The default: every reply flooded (30 bits, 2^14 decryptions per key) at
 /// the default scale, within 1e-4 of the clear run (3 s here; the 15 s
 /// figure is in docs/security.md), and inside the certified radius, whose
 /// δ charges the flooding.
@@ -161,10 +161,11 @@ fn flooded_decryptions_keep_the_loop_within_its_precision_budget() {
     let r = &sim.report;
     let d = r.decryption.unwrap();
     assert!(
-        d.flooded && d.stat_bits >= 30 && d.budget >= 1 << 16,
+        d.flooded && d.stat_bits >= 30 && d.budget >= 1 << 14,
         "{d:?}"
     );
-    assert_eq!((d.decryptions, d.rekeys), (3 * r.steps as u64, 0));
+    // One reply per sample in the default (regions) layout.
+    assert_eq!((d.decryptions, d.rekeys), (r.steps as u64, 0));
     for (state, e) in &r.max_abs_encrypted_minus_clear {
         assert!(*e < 1e-4, "|encrypted − clear| on {state} = {e:e}");
     }

@@ -19,7 +19,7 @@ fn plan(system: &Unicycle) -> Plan {
         config: LoopConfig {
             horizon: 0.2,
             decryption: Decryption::Flooded(Flooding {
-                budget: 25,
+                budget: 8,
                 ..Flooding::default()
             }),
             ..LoopConfig::default()
@@ -81,8 +81,8 @@ fn keys_are_renewed_in_process_and_over_a_link() {
     )
     .unwrap();
     let d = local.decryption_report();
-    assert_eq!(d.decryptions, 60);
-    assert_eq!(d.rekeys, 2, "60 decryptions under keys of 25 each");
+    assert_eq!(d.decryptions, 20, "one reply per sample");
+    assert_eq!(d.rekeys, 2, "20 decryptions under keys of 8 each");
 
     let (plant_end, cloud_end) = InProcess::pair(1 << 28);
     let cloud = std::thread::spawn(move || serve(cloud_end, |line| panic!("refused: {line}")));
