@@ -84,7 +84,10 @@ fn untrimmed_round_trip_is_exact_and_trimmed_ones_reencode_identically() {
             c1_bits: 3,
         };
         let b = f.ct.to_trimmed_bytes(p, trim).unwrap();
-        assert_eq!(b.len(), Ciphertext::trimmed_len(p, f.ct.level(), trim));
+        assert_eq!(
+            b.len(),
+            Ciphertext::trimmed_len(p, f.ct.level(), trim).unwrap()
+        );
         let (ct, got) = Ciphertext::from_trimmed_bytes(p, &b).unwrap();
         assert_eq!(got, trim);
         assert_ne!(ct, f.ct);
@@ -92,7 +95,7 @@ fn untrimmed_round_trip_is_exact_and_trimmed_ones_reencode_identically() {
         let b = f.seeded.to_trimmed_bytes(p, 9).unwrap();
         assert_eq!(
             b.len(),
-            SeededCiphertext::trimmed_len(p, f.seeded.level(), 9)
+            SeededCiphertext::trimmed_len(p, f.seeded.level(), 9).unwrap()
         );
         let (s, k) = SeededCiphertext::from_trimmed_bytes(p, &b).unwrap();
         assert_eq!(k, 9);
@@ -213,6 +216,17 @@ fn the_budget_picks_the_largest_trims_within_the_bound() {
     for bad in [f64::NAN, -1.0, 0.0] {
         assert_eq!(Trim::for_budget(p, 1, scale, bad), Trim::NONE);
     }
+    // Levels and trims that do not exist.
+    let top = p.max_level();
+    assert_eq!(Trim::max_bits(p, top + 1), 0);
+    assert_eq!(Trim::for_budget(p, top + 1, scale, 1e-4), Trim::NONE);
+    assert_eq!(Ciphertext::trimmed_len(p, top + 1, Trim::NONE), None);
+    let over = Trim {
+        c0_bits: 0,
+        c1_bits: Trim::max_bits(p, 1) + 1,
+    };
+    assert_eq!(Ciphertext::trimmed_len(p, 1, over), None);
+    assert_eq!(SeededCiphertext::trimmed_len(p, 1, over.c1_bits), None);
     // No budget trims more than the format carries.
     let all = Trim::for_budget(p, 1, scale, f64::INFINITY);
     assert_eq!(all.c0_bits, Trim::max_bits(p, 1));

@@ -62,7 +62,8 @@ impl Trim {
     };
 
     /// The largest trim (per polynomial) the format accepts at `level`:
-    /// ⌈log2 Q_ℓ⌉ − 1 (each coefficient keeps a bit), at most 255.
+    /// ⌈log2 Q_ℓ⌉ − 1 (each coefficient keeps a bit), at most 255; 0 at a
+    /// level that does not exist.
     pub fn max_bits(params: &Params, level: usize) -> u32 {
         max_trim(params, level)
     }
@@ -85,7 +86,7 @@ impl Trim {
     /// The trim dropping the most bits (k0 + k1, then the smaller error)
     /// whose [`TrimNoise::bound`] stays within `max_error` for a ciphertext
     /// at `level` and `scale`; [`Trim::NONE`] when nothing fits (or
-    /// `max_error` is not a positive number).
+    /// `max_error` is not a positive number, or the level does not exist).
     pub fn for_budget(params: &Params, level: usize, scale: f64, max_error: f64) -> Trim {
         Self::best(
             params,

@@ -140,15 +140,28 @@ fn add_pow2(x: &mut [u64], bit: u32) {
     }
 }
 
-/// ⌈log2 Q_ℓ⌉: the bits of one untrimmed coefficient at `level`.
-pub(crate) fn level_bits(params: &Params, level: usize) -> u32 {
-    Crt::new(params.q_moduli(level)).bits
+/// ⌈log2 Q_ℓ⌉: the bits of one untrimmed coefficient at `level` (`None`
+/// above the top of the chain).
+fn level_bits(params: &Params, level: usize) -> Option<u32> {
+    (level <= params.max_level()).then(|| Crt::new(params.q_moduli(level)).bits)
 }
 
 /// The largest trim the format accepts at `level`: every coefficient keeps
-/// at least one bit, and the field is a byte.
+/// at least one bit, and the field is a byte (0 at a level that does not
+/// exist).
 pub(crate) fn max_trim(params: &Params, level: usize) -> u32 {
-    (level_bits(params, level) - 1).min(MAX_TRIM_FIELD)
+    level_bits(params, level).map_or(0, |b| (b - 1).min(MAX_TRIM_FIELD))
+}
+
+/// Bytes of the trimmed polynomials with these trims at `level`; `None`
+/// for a level that does not exist or a trim above [`max_trim`].
+fn polys_len(params: &Params, level: usize, trims: &[u32]) -> Option<usize> {
+    let bits = level_bits(params, level)?;
+    let max = max_trim(params, level);
+    trims
+        .iter()
+        .map(|&k| (k <= max).then(|| packed_len(params, bits, k)))
+        .sum()
 }
 
 /// Bytes of one trimmed polynomial: N·(⌈log2 Q_ℓ⌉ − k) bits (a whole number
@@ -424,7 +437,7 @@ impl Ciphertext {
         }
         check_trim(params, self.level, "c0", trim.c0_bits)?;
         check_trim(params, self.level, "c1", trim.c1_bits)?;
-        let len = Ciphertext::trimmed_len(params, self.level, trim);
+        let len = Ciphertext::trimmed_len(params, self.level, trim).unwrap_or(0); // checked above
         let mut w = Writer::new(ObjectKind::TrimmedCiphertext, self.fingerprint, len);
         w.u8(self.level as u8);
         w.f64(self.scale);
@@ -437,15 +450,12 @@ impl Ciphertext {
         Ok(w.finish())
     }
 
-    /// Length of [`Ciphertext::to_trimmed_bytes`] at `level` (a valid trim):
-    /// 27 + N·(2·⌈log2 Q_ℓ⌉ − c0_bits − c1_bits)/8.
-    pub fn trimmed_len(params: &Params, level: usize, trim: Trim) -> usize {
-        let bits = level_bits(params, level);
-        HEADER_LEN
-            + META_LEN
-            + 2
-            + packed_len(params, bits, trim.c0_bits)
-            + packed_len(params, bits, trim.c1_bits)
+    /// Length of [`Ciphertext::to_trimmed_bytes`] at `level`, without
+    /// encoding: 27 + N·(2·⌈log2 Q_ℓ⌉ − c0_bits − c1_bits)/8; `None` for a
+    /// level that does not exist or a trim above [`Trim::max_bits`].
+    pub fn trimmed_len(params: &Params, level: usize, trim: Trim) -> Option<usize> {
+        let polys = polys_len(params, level, &[trim.c0_bits, trim.c1_bits])?;
+        Some(HEADER_LEN + META_LEN + 2 + polys)
     }
 
     /// Reads [`Ciphertext::to_trimmed_bytes`], validating every field (never
@@ -481,7 +491,7 @@ impl SeededCiphertext {
         check_fingerprint(params, self.fingerprint)?;
         check_level(params, self.level)?;
         check_trim(params, self.level, "c0", c0_bits)?;
-        let len = SeededCiphertext::trimmed_len(params, self.level, c0_bits);
+        let len = SeededCiphertext::trimmed_len(params, self.level, c0_bits).unwrap_or(0); // checked above
         let mut w = Writer::new(ObjectKind::TrimmedSeededCiphertext, self.fingerprint, len);
         w.u8(self.level as u8);
         w.f64(self.scale);
@@ -492,10 +502,11 @@ impl SeededCiphertext {
         Ok(w.finish())
     }
 
-    /// Length of [`SeededCiphertext::to_trimmed_bytes`] at `level`:
-    /// 58 + N·(⌈log2 Q_ℓ⌉ − c0_bits)/8.
-    pub fn trimmed_len(params: &Params, level: usize, c0_bits: u32) -> usize {
-        HEADER_LEN + META_LEN + 1 + 32 + packed_len(params, level_bits(params, level), c0_bits)
+    /// Length of [`SeededCiphertext::to_trimmed_bytes`] at `level`, without
+    /// encoding: 58 + N·(⌈log2 Q_ℓ⌉ − c0_bits)/8; `None` for a level that
+    /// does not exist or a trim above [`Trim::max_bits`].
+    pub fn trimmed_len(params: &Params, level: usize, c0_bits: u32) -> Option<usize> {
+        Some(HEADER_LEN + META_LEN + 1 + 32 + polys_len(params, level, &[c0_bits])?)
     }
 
     /// Reads [`SeededCiphertext::to_trimmed_bytes`], validating every field
