@@ -8,7 +8,7 @@
 //! ([`simd::dot_products`]); temporaries come from [`Scratch`]. A rotation
 //! also divides and permutes each limb as soon as it is formed
 //! ([`key_switch_permuted`]). Several rotations of one ciphertext share
-//! one decomposition ([`ModUp::hoisted`], [`key_switch_permuted_with`]): σ
+//! one decomposition ([`key_switch_permuted_many`], a hoisted [`ModUp`]): σ
 //! is applied after the key switch, so the digits do not depend on it.
 
 use super::keys::KeySwitchKey;
