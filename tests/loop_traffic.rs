@@ -47,9 +47,10 @@ fn a_unicycle_sample_is_one_ciphertext_each_way_within_the_budgets() {
     assert_eq!(b.up, b.by_kind.sample);
     assert_eq!(b.down, b.by_kind.reply);
     assert!(b.up + b.down <= 600_000, "{b:?}");
-    // One seeded ciphertext: c0 alone, at most ⌈log2 Q⌉ = 122 bits per
-    // coefficient of the [20, 41, 60] chain, plus its header and seed.
-    assert!(b.up <= (1 << 14) * 122 / 8 + 64, "{b:?}");
+    // One seeded ciphertext: c0 alone, each residue in its prime's bit
+    // length (21 + 41 + 61 bits for the [20, 41, 60] chain), plus its
+    // header and seed.
+    assert!(b.up <= (1 << 14) * (21 + 41 + 61) / 8 + 64, "{b:?}");
 
     let (auto, log_n) = bytes("unicycle", ParamsChoice::Auto, Packing::Regions);
     assert_eq!(log_n, 13, "depth 1 fits the smaller ring at 128 bits");
