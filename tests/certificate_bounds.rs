@@ -212,3 +212,46 @@ fn certificate_round_trips_input_json() {
     assert!(v["radius_sampled"].as_f64().unwrap() > 0.0);
     assert_eq!(v["a_e"].as_array().unwrap().len(), 8);
 }
+
+#[test]
+fn a_loop_mismatch_adds_to_the_radius_and_a_strong_one_is_refused() {
+    let json = r#"{"orders":[2,2],"feedback_gains":[[3,4],[3,4]],"observer_gains":[[10,24],[10,24]],
+        "disturbance":{"kind":"direct","delta":1e-9},"initial_error":0.0,
+        "sampled":{"period":0.01,"integrator":"euler","noise":{"kind":"channels","v":1e-9,"z":1e-9,"y":1e-9}}}"#;
+    let mut input: CertificateInput = serde_json::from_str(json).unwrap();
+    let with = |scale: f64| {
+        // The heading's kind of term: the estimated velocity moves the
+        // realized velocity, by `scale` per sample.
+        let mut d = vec![vec![0.0; 8]; 4];
+        d[1][5] = scale;
+        d[3][7] = scale;
+        flatcrypt::control::certificate::LoopMismatch {
+            state: vec![d; 300],
+            input_noise: vec![vec![vec![0.0; 2]; 4]; 300],
+        }
+    };
+    let model = certify(&input).unwrap().radius_sampled.unwrap();
+    let s = input.sampled.as_mut().unwrap();
+    s.mismatch = Some(with(0.0));
+    let c = certify(&input).unwrap();
+    assert_eq!(c.radius_loop, Some(model), "no mismatch, no extra radius");
+    input.sampled.as_mut().unwrap().mismatch = Some(with(0.01));
+    let c = certify(&input).unwrap();
+    let m = c.sampled.as_ref().unwrap().loop_mismatch.unwrap();
+    assert!(m.loop_gain > 0.0 && m.loop_gain < 1.0);
+    assert!(c.radius_loop.unwrap() > model);
+    // A mismatch as strong as the feedback itself is not certified.
+    input.sampled.as_mut().unwrap().mismatch = Some(with(0.5));
+    assert!(matches!(certify(&input), Err(CertError::LoopGain { .. })));
+    // The mismatch needs to know which bound is the v channel's.
+    let s = input.sampled.as_mut().unwrap();
+    s.mismatch = Some(with(0.01));
+    s.noise = flatcrypt::control::certificate::SampledNoise::Direct {
+        delta: 1e-9,
+        gain: None,
+    };
+    assert!(matches!(
+        certify(&input),
+        Err(CertError::MismatchNeedsChannels)
+    ));
+}

@@ -32,6 +32,7 @@ fn sampled(period: f64, integrator: Integrator, noise: SampledNoise) -> SampledI
         noise,
         reference: None,
         a_d: None,
+        mismatch: None,
         margin: 0.1,
     }
 }
@@ -389,8 +390,9 @@ fn unicycle_sampled_certificates_print() {
             format!("radius (series, noise)     {:.6e}", d.radius_noise.radius),
             format!("radius (series, reference) {:.6e}", d.radius_reference),
             format!("after {entry} samples"),
-            "sampled plant: v held over each sample".to_string(),
-            "the plant realizes the flat input v exactly".to_string(),
+            "sampled model: v held over each sample".to_string(),
+            "the plant realizing v exactly".to_string(),
+            "no loop mismatch given".to_string(),
         ] {
             assert!(text.contains(&line), "the printout lacks {line:?}:\n{text}");
         }

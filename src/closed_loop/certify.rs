@@ -1,7 +1,9 @@
 //! The practical-stability certificate of a built-in system at chosen
 //! parameters: gains from the loop's design, the per-sample disturbance δ
-//! from the `Bound` dry run, and the sampled error matrix probed from the
-//! real cloud step, so the certificate describes the code that runs.
+//! from the `Bound` dry run, the sampled error matrix probed from the real
+//! cloud step, and the real plant step's departure from the flat-input
+//! model (the input map applied with the estimate), so the certificate
+//! describes the code that runs (to first order along the reference).
 
 use super::config::LoopConfig;
 use super::error::LoopError;
@@ -43,7 +45,8 @@ impl SystemVisitor for V<'_> {
 /// The certificate for the encrypted-minus-clear error of `plan`'s loop:
 /// both loops start equal, so only the CKKS noise drives it. The per-sample
 /// error bound δ on every value the cloud returns is the plan's `Bound`
-/// prediction.
+/// prediction; `radius_loop` includes the plant's input map evaluated at
+/// the estimate ([`super::linearize::loop_mismatch`]).
 pub fn certificate<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Certificate, LoopError> {
     let cfg = &plan.config;
     let delta = plan.prediction.error;
@@ -86,15 +89,19 @@ pub fn certificate<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Certifi
                 chains.orders(),
                 cfg.period,
             )?),
+            mismatch: Some(super::linearize::loop_mismatch(system, plan)?),
             margin: 0.1,
         }),
     };
     let mut cert = certify(&input)?;
     let lipschitz = flatness_lipschitz(system, cfg)?;
     cert.flatness_lipschitz = Some(lipschitz);
-    cert.radius_state = cert.radius_sampled.map(|r| lipschitz * r);
+    cert.radius_state = cert
+        .radius_loop
+        .or(cert.radius_sampled)
+        .map(|r| lipschitz * r);
     cert.assumptions.push(
-        "state radius: max ||dPhi||_2 over 200 reference samples (central differences) times the sampled radius; first order, valid while the ball avoids the singularities".into(),
+        "state radius: max ||dPhi||_2 over 200 reference samples (central differences) times the radius of the loop that runs; first order, valid while the ball avoids the singularities".into(),
     );
     Ok(cert)
 }

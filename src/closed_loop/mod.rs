@@ -7,6 +7,7 @@ pub mod config;
 pub mod error;
 pub mod exchange;
 pub mod layout;
+pub mod linearize;
 #[cfg(feature = "net")]
 pub mod net;
 pub mod ode;

@@ -54,6 +54,15 @@ pub enum CertError {
     /// Matrix powers decay too slowly to sum the series.
     #[error("powers did not decay below the tail target within {terms} terms")]
     SlowDecay { terms: usize },
+    /// The estimate-dependent input map feeds back too strongly for the
+    /// small-gain bound of the loop that runs.
+    #[error(
+        "loop gain of the input-map mismatch is {gain} (must be < 1): the loop that runs is not certified"
+    )]
+    LoopGain { gain: f64 },
+    /// A mismatch of the loop that runs needs the per-channel noise bounds.
+    #[error("a loop mismatch needs `noise` given as channels (v, z, y)")]
+    MismatchNeedsChannels,
     /// A Lyapunov/stability step failed; `stage` names which matrix.
     #[error("{stage}: {source}")]
     Lyapunov {

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::disturbance::Disturbance;
+use super::mismatch::LoopMismatch;
 use super::sampled::Integrator;
 
 /// Everything [`super::certify`] needs, as plain data (deserializable from JSON).
@@ -50,6 +51,10 @@ pub struct SampledInput {
     /// The discrete error matrix probed from the real cloud step (row-major 2n×2n).
     #[serde(default)]
     pub a_d: Option<Vec<Vec<f64>>>,
+    /// The loop that runs: its linearized departure from the model (the
+    /// input map applied with estimated states), per sample of the horizon.
+    #[serde(default)]
+    pub mismatch: Option<LoopMismatch>,
     /// Free-response allowance: entry time is for `‖e_k‖ ≤ (1+margin)·radius`.
     #[serde(default = "default_margin")]
     pub margin: f64,

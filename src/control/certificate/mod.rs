@@ -14,6 +14,7 @@ pub mod continuous;
 pub mod disturbance;
 mod error;
 mod input;
+pub mod mismatch;
 pub mod sampled;
 pub mod series;
 mod text;
@@ -26,6 +27,7 @@ pub use continuous::{ContinuousBound, convolution_radius, lyapunov_bound};
 pub use disturbance::{DeltaBreakdown, Disturbance, PaperConstants, paper_delta};
 pub use error::CertError;
 pub use input::{CertificateInput, ReferenceBound, SampledInput, SampledNoise};
+pub use mismatch::{LoopMismatch, MismatchBound, mismatch_radius};
 pub use sampled::{
     DiscreteLyapunovBound, Integrator, SampledErrorSystem, discrete_lyapunov_bound,
     increment_matrix, reference_hold_mismatch, sampled_error_system, zoh_chains,
@@ -53,6 +55,8 @@ pub struct SampledCertificate {
     pub p_lambda_min: f64,
     pub p_lambda_max: f64,
     pub dlyap_residual: f64,
+    /// The per-sample noise bounds the radii are computed from.
+    pub noise_bounds: SampledNoise,
     /// Σ_c ‖E_c‖ bound_c over the noise channels: bound on ‖w_noise‖ per sample.
     pub delta_noise: f64,
     /// Same for the reference-driven channels (0 without [`ReferenceBound`]).
@@ -65,6 +69,9 @@ pub struct SampledCertificate {
     pub radius_reference: f64,
     /// Series radius of everything: `radius_noise + radius_reference`.
     pub radius: f64,
+    /// The loop that runs (input map with estimated states), linearized
+    /// along the reference, when its mismatch was given.
+    pub loop_mismatch: Option<MismatchBound>,
     pub margin: f64,
     /// Samples after which `‖e_k‖ ≤ (1+margin)·radius`.
     pub samples_to_enter: Option<u64>,
@@ -98,8 +105,12 @@ pub struct Certificate {
     /// `continuous.time_to_enter`.
     pub time_to_enter_continuous: f64,
     pub sampled: Option<SampledCertificate>,
-    /// `sampled.radius`: what a simulation of the sampled loop should meet.
+    /// `sampled.radius`: the flat-input model of the sampled loop (the plant
+    /// realizes v exactly).
     pub radius_sampled: Option<f64>,
+    /// `sampled.loop_mismatch.radius`: the loop that runs, the input map's
+    /// dependence on the estimate included (linearized along the reference).
+    pub radius_loop: Option<f64>,
     pub spectral_radius_discrete: Option<f64>,
     /// max ‖dΦ‖₂ along the reference: the local Lipschitz constant of the
     /// flatness map z ↦ x (the paper's 1/|dΘ|), when a system is known.
@@ -160,6 +171,9 @@ pub fn certify(input: &CertificateInput) -> Result<Certificate, CertError> {
         continuous,
         radius_continuous_convolution,
         radius_sampled: sampled.as_ref().map(|s| s.radius),
+        radius_loop: sampled
+            .as_ref()
+            .and_then(|s| s.loop_mismatch.map(|m| m.radius)),
         flatness_lipschitz: None,
         radius_state: None,
         spectral_radius_discrete: sampled.as_ref().map(|s| s.spectral_radius),
@@ -258,6 +272,17 @@ fn certify_sampled(
         series_radius(&a_d, &reference)?.radius
     };
     let radius = radius_noise.radius + radius_reference;
+    let loop_mismatch = match (&s.mismatch, &s.noise) {
+        (None, _) => None,
+        (Some(m), SampledNoise::Channels { v, .. }) => Some(mismatch_radius(
+            &a_d,
+            m,
+            &noise,
+            (*v, sys.orders.len()),
+            radius_noise.radius,
+        )?),
+        (Some(_), SampledNoise::Direct { .. }) => return Err(CertError::MismatchNeedsChannels),
+    };
     let allowance = margin * radius;
     let samples_to_enter = if e0 <= allowance {
         Some(0)
@@ -275,12 +300,14 @@ fn certify_sampled(
         p_lambda_min,
         p_lambda_max,
         dlyap_residual: sol.relative_residual,
+        noise_bounds: s.noise.clone(),
         delta_noise,
         delta_reference,
         lyapunov,
         radius_noise,
         radius_reference,
         radius,
+        loop_mismatch,
         margin,
         samples_to_enter,
         time_to_enter: samples_to_enter.map(|k| k as f64 * s.period),

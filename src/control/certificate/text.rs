@@ -20,8 +20,14 @@ pub(super) fn assumptions(input: &CertificateInput) -> Vec<String> {
         ),
     }
     if let Some(s) = &input.sampled {
-        a.push("sampled plant: v held over each sample and the chains evolve exactly (ZOH); a nonlinear plant with ZOH on u adds an O(T^2) term not included".to_string());
-        a.push("the plant realizes the flat input v exactly: an input map applied with estimated states (the unicycle's (30) with the estimated heading) feeds the estimation error back through the input; that term is NOT bounded, so the radius covers the loop only up to it".to_string());
+        a.push("sampled model: v held over each sample and the chains evolve exactly (ZOH), the plant realizing v exactly (radius_sampled)".to_string());
+        match &s.mismatch {
+            Some(m) => a.push(format!(
+                "the loop that runs (radius_loop): the plant step's departure from the model (input map applied with estimated states, ZOH on u, nonlinear plant), linearized along the reference over {} samples and folded in by small gain; first order in the deviation, for samples within that horizon",
+                m.state.len()
+            )),
+            None => a.push("no loop mismatch given: an input map applied with estimated states (the unicycle's (30) with the estimated heading) feeds the estimation error back through the input; that term is NOT bounded, so the radius covers the flat-input model only".to_string()),
+        }
         a.push("sampled cloud: one explicit RK step per sample on the observer with y(t_k) and v_k held; v_k computed from z_hat_k".to_string());
         if s.a_d.is_some() {
             a.push("A_d supplied by the caller (probed from the cloud code); noise gains still from the built model".to_string());
@@ -119,9 +125,21 @@ pub(super) fn render(c: &Certificate) -> String {
         );
         let _ = writeln!(
             s,
-            "    radius (series, total)     {:.6e}  <- compare simulations with this",
+            "    radius (series, total)     {:.6e}  (flat-input model)",
             d.radius
         );
+        if let Some(m) = &d.loop_mismatch {
+            let _ = writeln!(
+                s,
+                "    loop that runs ({} samples): max|D_k| = {:.4e}, loop gain {:.4}, noise into mismatch {:.4e}, mismatch into e {:.4}",
+                m.samples, m.mismatch_norm, m.loop_gain, m.noise_to_mismatch, m.mismatch_to_error
+            );
+            let _ = writeln!(
+                s,
+                "    radius (loop that runs)    {:.6e} = {:.6e} + {:.6e} (input noise) + {:.6e} (fed-back mismatch)",
+                m.radius, m.radius_model, m.radius_input_noise, m.radius_feedback
+            );
+        }
         match (d.samples_to_enter, d.time_to_enter) {
             (Some(n), Some(t)) => {
                 let _ = writeln!(
@@ -138,10 +156,14 @@ pub(super) fn render(c: &Certificate) -> String {
             }
         }
     }
-    if let (Some(l), Some(r), Some(rs)) = (c.flatness_lipschitz, c.radius_state, c.radius_sampled) {
+    if let (Some(l), Some(r), Some(rs)) = (
+        c.flatness_lipschitz,
+        c.radius_state,
+        c.radius_loop.or(c.radius_sampled),
+    ) {
         let _ = writeln!(
             s,
-            "  state radius r = max|dPhi| x sampled radius = {l:.4} x {rs:.6e} = {r:.6e}"
+            "  state radius r = max|dPhi| x radius = {l:.4} x {rs:.6e} = {r:.6e}"
         );
     }
     let _ = writeln!(s, "  assumptions:");
