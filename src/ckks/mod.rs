@@ -47,6 +47,8 @@
 //! At N = 2^14, Δ = 2^40: fresh pk ≈ 2^-28.6, symmetric ≈ 2^-31.8,
 //! rescale ≈ 2^-28.6, rotation ≈ 2^-25.8 (decoded units, standard deviation).
 
+#![warn(missing_docs)]
+
 mod align;
 pub mod bench;
 mod ciphertext;
@@ -64,6 +66,9 @@ mod presets;
 mod products;
 mod rotation;
 mod security;
+// Its error type is still being documented on another branch; drop the
+// allow once `cargo doc` shows it complete.
+#[allow(missing_docs)]
 pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};

@@ -1,5 +1,7 @@
 //! The `flatcrypt` command line: one module per subcommand.
 
+#![warn(missing_docs)]
+
 mod bench;
 mod certify;
 mod cloud;

@@ -1,5 +1,7 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
 
+#![warn(missing_docs)]
+
 pub mod certify;
 pub mod cloud;
 pub mod command;

@@ -21,13 +21,28 @@ pub const MAX_RELATIVE_RESIDUAL: f64 = 1e-8;
 pub enum LyapError {
     /// `A` (or `Q`) is not square.
     #[error("matrix is {rows}×{cols}, expected square")]
-    NotSquare { rows: usize, cols: usize },
+    NotSquare {
+        /// Rows given.
+        rows: usize,
+        /// Columns given.
+        cols: usize,
+    },
     /// `A` and `Q` have different sizes.
     #[error("A is {a}×{a} but Q is {q}×{q}")]
-    DimensionMismatch { a: usize, q: usize },
+    DimensionMismatch {
+        /// Size of `A`.
+        a: usize,
+        /// Size of `Q`.
+        q: usize,
+    },
     /// The system would be larger than the vectorized solver is meant for.
     #[error("dimension {n} exceeds the supported maximum {max}")]
-    TooLarge { n: usize, max: usize },
+    TooLarge {
+        /// Size of `A`.
+        n: usize,
+        /// [`MAX_DIM`].
+        max: usize,
+    },
     /// The empty matrix has no Lyapunov function worth certifying.
     #[error("empty matrix")]
     Empty,
@@ -37,19 +52,36 @@ pub enum LyapError {
     /// No unique solution: two eigenvalues sum to ~0 (continuous) or
     /// multiply to ~1 (discrete). `closest` is the smallest |λᵢ+λⱼ| or |λᵢλⱼ−1|.
     #[error("equation is singular: eigenvalue condition violated (closest {closest:e})")]
-    Singular { closest: f64 },
+    Singular {
+        /// How close the eigenvalue condition came to failing.
+        closest: f64,
+    },
     /// `A` is not Hurwitz (needed for `P ≻ 0` in continuous time).
     #[error("matrix is not Hurwitz: spectral abscissa {abscissa}")]
-    NotHurwitz { abscissa: f64 },
+    NotHurwitz {
+        /// Largest real part of an eigenvalue (≥ 0 here).
+        abscissa: f64,
+    },
     /// `A` is not Schur stable (needed for `P ≻ 0` in discrete time).
     #[error("matrix is not Schur stable: spectral radius {radius}")]
-    NotSchurStable { radius: f64 },
+    NotSchurStable {
+        /// Largest |eigenvalue| (≥ 1 here).
+        radius: f64,
+    },
     /// An eigenvalue or singular-value iteration did not converge.
     #[error("{what} did not converge")]
-    NoConvergence { what: &'static str },
+    NoConvergence {
+        /// Which iteration.
+        what: &'static str,
+    },
     /// The computed `P` does not satisfy the equation to working accuracy.
     #[error("relative residual {residual:e} exceeds {max:e}")]
-    ResidualTooLarge { residual: f64, max: f64 },
+    ResidualTooLarge {
+        /// The backward error reached.
+        residual: f64,
+        /// [`MAX_RELATIVE_RESIDUAL`].
+        max: f64,
+    },
 }
 
 /// A solved Lyapunov equation with its verification.

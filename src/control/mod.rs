@@ -5,6 +5,8 @@
 //! [`design`]. Cloud (generic over [`crate::scalar::Scalar`]): [`observer`]
 //! (equations (14)–(15)) and [`integrators`] (one sample).
 
+#![warn(missing_docs)]
+
 pub mod brunovsky;
 pub mod certificate;
 pub mod design;

@@ -1,6 +1,8 @@
 //! Flat systems: the [`FlatSystem`] trait, reference trajectories, the
 //! flatness self-check and the built-in systems (made with [`crate::flat_system!`]).
 
+#![warn(missing_docs)]
+
 pub mod brunovsky;
 pub mod check;
 pub mod error;

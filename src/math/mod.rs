@@ -1,6 +1,8 @@
 //! Modular arithmetic, NTT-friendly primes, NTTs, RNS polynomials and samplers:
 //! the ring layer under [`crate::ckks`], with no knowledge of CKKS itself.
 
+#![warn(missing_docs)]
+
 pub mod automorphism;
 pub mod chacha;
 pub mod modular;

@@ -6,6 +6,8 @@
 //! cloud computes must be a polynomial circuit, and the type system keeps it
 //! so. Anything nonlinear is a plant-side feature (see `flat`).
 
+#![warn(missing_docs)]
+
 pub mod bound;
 pub mod fixed;
 pub mod noise;
@@ -22,6 +24,8 @@ pub use noise::{
     Tightness, UNLIMITED_LEVEL, coefficient_std,
 };
 mod cipher;
+// Still being documented on another branch; drop the allow once complete.
+#[allow(missing_docs)]
 mod domain;
 
 pub use cipher::Cipher;

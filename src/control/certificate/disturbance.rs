@@ -39,7 +39,10 @@ pub struct PaperConstants {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Disturbance {
     /// δ itself: a bound on ‖g_e(t)‖₂ in the error coordinates.
-    Direct { delta: f64 },
+    Direct {
+        /// The bound, ≥ 0.
+        delta: f64,
+    },
     /// δ from the paper's constants (22)–(25).
     Paper(PaperConstants),
 }
@@ -47,16 +50,27 @@ pub enum Disturbance {
 /// Every intermediate of (22)–(25), so a reader can check the arithmetic.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DeltaBreakdown {
+    /// Brunovsky dimension Σγᵢ.
     pub n: usize,
+    /// Number of inputs in (22).
     pub m: usize,
+    /// Number of outputs in (24).
     pub p: usize,
+    /// ‖K‖_max used.
     pub k_max: f64,
+    /// ‖L‖_max used.
     pub l_max: f64,
+    /// (22): weight of the quantization and noise errors in the feedback.
     pub alpha1: f64,
+    /// (23): weight of the CKKS error in the feedback.
     pub beta1: f64,
+    /// (24): α₁ plus the observer's share.
     pub alpha2: f64,
+    /// (25): β₁ plus the observer's share.
     pub beta2: f64,
+    /// α₁|ε_n + ε_q| + β₁ε_CKKS.
     pub delta1: f64,
+    /// α₂|ε_n + ε_q| + β₂ε_CKKS.
     pub delta2: f64,
     /// √(δ₁² + δ₂²).
     pub delta: f64,

@@ -66,10 +66,19 @@ pub struct SampledInput {
 pub enum SampledNoise {
     /// ℓ2 bounds on the errors of v (applied and used by the observer), of
     /// the stored observer state ẑ⁺, and of the measurement y.
-    Channels { v: f64, z: f64, y: f64 },
+    Channels {
+        /// Bound on the error of v, per sample.
+        v: f64,
+        /// Bound on the error of the stored ẑ⁺, per sample.
+        z: f64,
+        /// Bound on the error of y, per sample.
+        y: f64,
+    },
     /// `w = G ω`, `‖ω‖₂ ≤ delta`, G given row-major (default: identity).
     Direct {
+        /// Bound on ‖ω‖₂ per sample.
         delta: f64,
+        /// G (2n × k), how ω enters the error state.
         #[serde(default)]
         gain: Option<Vec<Vec<f64>>>,
     },

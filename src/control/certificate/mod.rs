@@ -43,7 +43,9 @@ use error::at;
 /// The certificate for the sampled loop.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SampledCertificate {
+    /// Sampling period T the matrices are built for.
     pub period: f64,
+    /// The cloud's observer scheme (shapes the noise gains).
     pub integrator: Integrator,
     /// Whether `a_d` was built here or given by the caller.
     pub a_d_given: bool,
@@ -51,9 +53,11 @@ pub struct SampledCertificate {
     pub a_d: Vec<Vec<f64>>,
     /// Spectral radius of `A_d` (< 1).
     pub spectral_radius: f64,
-    /// Extreme eigenvalues of the discrete Lyapunov matrix.
+    /// Smallest eigenvalue of the discrete Lyapunov matrix P_d.
     pub p_lambda_min: f64,
+    /// Largest eigenvalue of P_d (sets the contraction rate ρ).
     pub p_lambda_max: f64,
+    /// Backward error of the `dlyap` solve (refused above 1e-8).
     pub dlyap_residual: f64,
     /// The per-sample noise bounds the radii are computed from.
     pub noise_bounds: SampledNoise,
@@ -72,6 +76,7 @@ pub struct SampledCertificate {
     /// The loop that runs (input map with estimated states), linearized
     /// along the reference, when its mismatch was given.
     pub loop_mismatch: Option<MismatchBound>,
+    /// Free-response allowance of the entry time, relative to the radius.
     pub margin: f64,
     /// Samples after which `‖e_k‖ ≤ (1+margin)·radius`.
     pub samples_to_enter: Option<u64>,
@@ -82,19 +87,23 @@ pub struct SampledCertificate {
 /// The practical-stability certificate (Theorem 2), ready for JSON or text.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Certificate {
+    /// Chain orders γᵢ the certificate is for.
     pub orders: Vec<usize>,
     /// Row-major `A_e = [[A−BK, BK], [0, A−LC]]`, `e = (z − z_ref, z − ẑ)`.
     pub a_e: Vec<Vec<f64>>,
     /// Row-major `P`, `A_eᵀP + PA_e = −I`.
     pub p: Vec<Vec<f64>>,
+    /// Backward error of the `lyap` solve (refused above 1e-8).
     pub lyapunov_residual: f64,
     /// Eigenvalues of `A_e` as (re, im).
     pub eigenvalues: Vec<(f64, f64)>,
-    /// λ_P⁻ and λ_P⁺.
+    /// λ_P⁻, smallest eigenvalue of P.
     pub lambda_min: f64,
+    /// λ_P⁺, largest eigenvalue of P.
     pub lambda_max: f64,
     /// The continuous disturbance bound δ.
     pub delta: f64,
+    /// The intermediates of (22)–(25), when δ came from them.
     pub delta_breakdown: Option<DeltaBreakdown>,
     /// Eq. (28) in full for the chosen λ.
     pub continuous: ContinuousBound,
@@ -104,6 +113,7 @@ pub struct Certificate {
     pub radius_continuous_convolution: f64,
     /// `continuous.time_to_enter`.
     pub time_to_enter_continuous: f64,
+    /// The sampled loop's certificate, when it was asked for.
     pub sampled: Option<SampledCertificate>,
     /// `sampled.radius`: the flat-input model of the sampled loop (the plant
     /// realizes v exactly).
@@ -111,12 +121,14 @@ pub struct Certificate {
     /// `sampled.loop_mismatch.radius`: the loop that runs, the input map's
     /// dependence on the estimate included (linearized along the reference).
     pub radius_loop: Option<f64>,
+    /// `sampled.spectral_radius`.
     pub spectral_radius_discrete: Option<f64>,
     /// max ‖dΦ‖₂ along the reference: the local Lipschitz constant of the
     /// flatness map z ↦ x (the paper's 1/|dΘ|), when a system is known.
     pub flatness_lipschitz: Option<f64>,
     /// The radius r in the system's own state: `flatness_lipschitz ×
-    /// radius_sampled` (first order in the radius).
+    /// radius_loop` (or `radius_sampled` without a loop mismatch; first
+    /// order in the radius).
     pub radius_state: Option<f64>,
     /// What the numbers rely on, in words.
     pub assumptions: Vec<String>,

@@ -32,7 +32,12 @@ pub enum Integrator {
     /// Classical fourth-order Runge–Kutta.
     Rk4,
     /// Any explicit tableau: `a` strictly lower triangular (s×s), weights `b` (s).
-    Tableau { a: Vec<Vec<f64>>, b: Vec<f64> },
+    Tableau {
+        /// Stage coefficients aᵢⱼ.
+        a: Vec<Vec<f64>>,
+        /// Weights bᵢ.
+        b: Vec<f64>,
+    },
 }
 
 impl Integrator {
