@@ -21,7 +21,8 @@ impl<'a, Sys: FlatSystem> Plant<'a, Sys> {
         }
     }
 
-    /// The current state.
+    /// The current state: what the loop records and measures, and what the
+    /// next sample advances from.
     pub fn state(&self) -> &[f64] {
         &self.state
     }

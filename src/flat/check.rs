@@ -35,7 +35,8 @@ pub struct SelfCheck {
 /// The row of one kind of equation with the largest residual.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct WorstRow {
-    /// The equation.
+    /// Which identity failed (dynamics, flat map, or the plant/cloud split
+    /// of Ψ), so the error can name the row to fix.
     pub equation: Equation,
     /// Its residual, relative to 1 + magnitude.
     pub residual: f64,

@@ -73,7 +73,7 @@ pub enum FlatError {
     IllConditioned {
         /// System name.
         system: &'static str,
-        /// The feature.
+        /// The ill-conditioned feature, as the system names it.
         feature: &'static str,
         /// The state of x̂ = Φ(ẑ) it goes wrong through.
         state: &'static str,

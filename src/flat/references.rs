@@ -237,7 +237,8 @@ impl Reference {
         Ok(Reference::new(Waypoints::from_csv_file(path, order)?))
     }
 
-    /// The trajectory behind the handle.
+    /// The trajectory behind the handle, to sample or inspect it without
+    /// the handle's validation.
     pub fn trajectory(&self) -> &dyn Trajectory {
         self.0.as_ref()
     }
@@ -305,7 +306,7 @@ pub enum WaypointError {
     /// The file could not be read.
     #[error("{path}: {source}")]
     Io {
-        /// The file.
+        /// The file, named in the message because the OS error is not.
         path: PathBuf,
         /// What the OS said.
         #[source]
@@ -318,7 +319,7 @@ pub enum WaypointError {
         line: usize,
         /// Column (1-based).
         column: usize,
-        /// The field.
+        /// The field's text as read, to show what was wrong.
         text: String,
     },
     /// A number is NaN or infinite.
@@ -530,7 +531,7 @@ impl Waypoints {
         Waypoints::from_csv(&text, order)
     }
 
-    /// The waypoint times.
+    /// The waypoint times, so callers can check the horizon is covered.
     pub fn times(&self) -> &[f64] {
         &self.times
     }
