@@ -1,5 +1,7 @@
 //! The sampled plant/cloud loop: plant, cloud, transport, recording and reports.
 
+#![warn(missing_docs)]
+
 pub mod certify;
 pub mod cloud;
 pub mod command;
@@ -7,6 +9,7 @@ pub mod config;
 pub mod error;
 pub mod exchange;
 pub mod layout;
+pub mod linearize;
 #[cfg(feature = "net")]
 pub mod net;
 pub mod ode;

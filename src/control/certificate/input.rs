@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::disturbance::Disturbance;
+use super::mismatch::LoopMismatch;
 use super::sampled::Integrator;
 
 /// Everything [`super::certify`] needs, as plain data (deserializable from JSON).
@@ -50,6 +51,10 @@ pub struct SampledInput {
     /// The discrete error matrix probed from the real cloud step (row-major 2n×2n).
     #[serde(default)]
     pub a_d: Option<Vec<Vec<f64>>>,
+    /// The loop that runs: its linearized departure from the model (the
+    /// input map applied with estimated states), per sample of the horizon.
+    #[serde(default)]
+    pub mismatch: Option<LoopMismatch>,
     /// Free-response allowance: entry time is for `‖e_k‖ ≤ (1+margin)·radius`.
     #[serde(default = "default_margin")]
     pub margin: f64,
@@ -61,10 +66,19 @@ pub struct SampledInput {
 pub enum SampledNoise {
     /// ℓ2 bounds on the errors of v (applied and used by the observer), of
     /// the stored observer state ẑ⁺, and of the measurement y.
-    Channels { v: f64, z: f64, y: f64 },
+    Channels {
+        /// Bound on the error of v, per sample.
+        v: f64,
+        /// Bound on the error of the stored ẑ⁺, per sample.
+        z: f64,
+        /// Bound on the error of y, per sample.
+        y: f64,
+    },
     /// `w = G ω`, `‖ω‖₂ ≤ delta`, G given row-major (default: identity).
     Direct {
+        /// Bound on ‖ω‖₂ per sample.
         delta: f64,
+        /// G (2n × k), how ω enters the error state.
         #[serde(default)]
         gain: Option<Vec<Vec<f64>>>,
     },
