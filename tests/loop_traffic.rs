@@ -43,7 +43,10 @@ fn bytes(system: &str, ring: ParamsChoice, packing: Packing) -> (BytesPerStep, u
 fn a_unicycle_sample_is_one_ciphertext_each_way_within_the_budgets() {
     let (b, log_n) = bytes("unicycle", ParamsChoice::Seed, Packing::Regions);
     assert_eq!(log_n, 14);
-    assert_eq!(b.by_kind.reference, 0, "the reference travels in the sample");
+    assert_eq!(
+        b.by_kind.reference, 0,
+        "the reference travels in the sample"
+    );
     assert_eq!(b.up, b.by_kind.sample);
     assert_eq!(b.down, b.by_kind.reply);
     assert!(b.up + b.down <= 600_000, "{b:?}");

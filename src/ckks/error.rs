@@ -261,8 +261,11 @@ pub enum CkksError {
     /// A wire trim above what the level allows (see `Trim::max_bits`).
     #[error("{poly}: a trim of {bits} bits exceeds the {max} allowed at this level")]
     TrimOutOfRange {
+        /// Which polynomial (c0, c1) would be trimmed.
         poly: &'static str,
+        /// The trim asked for.
         bits: u32,
+        /// The most the level allows.
         max: u32,
     },
     /// Bytes from a peer that the wire decoder refused.
