@@ -9,7 +9,7 @@ use super::security::SecurityLevel;
 pub const SECURE_LOG_N: std::ops::RangeInclusive<u32> = 12..=15;
 
 /// log₂ of the scale Δ the planner and `flatcrypt simulate` use by default:
-/// the smallest that keeps flooded decryptions (30 statistical bits, 2^16
+/// the smallest that keeps flooded decryptions (30 statistical bits, 2^14
 /// decryptions per key) of the unicycle loop within 1e-4 of the clear run
 /// over the paper's 15 s (docs/security.md, "Flooding in the loop").
 pub const DEFAULT_LOG_SCALE: u32 = 56;
