@@ -69,9 +69,6 @@ mod products;
 mod rotation;
 mod security;
 mod trim;
-// Its error type is still being documented on another branch; drop the
-// allow once `cargo doc` shows it complete.
-#[allow(missing_docs)]
 pub mod wire;
 
 pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};

@@ -26,13 +26,23 @@ pub enum DomainError {
     /// A lane count this domain cannot carry.
     #[error("{domain} domain carries {expected} lane(s), got {got}")]
     Lanes {
+        /// Which domain refused ("clear", "quantized", "encrypted", or "reply"
+        /// for a decoded reply too short for the plant).
         domain: &'static str,
+        /// Lanes it needs: the exact count per value; for a new encrypted
+        /// domain the slot count (an upper bound); for a reply the minimum.
         expected: usize,
+        /// Lanes supplied.
         got: usize,
     },
     /// NaN or infinity among the lanes.
     #[error("lane {index} is not finite ({value})")]
-    NotFinite { index: usize, value: f64 },
+    NotFinite {
+        /// Position of the first non-finite lane, from 0.
+        index: usize,
+        /// Its value (NaN or ±infinity).
+        value: f64,
+    },
     /// Flooded decryption with no declared reply to size the flooding by
     /// (`Encrypted::expect_replies`).
     #[error(
@@ -42,7 +52,12 @@ pub enum DomainError {
     NoNoiseEstimate,
     /// The key served its budget of flooded decryptions: re-key first.
     #[error("the secret key served {decryptions} of {budget} flooded decryptions: re-key first")]
-    BudgetSpent { decryptions: u64, budget: u64 },
+    BudgetSpent {
+        /// Flooded decryptions done under the current key.
+        decryptions: u64,
+        /// Flooded decryptions one key may serve (`Flooding::budget`).
+        budget: u64,
+    },
     /// A value computed under keys that were replaced since.
     #[error("the value was computed under replaced keys (re-encrypt it after a re-key)")]
     StaleKeys,

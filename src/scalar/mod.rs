@@ -24,8 +24,6 @@ pub use noise::{
     Tightness, UNLIMITED_LEVEL, coefficient_std,
 };
 mod cipher;
-// Still being documented on another branch; drop the allow once complete.
-#[allow(missing_docs)]
 mod domain;
 
 pub use cipher::Cipher;
