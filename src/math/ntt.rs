@@ -5,12 +5,15 @@
 //! `fwd(a)[j] = a(ψ^(2·bitrev(j)+1))` for one primitive 2n-th root ψ, so
 //! Galois automorphisms act on NTT vectors as fixed permutations.
 //!
-//! For p < 2^61 on CPUs with AVX-512 IFMA the transforms run on our own
-//! kernel, `harvey`, instead: its outputs equal tfhe-ntt's bit for bit,
-//! and it lifts a single-prime source inside the first forward pass and
-//! reads an out-of-place inverse's source in its first pass. tfhe-ntt
-//! remains the portable path and, in the tests, the kernel's oracle.
+//! The transforms run on our own kernels where one applies: `harvey`
+//! (AVX-512 IFMA, p < 2^61) and `fma` (the `avx2` class, p < 2^45, FP64
+//! FMA products). Their outputs equal tfhe-ntt's bit for bit; they lift a
+//! single-prime source inside the first forward pass and read an
+//! out-of-place inverse's source in its first pass. tfhe-ntt remains the
+//! portable path and, in the tests, the kernels' oracle.
 
+#[cfg(target_arch = "x86_64")]
+mod fma;
 #[cfg(target_arch = "x86_64")]
 mod harvey;
 
@@ -26,9 +29,28 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
     }
 }
 
-/// Our kernel for p < 2^61, if it applies on this CPU.
+/// One of our kernels, if one applies to this prime in the class in force.
 #[cfg(target_arch = "x86_64")]
-type Own = Option<Box<harvey::Harvey>>;
+enum Kernel {
+    /// AVX-512 IFMA, p < 2^61.
+    Harvey(Box<harvey::Harvey>),
+    /// AVX2 FP64 FMA, p < 2^45.
+    Fma(Box<fma::Fma>),
+}
+
+/// Calls the same method on whichever kernel it is.
+#[cfg(target_arch = "x86_64")]
+macro_rules! on_kernel {
+    ($k:expr, $f:ident($($arg:expr),*)) => {
+        match $k {
+            Kernel::Harvey(h) => h.$f($($arg),*),
+            Kernel::Fma(f) => f.$f($($arg),*),
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+type Own = Option<Kernel>;
 #[cfg(not(target_arch = "x86_64"))]
 type Own = Option<std::convert::Infallible>;
 
@@ -117,7 +139,7 @@ impl NttPlan {
     pub fn fwd(&self, a: &mut [u64]) {
         match &*self.engine {
             #[cfg(target_arch = "x86_64")]
-            Engine::Fast(_, Some(k)) => k.fwd(a),
+            Engine::Fast(_, Some(k)) => on_kernel!(k, fwd(a)),
             Engine::Fast(plan, _) => plan.fwd(a),
             Engine::Reference(pows) => {
                 let out = transform(a, pows, &self.modulus, 1);
@@ -133,9 +155,9 @@ impl NttPlan {
     pub fn fwd_lifted(&self, out: &mut [u64], x: &[u64], q: u64) {
         #[cfg(target_arch = "x86_64")]
         if let Engine::Fast(_, Some(k)) = &*self.engine
-            && k.lifts(q)
+            && on_kernel!(k, lifts(q))
         {
-            return k.fwd_lifted(out, x, q);
+            return on_kernel!(k, fwd_lifted(out, x, q));
         }
         super::simd::lift_centered(out, x, q, &self.modulus);
         self.fwd(out);
@@ -146,7 +168,7 @@ impl NttPlan {
     pub fn inv_into(&self, out: &mut [u64], src: &[u64]) {
         #[cfg(target_arch = "x86_64")]
         if let Engine::Fast(_, Some(k)) = &*self.engine {
-            return k.inv_into(out, src);
+            return on_kernel!(k, inv_into(out, src));
         }
         out.copy_from_slice(src);
         self.inv(out);
@@ -156,7 +178,7 @@ impl NttPlan {
     pub fn inv(&self, a: &mut [u64]) {
         match &*self.engine {
             #[cfg(target_arch = "x86_64")]
-            Engine::Fast(_, Some(k)) => k.inv(a),
+            Engine::Fast(_, Some(k)) => on_kernel!(k, inv(a)),
             Engine::Fast(plan, _) => {
                 plan.inv(a);
                 plan.normalize(a);
@@ -202,10 +224,14 @@ impl NttPlan {
     }
 }
 
-/// Our kernel when p is in its range and the CPU has AVX-512 IFMA.
+/// Our kernel for p in the class in force: the AVX-512 IFMA one, else the
+/// AVX2 FMA one (small primes only), else none.
 #[cfg(target_arch = "x86_64")]
 fn own_kernel(n: usize, m: &Modulus, psi: u64) -> Own {
-    harvey::Harvey::new(n, m, psi).map(Box::new)
+    if let Some(h) = harvey::Harvey::new(n, m, psi) {
+        return Some(Kernel::Harvey(Box::new(h)));
+    }
+    fma::Fma::new(n, m, psi).map(|f| Kernel::Fma(Box::new(f)))
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -322,15 +348,21 @@ mod tests {
             let n = 1usize << log_n;
             let p = ntt_primes(bits, n, 1, &[]).unwrap()[0];
             let q = ntt_primes(from_bits, n, 1, &[p]).unwrap()[0];
-            let plan = NttPlan::new(n, p).unwrap();
             let mut x = random_poly(n, q, seed);
             x[..4].copy_from_slice(&[q / 2, q / 2 + 1, q - 1, 0]);
             let mut want = vec![0u64; n];
-            crate::math::simd::scalar::lift_centered(&mut want, &x, q, plan.modulus());
-            plan.fwd(&mut want);
-            let mut got = vec![0u64; n];
-            plan.fwd_lifted(&mut got, &x, q);
-            prop_assert_eq!(got, want);
+            let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
+            crate::math::simd::scalar::lift_centered(&mut want, &x, q, &Modulus::new(p).unwrap());
+            oracle.fwd(&mut want);
+            for class in crate::math::simd_class::SimdClass::supported() {
+                let got = class.scope(|| {
+                    let plan = NttPlan::new(n, p).unwrap();
+                    let mut got = vec![0u64; n];
+                    plan.fwd_lifted(&mut got, &x, q);
+                    got
+                }).unwrap();
+                prop_assert_eq!(&got, &want, "class {}", class);
+            }
         }
     }
 
@@ -360,7 +392,11 @@ mod tests {
                 let p = ntt_primes(bits, n, 4, &[]).unwrap()[which];
                 let plan = NttPlan::new(n, p).unwrap();
                 #[cfg(target_arch = "x86_64")]
-                prop_assert_eq!(uses_own_kernel(&plan), p < 1 << 61 && harvey::kernel_available());
+                prop_assert_eq!(
+                    uses_own_kernel(&plan),
+                    (p < 1 << 61 && harvey::kernel_available())
+                        || (fma::takes(n, p) && fma::kernel_available())
+                );
                 let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
                 let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
                 let (mut got, mut want) = (a.clone(), a.clone());
