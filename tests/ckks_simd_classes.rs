@@ -4,10 +4,13 @@
 //! relinearization and rescale (inner products, basis conversion),
 //! rotations and conjugation (automorphisms), decryption. Parameters, keys
 //! and operations are all built inside each class's scope, so the NTT plans
-//! are that class's too. The bytes compared are the wire encodings.
+//! are that class's too. The bytes compared are the wire encodings. The
+//! oracle runs on one thread ([`par::sequential`]), the classes on the
+//! worker pool, so the pool's results are checked bit for bit as well.
 mod ckks_support;
 use ckks_support::*;
 use flatcrypt::ckks::*;
+use flatcrypt::math::par;
 use flatcrypt::math::simd_class::SimdClass;
 use proptest::prelude::*;
 
@@ -69,11 +72,13 @@ proptest! {
     #[test]
     fn every_class_matches_the_portable_one_bit_for_bit(s1 in any::<u64>(), s2 in any::<u64>()) {
         for lit in literals() {
-            let oracle = SimdClass::Portable.scope(|| transcript(&lit, s1, s2)).unwrap();
-            for class in SimdClass::supported().into_iter().skip(1) {
+            let oracle = SimdClass::Portable
+                .scope(|| par::sequential(|| transcript(&lit, s1, s2)))
+                .unwrap();
+            for class in SimdClass::supported() {
                 let got = class.scope(|| transcript(&lit, s1, s2)).unwrap();
                 for (i, (g, o)) in got.0.iter().zip(&oracle.0).enumerate() {
-                    prop_assert!(g == o, "{class}: object {i} differs from the portable class");
+                    prop_assert!(g == o, "{class}: object {i} differs from the portable class on one thread");
                 }
                 for (g, o) in got.1.iter().zip(&oracle.1) {
                     prop_assert!(g.iter().zip(o).all(|(x, y)| x.to_bits() == y.to_bits()), "{class}: decryption differs");
@@ -81,6 +86,12 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn the_pool_has_every_core() {
+    assert_eq!(par::threads(), par::cores());
+    assert_eq!(par::sequential(par::threads), 1);
 }
 
 #[test]

@@ -7,6 +7,7 @@ use super::error::CkksError;
 use super::keys::{PublicKey, SecretKey};
 use super::keyswitch::mod_down;
 use super::params::Params;
+use crate::math::par;
 use crate::math::poly::{Ntt, RnsPoly, SecretPoly};
 use crate::math::sampler::{Sampler, uniform_from_seed};
 use std::sync::Arc;
@@ -164,14 +165,20 @@ impl SymmetricEncryptor {
         }
         e.zeroize();
         let seed = self.sampler.seed();
-        let a = uniform_from_seed(&seed, params.q_moduli(level), params.n());
-        let mut c0 =
-            RnsPoly::from_signed(&coeffs, params.q_moduli(level)).into_ntt(params.q_plans(level));
-        coeffs.zeroize();
-        c0.sub_assign(
-            &SecretPoly(RnsPoly::mul(&a, &self.sk.ntt, params.q_plans(level))),
-            params.q_moduli(level),
+        // a·s (a expanded from the seed) and the message's NTT are independent.
+        let sk = &self.sk.ntt;
+        let (a_s, mut c0) = par::join(
+            || {
+                let a = uniform_from_seed(&seed, params.q_moduli(level), params.n());
+                SecretPoly(RnsPoly::mul(&a, sk, params.q_plans(level)))
+            },
+            || {
+                RnsPoly::from_signed(&coeffs, params.q_moduli(level))
+                    .into_ntt(params.q_plans(level))
+            },
         );
+        coeffs.zeroize();
+        c0.sub_assign(&a_s, params.q_moduli(level));
         Ok(SeededCiphertext {
             c0,
             seed,

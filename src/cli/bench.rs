@@ -1,5 +1,6 @@
-//! `flatcrypt bench`: single-threaded timings for side-by-side runs with
-//! the peer libraries (compare ratios in one session, never absolute times).
+//! `flatcrypt bench`: timings for side-by-side runs with the peer libraries
+//! (compare ratios in one session, never absolute times); `--threads 1` for
+//! single-threaded peers.
 
 use super::loop_args::LoopArgs;
 use crate::ckks::Params;
@@ -27,6 +28,9 @@ pub enum Which {
         /// Time only this operation (for profiling).
         #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(bench::OPERATIONS))]
         only: Option<String>,
+        /// The worker pool.
+        #[command(flatten)]
+        threads: super::threads::Threads,
     },
     /// Median and p99 ms of one encrypted closed-loop sample (plant + cloud).
     Loop {
@@ -42,6 +46,9 @@ pub enum Which {
         /// One JSON object.
         #[arg(long)]
         json: bool,
+        /// The worker pool.
+        #[command(flatten)]
+        threads: super::threads::Threads,
     },
 }
 
@@ -53,7 +60,9 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             reps,
             json,
             only,
+            threads,
         } => {
+            threads.apply()?;
             let params = Params::new(ParamsLiteral::for_depth(log_n, depth, 40))?;
             let rows = bench::run(&params, reps, only.as_deref())?;
             let simd = crate::math::simd_class::SimdClass::active();
@@ -63,10 +72,12 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                     .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
                     .collect();
                 obj.insert("simd".into(), serde_json::json!(simd.name()));
+                obj.insert("threads".into(), serde_json::json!(threads.threads));
                 println!("{}", serde_json::Value::Object(obj));
             } else {
                 println!(
-                    "flatcrypt N=2^{log_n} depth={depth} simd={simd} (median ms, single thread)"
+                    "flatcrypt N=2^{log_n} depth={depth} simd={simd} threads={} (median ms)",
+                    threads.threads
                 );
                 for (k, v) in rows {
                     println!("{k:>20} {v:9.3}");
@@ -78,7 +89,9 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
             system,
             steps,
             json,
+            threads,
         } => {
+            threads.apply()?;
             let info = crate::flat::systems::by_name(&system)?;
             let mut plan = run.plan_options(info.orders, info.flat_outputs.len())?;
             plan.config.horizon = plan.config.period * steps as f64;
@@ -99,13 +112,13 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                 println!(
                     "{}",
                     serde_json::json!({"system": system, "log_n": r.params.log_n, "steps": r.steps,
-                        "p50_ms": latency.p50, "p99_ms": latency.p99,
+                        "p50_ms": latency.p50, "p99_ms": latency.p99, "threads": threads.threads,
                         "bytes_up": bytes.up, "bytes_down": bytes.down})
                 );
             } else {
                 println!(
-                    "{system} encrypted loop, N = 2^{}, {} samples: p50 {:.2} ms, p99 {:.2} ms per sample",
-                    r.params.log_n, r.steps, latency.p50, latency.p99
+                    "{system} encrypted loop, N = 2^{}, {} samples, {} threads: p50 {:.2} ms, p99 {:.2} ms per sample",
+                    r.params.log_n, r.steps, threads.threads, latency.p50, latency.p99
                 );
             }
         }

@@ -9,19 +9,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
-fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// Options of `flatcrypt cloud`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Where plants connect, e.g. tcp/127.0.0.1:7447.
     #[arg(long, value_parser = parse)]
     pub listen: Endpoint,
-    /// Sessions served at once (one worker each); further plants wait to be
-    /// accepted.
-    #[arg(long, default_value_t = cores())]
+    /// Sessions served at once (one worker each; further plants wait to be
+    /// accepted), and the size of the pool their operations' independent
+    /// work (RNS limbs, ciphertext parts) runs on.
+    #[arg(long, default_value_t = crate::math::par::cores())]
     pub threads: usize,
     /// A session whose plant sends nothing for this long (seconds) is freed.
     #[arg(long, default_value_t = 30.0)]
@@ -29,6 +26,7 @@ pub struct Args {
 }
 
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+    crate::math::par::set_threads(a.threads)?;
     let listener = TcpListener::bind(a.listen.0)?;
     listener.set_nonblocking(true)?;
     let stop = Arc::new(AtomicBool::new(false));

@@ -8,6 +8,7 @@ mod loop_args;
 mod params;
 mod plant;
 mod simulate;
+mod threads;
 
 use clap::{Parser, Subcommand};
 
@@ -29,7 +30,7 @@ pub enum Command {
     Systems,
     /// Check a CKKS parameter set and print its security level.
     Params(params::Args),
-    /// Time CKKS operations or the closed loop (single thread).
+    /// Time CKKS operations or the closed loop.
     #[command(subcommand)]
     Bench(bench::Which),
     /// Compute the practical-stability certificate (Theorem 2).

@@ -22,6 +22,9 @@ pub struct Args {
     /// The loop.
     #[command(flatten)]
     pub run: LoopArgs,
+    /// The worker pool.
+    #[command(flatten)]
+    pub threads: super::threads::Threads,
     /// Give up on a connection or a reply after this many seconds.
     #[arg(long, default_value_t = 10.0)]
     pub timeout: f64,
@@ -34,6 +37,7 @@ pub struct Args {
 }
 
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+    a.threads.apply()?;
     let info = crate::flat::systems::by_name(&a.system)?;
     let timeout = Duration::try_from_secs_f64(a.timeout)
         .map_err(|_| format!("--timeout {}: not a duration", a.timeout))?;

@@ -15,6 +15,9 @@ pub struct Args {
     /// The loop.
     #[command(flatten)]
     pub run: LoopArgs,
+    /// The worker pool.
+    #[command(flatten)]
+    pub threads: super::threads::Threads,
     /// Output directory (default out/<system>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -24,6 +27,7 @@ pub struct Args {
 }
 
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+    a.threads.apply()?;
     let info = crate::flat::systems::by_name(&a.system)?;
     let opts = SimulateOptions {
         mode: a.mode,

@@ -5,6 +5,7 @@ pub mod automorphism;
 pub mod chacha;
 pub mod modular;
 pub mod ntt;
+pub mod par;
 pub mod poly;
 pub mod primes;
 pub mod rns;

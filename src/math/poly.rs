@@ -10,6 +10,7 @@
 
 use super::modular::{Modulus, ShoupConst};
 use super::ntt::NttPlan;
+use super::par;
 use super::scratch::{self, Scratch};
 use super::simd;
 use super::words::Words;
@@ -272,11 +273,12 @@ impl RnsPoly<Coeff> {
     pub fn from_signed(coeffs: &[i64], moduli: &[Modulus]) -> Self {
         let n = coeffs.len();
         let mut out = RnsPoly::for_overwrite(n, moduli.len());
-        for (limb, m) in out.data.chunks_exact_mut(n.max(1)).zip(moduli) {
+        par::for_each_limb(&mut out.data[..n * moduli.len()], n, |i, limb| {
+            let m = &moduli[i];
             limb.iter_mut()
                 .zip(coeffs)
                 .for_each(|(o, &c)| *o = m.reduce_i64(c));
-        }
+        });
         out
     }
 
@@ -295,10 +297,8 @@ impl RnsPoly<Coeff> {
 
     /// Forward NTT of every limb.
     pub fn into_ntt(mut self, plans: &[NttPlan]) -> RnsPoly<Ntt> {
-        let n = self.n;
-        for (limb, plan) in self.data.chunks_exact_mut(n).zip(plans) {
-            plan.fwd(limb);
-        }
+        let (n, limbs) = (self.n, self.limb_count().min(plans.len()));
+        par::for_each_limb(&mut self.data[..limbs * n], n, |i, limb| plans[i].fwd(limb));
         self.relabel()
     }
 }
@@ -306,10 +306,8 @@ impl RnsPoly<Coeff> {
 impl RnsPoly<Ntt> {
     /// Inverse NTT of every limb.
     pub fn into_coeff(mut self, plans: &[NttPlan]) -> RnsPoly<Coeff> {
-        let n = self.n;
-        for (limb, plan) in self.data.chunks_exact_mut(n).zip(plans) {
-            plan.inv(limb);
-        }
+        let (n, limbs) = (self.n, self.limb_count().min(plans.len()));
+        par::for_each_limb(&mut self.data[..limbs * n], n, |i, limb| plans[i].inv(limb));
         self.relabel()
     }
 
@@ -317,9 +315,9 @@ impl RnsPoly<Ntt> {
     pub fn mul(a: &Self, b: &Self, plans: &[NttPlan]) -> Self {
         let limbs = a.limb_count().min(b.limb_count()).min(plans.len());
         let mut c = RnsPoly::for_overwrite(a.n, limbs);
-        for (k, plan) in plans.iter().enumerate().take(limbs) {
-            plan.mul_into(c.limb_mut(k), a.limb(k), b.limb(k));
-        }
+        par::for_each_limb(&mut c.data[..limbs * a.n], a.n, |k, limb| {
+            plans[k].mul_into(limb, a.limb(k), b.limb(k))
+        });
         c
     }
 
@@ -340,17 +338,11 @@ impl RnsPoly<Ntt> {
             .map(|(a, b)| a.limb_count().min(b.limb_count()))
             .fold(plans.len(), usize::min);
         let mut c = RnsPoly::for_overwrite(n, limbs);
-        let mut xs = Vec::with_capacity(terms.len());
-        let mut ys = Vec::with_capacity(terms.len());
-        for (k, plan) in plans.iter().enumerate().take(limbs) {
-            xs.clear();
-            ys.clear();
-            for (a, b) in terms {
-                xs.push(a.limb(k));
-                ys.push(b.limb(k));
-            }
-            simd::dot_products([c.limb_mut(k)], &xs, [&ys], plan.modulus());
-        }
+        par::for_each_limb(&mut c.data[..limbs * n], n, |k, limb| {
+            let xs: Vec<&[u64]> = terms.iter().map(|(a, _)| a.limb(k)).collect();
+            let ys: Vec<&[u64]> = terms.iter().map(|(_, b)| b.limb(k)).collect();
+            simd::dot_products([limb], &xs, [&ys], plans[k].modulus());
+        });
         c
     }
 }

@@ -110,6 +110,19 @@ impl SimdClass {
         Ok(f())
     }
 
+    /// Runs `f` with this class in force on the calling thread, unchecked:
+    /// for carrying the class in force (so one the CPU has) to a worker.
+    pub(crate) fn carry<R>(self, f: impl FnOnce() -> R) -> R {
+        struct Restore(u8);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                OVERRIDE.with(|o| o.set(self.0));
+            }
+        }
+        let _restore = Restore(OVERRIDE.with(|o| o.replace(self as u8)));
+        f()
+    }
+
     /// The class in force on this thread.
     pub fn active() -> SimdClass {
         active()
