@@ -174,7 +174,7 @@ mod tests {
                 let (mut seen, mut data) = (vec![None; 5], vec![0u64; 5 * 3]);
                 class
                     .scope(|| {
-                        let run = || {
+                        let mut run = || {
                             let (a, b) = join(SimdClass::active, SimdClass::active);
                             assert_eq!((a, b), (class, class));
                             let cells: Vec<_> =
