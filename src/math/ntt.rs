@@ -6,14 +6,14 @@
 //! Galois automorphisms act on NTT vectors as fixed permutations.
 //!
 //! The transforms run on our own kernels where one applies: `harvey`
-//! (AVX-512 IFMA, p < 2^61) and `fma` (the `avx2` class, p < 2^45, FP64
-//! FMA products). Their outputs equal tfhe-ntt's bit for bit; they lift a
+//! (AVX-512 IFMA, p < 2^61) and `avx2` (the `avx2` class, p < 2^60: FP64
+//! FMA products below 2^45, Shoup products from 32×32-bit multiplies above). Their outputs equal tfhe-ntt's bit for bit; they lift a
 //! single-prime source inside the first forward pass and read an
 //! out-of-place inverse's source in its first pass. tfhe-ntt remains the
 //! portable path and, in the tests, the kernels' oracle.
 
 #[cfg(target_arch = "x86_64")]
-mod fma;
+mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod harvey;
 
@@ -34,8 +34,8 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
 enum Kernel {
     /// AVX-512 IFMA, p < 2^61.
     Harvey(Box<harvey::Harvey>),
-    /// AVX2 FP64 FMA, p < 2^45.
-    Fma(Box<fma::Fma>),
+    /// AVX2, p < 2^60.
+    Avx2(Box<avx2::Avx2Ntt>),
 }
 
 /// Calls the same method on whichever kernel it is.
@@ -44,7 +44,7 @@ macro_rules! on_kernel {
     ($k:expr, $f:ident($($arg:expr),*)) => {
         match $k {
             Kernel::Harvey(h) => h.$f($($arg),*),
-            Kernel::Fma(f) => f.$f($($arg),*),
+            Kernel::Avx2(a) => a.$f($($arg),*),
         }
     };
 }
@@ -225,13 +225,13 @@ impl NttPlan {
 }
 
 /// Our kernel for p in the class in force: the AVX-512 IFMA one, else the
-/// AVX2 FMA one (small primes only), else none.
+/// AVX2 one, else none.
 #[cfg(target_arch = "x86_64")]
 fn own_kernel(n: usize, m: &Modulus, psi: u64) -> Own {
     if let Some(h) = harvey::Harvey::new(n, m, psi) {
         return Some(Kernel::Harvey(Box::new(h)));
     }
-    fma::Fma::new(n, m, psi).map(|f| Kernel::Fma(Box::new(f)))
+    avx2::Avx2Ntt::new(n, m, psi).map(|a| Kernel::Avx2(Box::new(a)))
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -395,7 +395,7 @@ mod tests {
                 prop_assert_eq!(
                     uses_own_kernel(&plan),
                     (p < 1 << 61 && harvey::kernel_available())
-                        || (fma::takes(n, p) && fma::kernel_available())
+                        || (avx2::takes(n, p) && avx2::kernel_available())
                 );
                 let oracle = tfhe_ntt::prime64::Plan::try_new(n, p).unwrap();
                 let a = if extreme { vec![p - 1; n] } else { random_poly(n, p, seed) };
