@@ -14,6 +14,7 @@ use super::params::Params;
 use crate::math::automorphism::Automorphism;
 use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
+use crate::math::par;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
 use crate::math::scratch::Scratch;
@@ -27,10 +28,11 @@ pub(crate) fn key_switch(
     key: &KeySwitchKey,
 ) -> [RnsPoly<Ntt>; 2] {
     let [a0, a1] = key_switch_ext(params, level, d, key);
-    [
-        mod_down(params, level, a0, None),
-        mod_down(params, level, a1, None),
-    ]
+    let (k0, k1) = par::join(
+        || mod_down(params, level, a0, None),
+        || mod_down(params, level, a1, None),
+    );
+    [k0, k1]
 }
 
 /// ModUp and the inner product with the key, before ModDown: (a0, a1) over
@@ -126,13 +128,10 @@ impl<'a> ModUp<'a> {
         let part = lc.digits(key.partition);
         let (n, total) = (params.n(), lc.qp_moduli.len());
         let mut d_coeff = Scratch::take(d.data().len());
-        for ((limb, src), plan) in d_coeff
-            .chunks_exact_mut(n)
-            .zip(d.data().chunks_exact(n))
-            .zip(params.q_plans(level))
-        {
-            plan.inv_into(limb, src);
-        }
+        let plans = params.q_plans(level);
+        par::for_each_limb(&mut d_coeff, n, |i, limb| {
+            plans[i].inv_into(limb, d.limb(i))
+        });
         let mut ups = Scratch::take(
             part.ranges
                 .iter()
@@ -150,10 +149,8 @@ impl<'a> ModUp<'a> {
             }
             let buf = &mut ups[at..at + conv.to_len() * n];
             conv.convert(&d_coeff[digit.start * n..digit.end * n], buf);
-            let outside = (0..total).filter(|k| !digit.contains(k));
-            for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                lc.qp_plans[k].fwd(limb);
-            }
+            let outside: Vec<usize> = (0..total).filter(|k| !digit.contains(k)).collect();
+            par::for_each_limb(buf, n, |i, limb| lc.qp_plans[outside[i]].fwd(limb));
             at += conv.to_len() * n;
         }
         ModUp {

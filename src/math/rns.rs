@@ -2,6 +2,7 @@
 //! centered reconstruction to f64 (Garner), and fast basis conversion.
 
 use super::modular::{Modulus, ShoupConst};
+use super::par;
 use super::scratch::Scratch;
 use super::simd;
 
@@ -217,13 +218,12 @@ impl BasisConverter {
             &mut v,
         );
         // Pass 2, per target limb: Σ y_i·(Q/q_i) − v·Q, reduced term by term.
-        for ((out, b), (row, vq)) in output
-            .chunks_exact_mut(n)
-            .zip(&self.to)
-            .zip(self.qhat_mod_b.iter().zip(&self.v_q_mod_b))
-        {
-            simd::dot_sub(out, &y, n, row, vq, &v, b, &self.from);
-        }
+        let (y, v) = (&y[..], &v[..]);
+        let limbs = self.to.len().min(output.len() / n);
+        par::for_each_limb(&mut output[..limbs * n], n, |i, out| {
+            let (row, vq) = (&self.qhat_mod_b[i], &self.v_q_mod_b[i]);
+            simd::dot_sub(out, y, n, row, vq, v, &self.to[i], &self.from);
+        });
     }
 
     /// One source prime q: the centered value is x − q·[x > q/2]; branch-free.
