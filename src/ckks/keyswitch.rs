@@ -83,11 +83,13 @@ pub(crate) fn key_switch_permuted(
         let [t0, t1] = &mut top;
         up.dot_into(k, [&mut t0[at.clone()], &mut t1[at]]);
     }
-    for t in &mut top {
+    let inv_top = |t: &mut Scratch| {
         for (limb, plan) in t.chunks_exact_mut(n).zip(&lc.qp_plans[kept..]) {
             plan.inv(limb);
         }
-    }
+    };
+    let [t0, t1] = &mut top;
+    par::join(|| inv_top(t0), || inv_top(t1));
     let [mut r0, mut r1] = top
         .each_ref()
         .map(|t| DivisorResidue::new(t, n, lc.qp_moduli[kept].value(), &lc.moddown, kept, None));
@@ -99,8 +101,31 @@ pub(crate) fn key_switch_permuted(
         let (m, w) = (plan.modulus(), lc.p_inv[k]);
         let [o0, o1] = &mut out;
         let c = Some(c.limb(k));
-        simd::combine_mul_shoup_permuted(o0.limb_mut(k), &x0, r0.ntt(k, plan), c, m, w, blocks);
-        simd::combine_mul_shoup_permuted(o1.limb_mut(k), &x1, r1.ntt(k, plan), None, m, w, blocks);
+        let (x0, x1, r0, r1) = (&x0, &x1, &mut r0, &mut r1);
+        par::join(
+            || {
+                simd::combine_mul_shoup_permuted(
+                    o0.limb_mut(k),
+                    x0,
+                    r0.ntt(k, plan),
+                    c,
+                    m,
+                    w,
+                    blocks,
+                )
+            },
+            || {
+                simd::combine_mul_shoup_permuted(
+                    o1.limb_mut(k),
+                    x1,
+                    r1.ntt(k, plan),
+                    None,
+                    m,
+                    w,
+                    blocks,
+                )
+            },
+        );
     }
     out
 }
