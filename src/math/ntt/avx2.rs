@@ -5,7 +5,7 @@
 //!   has no 64-bit integer multiply, and its 32×32 partial products cost
 //!   three to four multiplies per 64-bit one, while the FMA units take two
 //!   double products per cycle.
-//! * Shoup (`Arith<true>`), 2^45 ≤ p < 2^60: Harvey's butterflies on u64 with the
+//! * Shoup (`Arith<true>`), the other primes below 2^60: Harvey's butterflies on u64 with the
 //!   approximate Shoup quotient of `simd/avx2.rs` (three 32×32 multiplies,
 //!   at most two short), values lazily in [0, 4p).
 //!
@@ -51,8 +51,8 @@ const BLOCK: usize = 2048;
 /// Below this bound a prime takes the FP64 products.
 pub(super) const FP_MODULUS: u64 = 1 << 45;
 
-/// Below this bound (and from [`FP_MODULUS`]) a prime takes the Shoup
-/// products: 8p < 2^63.
+/// Below this bound a prime the FP64 products do not take takes the Shoup
+/// ones: 8p < 2^63.
 pub(super) const SHOUP_MODULUS: u64 = 1 << 60;
 
 /// Bound on every FP64 intermediate magnitude (see the module doc).
@@ -87,13 +87,13 @@ enum Lift {
     Fold { half: u64, qp: u64 },
 }
 
-/// Whether the kernel's bounds hold for size n and prime p: n ≥ 16 a power
-/// of two, and p < [`FP_MODULUS`] with (log2 n + 3)·p < 2^49 or p <
-/// [`SHOUP_MODULUS`].
+/// Whether the kernel takes size n and prime p: n ≥ 16 a power of two and
+/// p < [`SHOUP_MODULUS`] (FP64 products where [`fp_takes`], else Shoup).
 pub(super) fn takes(n: usize, p: u64) -> bool {
-    n >= 16 && n.is_power_of_two() && (fp_takes(n, p) || (p >= FP_MODULUS && p < SHOUP_MODULUS))
+    n >= 16 && n.is_power_of_two() && p < SHOUP_MODULUS
 }
 
+/// Whether the FP64 bounds hold: p < [`FP_MODULUS`] and (log2 n + 3)·p < 2^49.
 fn fp_takes(n: usize, p: u64) -> bool {
     p < FP_MODULUS && ((n.trailing_zeros() + 3) as f64) * (p as f64) < MAX_VALUE
 }
