@@ -1,13 +1,14 @@
 //! Our AVX2 negacyclic NTT (the `avx2` class), one schedule over two
 //! modular products chosen by measurement against tfhe-ntt's AVX2 plans:
 //!
-//! * FP64 (`Arith<false>`), p < 2^45: FP64 fused multiply-adds on signed lazy doubles. AVX2
-//!   has no 64-bit integer multiply, and its 32×32 partial products cost
-//!   three to four multiplies per 64-bit one, while the FMA units take two
-//!   double products per cycle.
-//! * Shoup (`Arith<true>`), the other primes below 2^60: Harvey's butterflies on u64 with the
-//!   approximate Shoup quotient of `simd/avx2.rs` (three 32×32 multiplies,
-//!   at most two short), values lazily in [0, 4p).
+//! * FP64 (`Arith<false>`), p < 2^45: fused multiply-adds on signed lazy
+//!   doubles. AVX2 has no 64-bit integer multiply, and its 32×32 partial
+//!   products cost three to four multiplies per 64-bit one, while the FMA
+//!   units take two double products per cycle.
+//! * Shoup (`Arith<true>`), the other primes below 2^60: Harvey's
+//!   butterflies on u64 with the approximate Shoup quotient of
+//!   `simd/avx2.rs` (three 32×32 multiplies, at most two short), values
+//!   lazily in [0, 8p).
 //!
 //! **FP64.** Values are doubles that are exact integers, *signed* and
 //! lazily reduced: congruent to the true residue modulo p, with magnitude
