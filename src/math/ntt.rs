@@ -50,6 +50,20 @@ macro_rules! on_kernel {
 }
 
 #[cfg(target_arch = "x86_64")]
+impl Kernel {
+    /// Whether the kernel also runs the plain forward transform: not the
+    /// AVX2 Shoup width, whose forward is no faster than tfhe-ntt's AVX2
+    /// plan on the CPUs measured (docs/performance.md); its inverse and
+    /// lifted forward are.
+    fn plain_fwd(&self) -> bool {
+        match self {
+            Kernel::Harvey(_) => true,
+            Kernel::Avx2(a) => !a.wide(),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
 type Own = Option<Kernel>;
 #[cfg(not(target_arch = "x86_64"))]
 type Own = Option<std::convert::Infallible>;
@@ -139,7 +153,7 @@ impl NttPlan {
     pub fn fwd(&self, a: &mut [u64]) {
         match &*self.engine {
             #[cfg(target_arch = "x86_64")]
-            Engine::Fast(_, Some(k)) => on_kernel!(k, fwd(a)),
+            Engine::Fast(_, Some(k)) if k.plain_fwd() => on_kernel!(k, fwd(a)),
             Engine::Fast(plan, _) => plan.fwd(a),
             Engine::Reference(pows) => {
                 let out = transform(a, pows, &self.modulus, 1);

@@ -162,6 +162,11 @@ impl Avx2Ntt {
         })
     }
 
+    /// Whether the plan runs the Shoup products (else FP64).
+    pub(super) fn wide(&self) -> bool {
+        self.wide
+    }
+
     /// Coefficients (< p) → evaluations in bit-reversed order, canonical.
     pub(super) fn fwd(&self, a: &mut [u64]) {
         assert_eq!(a.len(), self.n);
