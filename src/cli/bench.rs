@@ -64,7 +64,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
         } => {
             threads.apply()?;
             let params = Params::new(ParamsLiteral::for_depth(log_n, depth, 40))?;
-            let rows = bench::run(&params, reps, only.as_deref())?;
+            let rows = crate::math::par::install(|| bench::run(&params, reps, only.as_deref()))?;
             let simd = crate::math::simd_class::SimdClass::active();
             if json {
                 let mut obj: serde_json::Map<String, serde_json::Value> = rows
@@ -102,7 +102,7 @@ pub(super) fn run(w: Which) -> Result<(), Box<dyn std::error::Error>> {
                 quiet: true,
                 seed: None,
             };
-            let sim = simulate_builtin(&system, &opts);
+            let sim = crate::math::par::install(|| simulate_builtin(&system, &opts));
             let _ = std::fs::remove_dir_all(&opts.out);
             let r = sim?.report;
             let (Some(latency), Some(bytes)) = (r.latency_ms, r.bytes_per_step) else {

@@ -64,7 +64,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             run_plant(system, &self.0, self.1)
         }
     }
-    let sim = visit(&a.system, Plant(opts, link))??;
+    let sim = crate::math::par::install(|| visit(&a.system, Plant(opts, link)))??;
     let r = &sim.report;
     if let (Some(l), Some(n)) = (&r.latency_ms, &r.network) {
         println!(

@@ -39,7 +39,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         quiet: a.quiet,
         seed: None,
     };
-    let sim = simulate_builtin(&a.system, &opts)?;
+    let sim = crate::math::par::install(|| simulate_builtin(&a.system, &opts))?;
     let r = &sim.report;
     println!(
         "{}: {} steps of {} s, N = 2^{}, {} bits secure, depth {} per step",

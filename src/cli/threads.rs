@@ -12,7 +12,8 @@ pub struct Threads {
 }
 
 impl Threads {
-    /// Sizes the pool; call before any CKKS work.
+    /// Sizes the pool; call before any CKKS work, then run the work through
+    /// [`par::install`].
     pub fn apply(&self) -> Result<(), par::ParError> {
         par::set_threads(self.threads)
     }

@@ -125,6 +125,20 @@ fn parallel() -> Option<&'static rayon::ThreadPool> {
     pool()
 }
 
+/// Runs `f` on one of the pool's threads (in the caller's SIMD class), so
+/// that the joins it starts are cheap work-stealing ones instead of a
+/// hand-off to the pool and back (≈ 15 µs each on a 2-core VM); the
+/// programs run their samples this way. Without a pool, on the caller.
+pub fn install<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    match parallel() {
+        Some(pool) => {
+            let class = SimdClass::active();
+            pool.install(|| class.carry(f))
+        }
+        None => f(),
+    }
+}
+
 /// (a(), b()), the two possibly on different threads.
 pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
 where
