@@ -17,6 +17,7 @@ use super::params::Params;
 use crate::math::automorphism::Automorphism;
 use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
+use crate::math::par;
 use crate::math::poly::{Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
 use crate::math::scratch::Scratch;
@@ -31,10 +32,11 @@ pub(crate) fn key_switch(
     key: &KeySwitchKey,
 ) -> [RnsPoly<Ntt>; 2] {
     let [a0, a1] = key_switch_ext(params, level, d, key);
-    [
-        mod_down(params, level, a0, None),
-        mod_down(params, level, a1, None),
-    ]
+    let (k0, k1) = par::join(
+        || mod_down(params, level, a0, None),
+        || mod_down(params, level, a1, None),
+    );
+    [k0, k1]
 }
 
 /// ModUp and the inner product with the key, before ModDown: (a0, a1) over
@@ -135,11 +137,13 @@ fn key_switch_permuted_with(
         let [t0, t1] = &mut top;
         up.dot_into(key, k, [&mut t0[at.clone()], &mut t1[at]]);
     }
-    for t in &mut top {
+    let inv_top = |t: &mut Scratch| {
         for (limb, plan) in t.chunks_exact_mut(n).zip(&lc.qp_plans[kept..]) {
             plan.inv(limb);
         }
-    }
+    };
+    let [t0, t1] = &mut top;
+    par::join(|| inv_top(t0), || inv_top(t1));
     let [mut r0, mut r1] = top
         .each_ref()
         .map(|t| DivisorResidue::new(t, n, lc.qp_moduli[kept].value(), &lc.moddown, kept, None));
@@ -151,8 +155,31 @@ fn key_switch_permuted_with(
         let (m, w) = (plan.modulus(), lc.p_inv[k]);
         let [o0, o1] = &mut out;
         let c = Some(c.limb(k));
-        simd::combine_mul_shoup_permuted(o0.limb_mut(k), &x0, r0.ntt(k, plan), c, m, w, blocks);
-        simd::combine_mul_shoup_permuted(o1.limb_mut(k), &x1, r1.ntt(k, plan), None, m, w, blocks);
+        let (x0, x1, r0, r1) = (&x0, &x1, &mut r0, &mut r1);
+        par::join(
+            || {
+                simd::combine_mul_shoup_permuted(
+                    o0.limb_mut(k),
+                    x0,
+                    r0.ntt(k, plan),
+                    c,
+                    m,
+                    w,
+                    blocks,
+                )
+            },
+            || {
+                simd::combine_mul_shoup_permuted(
+                    o1.limb_mut(k),
+                    x1,
+                    r1.ntt(k, plan),
+                    None,
+                    m,
+                    w,
+                    blocks,
+                )
+            },
+        );
     }
     out
 }
@@ -194,13 +221,10 @@ impl<'a> ModUp<'a> {
         let part = lc.digits(partition);
         let (n, total) = (params.n(), lc.qp_moduli.len());
         let mut d_coeff = Scratch::take(d.data().len());
-        for ((limb, src), plan) in d_coeff
-            .chunks_exact_mut(n)
-            .zip(d.data().chunks_exact(n))
-            .zip(params.q_plans(level))
-        {
-            plan.inv_into(limb, src);
-        }
+        let plans = params.q_plans(level);
+        par::for_each_limb(&mut d_coeff, n, |i, limb| {
+            plans[i].inv_into(limb, d.limb(i))
+        });
         let ahead = |digit: &Range<usize>| hoisted || digit.len() > 1;
         let mut ups = Scratch::take(
             part.ranges
@@ -218,19 +242,17 @@ impl<'a> ModUp<'a> {
                 continue;
             }
             let buf = &mut ups[at..at + conv.to_len() * n];
-            let outside = (0..total).filter(|k| !digit.contains(k));
+            let outside: Vec<usize> = (0..total).filter(|k| !digit.contains(k)).collect();
             let src = &d_coeff[digit.start * n..digit.end * n];
             if digit.len() == 1 {
                 // The same lift-and-transform dot_into does per limb.
                 let q = lc.qp_moduli[digit.start].value();
-                for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                    lc.qp_plans[k].fwd_lifted(limb, src, q);
-                }
+                par::for_each_limb(buf, n, |i, limb| {
+                    lc.qp_plans[outside[i]].fwd_lifted(limb, src, q)
+                });
             } else {
                 conv.convert(src, buf);
-                for (limb, k) in buf.chunks_exact_mut(n).zip(outside) {
-                    lc.qp_plans[k].fwd(limb);
-                }
+                par::for_each_limb(buf, n, |i, limb| lc.qp_plans[outside[i]].fwd(limb));
             }
             at += conv.to_len() * n;
         }

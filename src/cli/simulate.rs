@@ -15,6 +15,9 @@ pub struct Args {
     /// The loop.
     #[command(flatten)]
     pub run: LoopArgs,
+    /// The worker pool.
+    #[command(flatten)]
+    pub threads: super::threads::Threads,
     /// Output directory (default out/<system>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -24,6 +27,7 @@ pub struct Args {
 }
 
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+    a.threads.apply()?;
     let info = crate::flat::systems::by_name(&a.system)?;
     let opts = SimulateOptions {
         mode: a.mode,
@@ -35,7 +39,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         quiet: a.quiet,
         seed: None,
     };
-    let sim = simulate_builtin(&a.system, &opts)?;
+    let sim = crate::math::par::install(|| simulate_builtin(&a.system, &opts))?;
     let r = &sim.report;
     println!(
         "{}: {} steps of {} s, N = 2^{}, {} bits secure, depth {} per step",
