@@ -46,7 +46,7 @@ proptest! {
     }
 
     #[test]
-    fn multiply_chain_of_depth_two_keeps_25_bits(s1 in any::<u64>(), s2 in any::<u64>(), s3 in any::<u64>()) {
+    fn multiply_chain_of_depth_two_stays_within_its_bound(s1 in any::<u64>(), s2 in any::<u64>(), s3 in any::<u64>()) {
         let mut k = kit().lock().unwrap();
         let n = k.params.slots();
         let (a, b, c) = (values(n, s1), values(n, s2), values(n, s3));
@@ -58,8 +58,25 @@ proptest! {
         prop_assert_eq!(abc.level(), ca.level() - 2);
         let want: Vec<f64> = (0..n).map(|i| a[i] * b[i] * c[i]).collect();
         let bits = precision_bits(&k.decrypt(&abc), &want);
-        prop_assert!(bits >= 25.0, "{bits}");
-        eprintln!("depth-2 multiply chain: {bits:.2} bits");
+        // Lemma 1 with the worst-case constants of these parameters
+        // (public-key encryption, |values| ≤ 1): each product adds
+        // ν_x ε_y + ν_y ε_x + ε_x ε_y, its relinearization's key switch at
+        // the product's scale and its rescale's rounding at the new scale.
+        let m = flatcrypt::scalar::NoiseModel::from_params(
+            &k.params,
+            flatcrypt::scalar::FreshEncryption::PublicKey,
+        )
+        .unwrap();
+        let (eps, top) = (m.fresh_error(), ca.level());
+        let step = |eps_x: f64, nu_x: f64, sx: f64, sy: f64, level: usize| {
+            let product = nu_x * eps + eps_x + eps_x * eps;
+            let after = sx * sy / k.params.q()[level] as f64;
+            product + m.relinearize_noise(level) / (sx * sy) + m.rescale_noise() / after
+        };
+        let eps_ab = step(eps, 1.0, ca.scale(), cb.scale(), top);
+        let eps_abc = step(eps_ab, 1.0 + eps_ab, ab.scale(), cc.scale(), top - 1);
+        prop_assert!(bits >= -eps_abc.log2(), "{bits} bits, bound {:.2} bits", -eps_abc.log2());
+        eprintln!("depth-2 multiply chain: {bits:.2} bits (bound {:.2})", -eps_abc.log2());
         // dot = one relinearization and one rescale for the whole sum.
         let d = k.ev.dot(&[&ca, &cb], &[&cb, &cc]).unwrap();
         prop_assert_eq!(d.level(), ca.level() - 1);
