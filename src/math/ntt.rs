@@ -29,6 +29,31 @@ pub fn bitrev(j: usize, bits: u32) -> usize {
     }
 }
 
+/// The twiddle tables our kernels share: ψ^bitrev(k) and ψ⁻¹^bitrev(k)
+/// for k < n (the powers in order, then permuted: n products, not n
+/// exponentiations), n⁻¹ folded into the inverse table's entry 1 (the
+/// inverse's last layer multiplies by it), and n⁻¹ itself; `None` if ψ or
+/// n has no inverse modulo p.
+pub(crate) fn bitrev_twiddles(
+    n: usize,
+    m: &Modulus,
+    psi: u64,
+) -> Option<(Vec<u64>, Vec<u64>, u64)> {
+    let bits = n.trailing_zeros();
+    let psi_inv = m.inv(psi)?;
+    let n_inv = m.inv(n as u64)?;
+    let table = |root: u64| -> Vec<u64> {
+        let pows: Vec<u64> = std::iter::successors(Some(1), |&x| Some(m.mul(x, root)))
+            .take(n)
+            .collect();
+        (0..n).map(|k| pows[bitrev(k, bits)]).collect()
+    };
+    let fwd = table(psi);
+    let mut inv = table(psi_inv);
+    inv[1] = m.mul(inv[1], n_inv);
+    Some((fwd, inv, n_inv))
+}
+
 /// One of our kernels, if one applies to this prime in the class in force.
 #[cfg(target_arch = "x86_64")]
 enum Kernel {

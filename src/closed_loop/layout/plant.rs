@@ -252,20 +252,18 @@ impl Layout {
             }
             return Ok((z, outputs));
         }
-        // (value, first lane) of ẑ's k-th derivative and of R ⊙ v.
-        let at = |k: usize| (&reply[k][..], 0);
+        // Value k holds ẑ's k-th derivative of every chain, value γ R ⊙ v
+        // in blocks of `chains` lanes.
         let mut stacked = vec![0.0; chains * g.order];
-        for k in 0..g.order {
-            let (v, first) = at(k);
+        for (k, v) in reply.iter().take(g.order).enumerate() {
             for i in 0..chains {
-                stacked[i * g.order + k] = lane(v, first + i)?;
+                stacked[i * g.order + k] = lane(v, i)?;
             }
         }
-        let (v, first) = at(g.order);
         let mut outputs = offset;
         for (j, out) in outputs.iter_mut().enumerate() {
             for i in 0..chains {
-                *out += lane(v, first + j * chains + i)?;
+                *out += lane(&reply[g.order], j * chains + i)?;
             }
         }
         Ok((stacked, outputs))

@@ -44,6 +44,7 @@
 //! converts back; the inverse mirrors that.
 
 use crate::math::modular::Modulus;
+use crate::math::simd::avx2::{cond_sub, mul_lo, splat as splat_u64};
 use core::arch::x86_64::*;
 
 /// Elements per cache block (16 KiB) for the inner layers.
@@ -127,15 +128,7 @@ impl Avx2Ntt {
             return None;
         }
         let wide = !fp_takes(n, p);
-        let bits = n.trailing_zeros();
-        let psi_inv = m.inv(psi)?;
-        let n_inv = m.inv(n as u64)?;
-        let table = |root: u64| -> Vec<u64> {
-            let pows: Vec<u64> = std::iter::successors(Some(1), |&x| Some(m.mul(x, root)))
-                .take(n)
-                .collect();
-            (0..n).map(|k| pows[super::bitrev(k, bits)]).collect()
-        };
+        let (fwd, inv, n_inv) = super::bitrev_twiddles(n, m, psi)?;
         let shoup = |w: u64| (((w as u128) << 64) / p as u128) as u64;
         // FP64 keeps doubles, and no Shoup constants.
         let form = |w: u64| if wide { w } else { (w as f64).to_bits() };
@@ -146,9 +139,6 @@ impl Avx2Ntt {
                 Vec::new()
             }
         };
-        let fwd = table(psi);
-        let mut inv = table(psi_inv);
-        inv[1] = m.mul(inv[1], n_inv);
         Some(Avx2Ntt {
             n,
             p,
@@ -703,22 +693,6 @@ impl<const WIDE: bool> Arith<WIDE> {
     }
 }
 
-/// x − m where x ≥ m, else x (x, m < 2^63).
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-fn cond_sub(x: __m256i, m: __m256i) -> __m256i {
-    let ge = _mm256_cmpgt_epi64(x, _mm256_sub_epi64(m, splat_u64(1)));
-    _mm256_sub_epi64(x, _mm256_and_si256(ge, m))
-}
-
-/// x·y mod 2^64 from three 32×32-bit multiplies.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-fn mul_lo(x: __m256i, x_h: __m256i, y: __m256i, y_h: __m256i) -> __m256i {
-    let cross = _mm256_add_epi64(_mm256_mul_epu32(x_h, y), _mm256_mul_epu32(x, y_h));
-    _mm256_add_epi64(_mm256_mul_epu32(x, y), _mm256_slli_epi64::<32>(cross))
-}
-
 /// 2^52: x < 2^52 ORed into its mantissa is the double 2^52 + x.
 const MAGIC: f64 = 4_503_599_627_370_496.0;
 
@@ -733,12 +707,6 @@ fn round(x: __m256d) -> __m256d {
 #[target_feature(enable = "avx2,fma")]
 fn splat(x: f64) -> __m256d {
     _mm256_set1_pd(x)
-}
-
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-fn splat_u64(x: u64) -> __m256i {
-    _mm256_set1_epi64x(x as i64)
 }
 
 /// The words [w_k, w_k, w_k+1, w_k+1].

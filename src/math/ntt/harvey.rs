@@ -95,21 +95,8 @@ impl Harvey {
             return None;
         }
         let narrow = p < NARROW_MODULUS;
-        let bits = n.trailing_zeros();
-        let psi_inv = m.inv(psi)?;
-        let n_inv = m.inv(n as u64)?;
-        // root^bitrev(k): the powers in order, then permuted (n products,
-        // not n exponentiations).
-        let table = |root: u64| -> Vec<u64> {
-            let pows: Vec<u64> = std::iter::successors(Some(1), |&x| Some(m.mul(x, root)))
-                .take(n)
-                .collect();
-            (0..n).map(|k| pows[super::bitrev(k, bits)]).collect()
-        };
+        let (fwd_w, inv_w, n_inv) = super::bitrev_twiddles(n, m, psi)?;
         let shoup = |w: u64| (((w as u128) << if narrow { 52 } else { 64 }) / p as u128) as u64;
-        let fwd_w = table(psi);
-        let mut inv_w = table(psi_inv);
-        inv_w[1] = m.mul(inv_w[1], n_inv);
         Some(Harvey {
             n,
             p,

@@ -36,9 +36,10 @@ fn store(s: &mut [u64], i: usize, v: __m256i) {
     unsafe { _mm256_storeu_si256(s.as_mut_ptr().add(i).cast(), v) }
 }
 
+/// x in every 64-bit lane.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-fn splat(x: u64) -> __m256i {
+pub(crate) fn splat(x: u64) -> __m256i {
     _mm256_set1_epi64x(x as i64)
 }
 
@@ -149,7 +150,7 @@ pub(super) const SHOUP_MODULUS: u64 = 1 << 61;
 /// x − m where x ≥ m, else x (x, m < 2^63).
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-fn cond_sub(x: __m256i, m: __m256i) -> __m256i {
+pub(crate) fn cond_sub(x: __m256i, m: __m256i) -> __m256i {
     let ge = _mm256_cmpgt_epi64(x, _mm256_sub_epi64(m, splat(1)));
     _mm256_sub_epi64(x, _mm256_and_si256(ge, m))
 }
@@ -157,7 +158,7 @@ fn cond_sub(x: __m256i, m: __m256i) -> __m256i {
 /// x·y mod 2^64 from three 32×32-bit multiplies.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-fn mul_lo(x: __m256i, x_h: __m256i, y: __m256i, y_h: __m256i) -> __m256i {
+pub(crate) fn mul_lo(x: __m256i, x_h: __m256i, y: __m256i, y_h: __m256i) -> __m256i {
     let cross = _mm256_add_epi64(_mm256_mul_epu32(x_h, y), _mm256_mul_epu32(x, y_h));
     _mm256_add_epi64(_mm256_mul_epu32(x, y), _mm256_slli_epi64::<32>(cross))
 }

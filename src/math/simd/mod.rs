@@ -8,7 +8,7 @@
 //! kernel reads several limbs (`y[i·n + c]` = coefficient c of limb i).
 
 #[cfg(target_arch = "x86_64")]
-mod avx2;
+pub(crate) mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 pub mod class;
