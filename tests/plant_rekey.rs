@@ -6,7 +6,7 @@ use flatcrypt::ckks::Flooding;
 use flatcrypt::closed_loop::output::progress::Progress;
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::run::{run, run_over};
-use flatcrypt::closed_loop::session::{Remote, serve};
+use flatcrypt::closed_loop::session::{Framed, Remote, serve};
 use flatcrypt::closed_loop::transport::InProcess;
 use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions};
 use flatcrypt::flat::FlatSystem;
@@ -87,7 +87,7 @@ fn keys_are_renewed_in_process_and_over_a_link() {
     let (plant_end, cloud_end) = InProcess::pair(1 << 28);
     let cloud = std::thread::spawn(move || serve(cloud_end, |line| panic!("refused: {line}")));
     let mut plant = plan.plant(Some([4; 32])).unwrap();
-    let mut remote = Remote::open(&system, &plan, &mut plant, plant_end).unwrap();
+    let mut remote = Remote::open(&system, &plan, &mut plant, Framed(plant_end), |_| {}).unwrap();
     run_over(&system, &plan, &mut remote, "remote", &mut rec, &quiet).unwrap();
     remote.close().unwrap();
     let summary = cloud.join().unwrap();

@@ -6,7 +6,7 @@ use flatcrypt::closed_loop::output::progress::Progress;
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::run::{run, run_over};
 use flatcrypt::closed_loop::session::messages::{Kind, Message};
-use flatcrypt::closed_loop::session::{Remote, SessionError, serve};
+use flatcrypt::closed_loop::session::{Framed, Remote, SessionError, serve};
 use flatcrypt::closed_loop::transport::{InProcess, Transport};
 use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions};
 use flatcrypt::flat::FlatSystem;
@@ -56,7 +56,8 @@ fn same_run_remote_and_local<Sys: FlatSystem>(system: &Sys, encrypted_gains: boo
     let (plant_end, cloud_end) = InProcess::pair(1 << 28);
     let server = cloud(cloud_end);
     let mut remote_plant = plant(&plan);
-    let mut remote = Remote::open(system, &plan, &mut remote_plant, plant_end).unwrap();
+    let mut remote =
+        Remote::open(system, &plan, &mut remote_plant, Framed(plant_end), |_| {}).unwrap();
     assert!(remote.setup_bytes > 0);
     let stats = run_over(system, &plan, &mut remote, "remote", &mut rec, &quiet).unwrap();
     remote.close().unwrap();
@@ -203,7 +204,7 @@ fn a_plant_sees_a_refusal_as_the_clouds_reason() {
         cloud_end.send(&no.to_bytes()).unwrap();
     });
     let mut p = plant(&plan);
-    match Remote::open(&system, &plan, &mut p, plant_end) {
+    match Remote::open(&system, &plan, &mut p, Framed(plant_end), |_| {}) {
         Err(SessionError::Refused(why)) => assert!(why.contains("not served"), "{why}"),
         Err(e) => panic!("expected a refusal, got {e}"),
         Ok(_) => panic!("expected a refusal, got a session"),

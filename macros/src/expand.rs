@@ -140,6 +140,22 @@ impl Spec {
             }
             None => quote! {},
         };
+        let safe = match &self.safe_input {
+            Some(e) => {
+                let e = self.body(e, &[], &mut errors);
+                quote! {
+                    fn safe_input(&self, #u_src: &[f64]) -> ::std::vec::Vec<f64> {
+                        if #u_src.len() != #m {
+                            return #u_src.to_vec();
+                        }
+                        #params_bind #bind_u
+                        let __s: [f64; #m] = #e;
+                        ::std::vec::Vec::from(__s)
+                    }
+                }
+            }
+            None => quote! {},
+        };
         let initial = match &self.initial_state {
             Some(e) => {
                 let e = self.body(e, &[], &mut errors);
@@ -274,6 +290,8 @@ impl Spec {
                 }
 
                 #limits
+
+                #safe
 
                 #initial
             }

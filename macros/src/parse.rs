@@ -81,6 +81,11 @@ pub const KEYS: &[(&str, Kind, &str)] = &[
         "input from the cloud outputs (optional)",
     ),
     (
+        "safe_input",
+        Kind::Map,
+        "the input when no command arrives in time [expr per input] over the held inputs (optional; default: hold them)",
+    ),
+    (
         "initial_state",
         Kind::Map,
         "the plant's default initial state [expr per state] (optional)",

@@ -28,6 +28,7 @@ pub struct Spec {
     pub cloud: Vec<Named>,
     pub plant_input: Option<Expr>,
     pub input_limits: Option<Expr>,
+    pub safe_input: Option<Expr>,
     pub initial_state: Option<Expr>,
     pub guards: Vec<Guard>,
 }
@@ -145,6 +146,7 @@ impl Spec {
             .collect();
         let plant_input = get!("plant_input", Map);
         let input_limits = get!("input_limits", Map);
+        let safe_input = get!("safe_input", Map);
         let initial_state = get!("initial_state", Map);
         let guards = get!("singular", Guards)
             .map(|g| g.into_iter().collect())
@@ -214,6 +216,9 @@ impl Spec {
         if let Some(l) = &input_limits {
             expect_len("input_limits", l, inputs.len(), "inputs")?;
         }
+        if let Some(s) = &safe_input {
+            expect_len("safe_input", s, inputs.len(), "inputs")?;
+        }
         if let Some(x) = &initial_state {
             expect_len("initial_state", x, states.len(), "states")?;
         }
@@ -252,6 +257,7 @@ impl Spec {
             cloud,
             plant_input,
             input_limits,
+            safe_input,
             initial_state,
             guards,
         })

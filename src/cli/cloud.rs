@@ -1,101 +1,100 @@
-//! `flatcrypt cloud --listen tcp/HOST:PORT`: serves plant sessions until
-//! SIGINT or SIGTERM, with evaluation keys only.
+//! `flatcrypt cloud --listen tcp/HOST:PORT`: serves plant sessions on the
+//! Zenoh link until SIGINT or SIGTERM, with evaluation keys only.
 
-use super::endpoint::{Endpoint, parse};
-use crate::closed_loop::session::serve;
-use crate::closed_loop::transport::{DEFAULT_MAX_FRAME, Tcp};
-use std::net::TcpListener;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use super::link::{LinkArgs, endpoint, seconds};
+use crate::closed_loop::net::{Server, ServerConfig, ServerEvent};
+use crate::closed_loop::session::BuiltinCloud;
 use std::time::Duration;
 
 /// Options of `flatcrypt cloud`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Where plants connect, e.g. tcp/127.0.0.1:7447.
-    #[arg(long, value_parser = parse)]
-    pub listen: Endpoint,
-    /// Sessions served at once (one worker each; further plants wait to be
-    /// accepted), and the size of the pool their operations' independent
-    /// work (RNS limbs, ciphertext parts) runs on.
+    /// Where plants connect, e.g. tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long, value_parser = endpoint, required_unless_present = "connect")]
+    pub listen: Vec<String>,
+    /// A Zenoh router to serve through instead (or as well), e.g.
+    /// tcp/10.0.0.1:7447 (repeatable).
+    #[arg(long, value_parser = endpoint)]
+    pub connect: Vec<String>,
+    /// Mutual TLS and the cloud's name.
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// Requests served at once (one worker each), and the size of the pool
+    /// their operations' independent work (RNS limbs, ciphertext parts)
+    /// runs on.
     #[arg(long, default_value_t = crate::math::par::cores())]
     pub threads: usize,
-    /// A session whose plant sends nothing for this long (seconds) is freed.
-    #[arg(long, default_value_t = 30.0)]
-    pub idle_timeout: f64,
+    /// A session whose plant sends nothing for this many seconds is freed.
+    #[arg(long, default_value = "30", value_parser = seconds)]
+    pub idle_timeout: Duration,
+    /// Sessions held at once; further setups are refused as busy.
+    #[arg(long, default_value_t = 64)]
+    pub max_sessions: usize,
+}
+
+fn log(event: &ServerEvent) {
+    match event {
+        ServerEvent::Opened {
+            session,
+            fingerprint,
+        } => eprintln!("session {session:016x}: opened (plan {fingerprint:016x})"),
+        ServerEvent::Closed { session } => {
+            eprintln!("session {session:016x}: closed by its plant; freed")
+        }
+        ServerEvent::Expired { session } => {
+            eprintln!("session {session:016x}: plant silent past the idle timeout; freed")
+        }
+        ServerEvent::Rejected {
+            code,
+            session,
+            reason,
+        } => match session {
+            Some(s) => eprintln!("session {s:016x}: refused ({code:?}): {reason}"),
+            None => eprintln!("request refused ({code:?}): {reason}"),
+        },
+    }
 }
 
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     crate::math::par::set_threads(a.threads)?;
-    let listener = TcpListener::bind(a.listen.0)?;
-    listener.set_nonblocking(true)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
-    let idle = Duration::try_from_secs_f64(a.idle_timeout)
-        .map_err(|_| format!("--idle-timeout {}: not a duration", a.idle_timeout))?;
-    let active = Arc::new(AtomicUsize::new(0));
-    let ids = AtomicU64::new(0);
+    let (stop, stopped) = std::sync::mpsc::channel();
+    ctrlc::set_handler(move || {
+        let _ = stop.send(());
+    })?;
+    let config = ServerConfig {
+        threads: a.threads.max(1),
+        idle_timeout: a.idle_timeout,
+        max_sessions: a.max_sessions,
+        ..ServerConfig::new(a.link.config(a.listen.clone(), a.connect.clone()))
+    };
+    let server = Server::start(config, BuiltinCloud, log)?;
     eprintln!(
-        "cloud: listening on tcp/{} ({} workers)",
-        listener.local_addr()?,
-        a.threads
-    );
-    while !stop.load(Ordering::SeqCst) {
-        if active.load(Ordering::SeqCst) >= a.threads.max(1) {
-            std::thread::sleep(Duration::from_millis(5));
-            continue;
+        "cloud {:?}: serving on {} ({} workers, {})",
+        a.link.cloud,
+        a.listen
+            .iter()
+            .chain(&a.connect)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(", "),
+        a.threads,
+        if a.link.tls_cert.is_some() {
+            "mutual TLS"
+        } else {
+            "plain TCP"
         }
-        let (stream, peer) = match listener.accept() {
-            Ok(s) => s,
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                std::thread::sleep(Duration::from_millis(5));
-                continue;
-            }
-            Err(e) => {
-                eprintln!("cloud: accept failed: {e}");
-                continue;
-            }
-        };
-        let id = ids.fetch_add(1, Ordering::SeqCst);
-        let link = stream
-            .set_nonblocking(false)
-            .map_err(Into::into)
-            .and_then(|()| Tcp::from_stream(stream, DEFAULT_MAX_FRAME))
-            .and_then(|t| t.set_read_timeout(Some(idle)).map(|()| t));
-        let link = match link {
-            Ok(l) => l,
-            Err(e) => {
-                eprintln!("session {id} from {peer}: {e}");
-                continue;
-            }
-        };
-        active.fetch_add(1, Ordering::SeqCst);
-        let active = active.clone();
-        eprintln!("session {id} from {peer}: connected");
-        std::thread::spawn(move || {
-            let s = serve(link, |line| eprintln!("session {id}: {line}"));
-            let how = if s.closed {
-                "closed by the plant"
-            } else {
-                "link ended"
-            };
-            eprintln!(
-                "session {id} ({}): {how} after {} samples, {} refused; freed",
-                if s.system.is_empty() {
-                    "no setup"
-                } else {
-                    &s.system
-                },
-                s.samples,
-                s.refused
-            );
-            active.fetch_sub(1, Ordering::SeqCst);
-        });
-    }
-    eprintln!(
-        "cloud: stopping ({} sessions active)",
-        active.load(Ordering::SeqCst)
     );
+    let _ = stopped.recv();
+    let s = server.stats();
+    eprintln!(
+        "cloud: stopping; {} sessions open, {} opened, {} closed, {} expired, {} samples served, {} requests refused",
+        s.open_sessions,
+        s.opened,
+        s.closed,
+        s.expired,
+        s.steps,
+        s.rejected.total()
+    );
+    server.shutdown();
     Ok(())
 }

@@ -5,7 +5,7 @@
 use crate::ckks::DEFAULT_LOG_SCALE;
 use crate::closed_loop::layout::Packing;
 use crate::closed_loop::params::ParamsChoice;
-use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
+use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, Pace, PlanOptions};
 use crate::control::{ChainPoles, Integrator, real_poles};
 use crate::flat::Reference;
 use crate::flat::references::WaypointError;
@@ -44,6 +44,11 @@ pub struct LoopArgs {
     /// Sample period in seconds.
     #[arg(long, default_value_t = defaults().period)]
     pub period: f64,
+    /// Samples as fast as possible, or one per period of wall-clock time
+    /// with the period as each reply's deadline (a sample without a reply
+    /// by then runs on the fallback input).
+    #[arg(long, value_enum, default_value_t = defaults().pace)]
+    pub pace: Pace,
     /// Observer integrator on the cloud.
     #[arg(long, value_enum, default_value_t = defaults().integrator)]
     pub integrator: Integrator,
@@ -136,6 +141,7 @@ impl LoopArgs {
             config: LoopConfig {
                 horizon: self.horizon,
                 period: self.period,
+                pace: self.pace,
                 integrator: self.integrator,
                 observer_init: self.observer_init,
                 reference,

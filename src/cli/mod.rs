@@ -4,11 +4,16 @@
 
 mod bench;
 mod certify;
+#[cfg(feature = "net")]
 mod cloud;
-mod endpoint;
+#[cfg(feature = "net")]
+mod link;
 mod loop_args;
 mod params;
+#[cfg(feature = "net")]
 mod plant;
+#[cfg(feature = "net")]
+mod router;
 mod simulate;
 mod threads;
 
@@ -38,9 +43,14 @@ pub enum Command {
     /// Compute the practical-stability certificate (Theorem 2).
     Certify(certify::Args),
     /// Serve plant sessions over the network (evaluation keys only).
+    #[cfg(feature = "net")]
     Cloud(cloud::Args),
     /// Run the loop with a remote cloud, the plant simulated here.
+    #[cfg(feature = "net")]
     Plant(plant::Args),
+    /// Forward between plants and clouds on other machines (a Zenoh router).
+    #[cfg(feature = "net")]
+    Router(router::Args),
 }
 
 /// Runs the parsed command line; the error is printed by `main`.
@@ -54,7 +64,11 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Command::Params(a) => params::run(a),
         Command::Bench(w) => bench::run(w),
         Command::Certify(a) => certify::run(a),
+        #[cfg(feature = "net")]
         Command::Cloud(a) => cloud::run(a),
+        #[cfg(feature = "net")]
         Command::Plant(a) => plant::run(a),
+        #[cfg(feature = "net")]
+        Command::Router(a) => router::run(a),
     }
 }

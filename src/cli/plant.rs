@@ -1,13 +1,13 @@
 //! `flatcrypt plant SYSTEM --connect tcp/HOST:PORT`: the loop with a remote
-//! cloud, the physical plant simulated here; writes what `simulate` writes.
+//! cloud on the Zenoh link, the physical plant simulated here; writes what
+//! `simulate` writes, and the link's numbers in `report.json` → `network`.
 
-use super::endpoint::{Endpoint, parse};
+use super::link::{LinkArgs, endpoint, seconds};
 use super::loop_args::LoopArgs;
-use crate::closed_loop::transport::{DEFAULT_MAX_FRAME, Tcp};
+use crate::closed_loop::net::{Client, ClientConfig};
 use crate::closed_loop::{Mode, SimulateOptions, run_plant};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use std::net::TcpStream;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -16,18 +16,27 @@ use std::time::Duration;
 pub struct Args {
     /// Built-in system (see `flatcrypt systems`).
     pub system: String,
-    /// The cloud, e.g. tcp/127.0.0.1:7447.
-    #[arg(long, value_parser = parse)]
-    pub connect: Endpoint,
+    /// The cloud, or a router in front of it, e.g. tcp/127.0.0.1:7447
+    /// (repeatable).
+    #[arg(long, value_parser = endpoint, required = true)]
+    pub connect: Vec<String>,
+    /// Mutual TLS and the cloud's name.
+    #[command(flatten)]
+    pub link: LinkArgs,
     /// The loop.
     #[command(flatten)]
     pub run: LoopArgs,
     /// The worker pool.
     #[command(flatten)]
     pub threads: super::threads::Threads,
-    /// Give up on a connection or a reply after this many seconds.
-    #[arg(long, default_value_t = 10.0)]
-    pub timeout: f64,
+    /// Give up on a sample's reply after this many seconds (with
+    /// `--pace realtime` the period is the bound).
+    #[arg(long, default_value = "5", value_parser = seconds)]
+    pub timeout: Duration,
+    /// Give up on a session setup (evaluation keys: megabytes) after this
+    /// many seconds.
+    #[arg(long, default_value = "60", value_parser = seconds)]
+    pub setup_timeout: Duration,
     /// Output directory (default out/<system>-plant).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -36,14 +45,18 @@ pub struct Args {
     pub quiet: bool,
 }
 
+fn log(line: &str) {
+    eprintln!("plant: {line}");
+}
+
 pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     a.threads.apply()?;
     let info = crate::flat::systems::by_name(&a.system)?;
-    let timeout = Duration::try_from_secs_f64(a.timeout)
-        .map_err(|_| format!("--timeout {}: not a duration", a.timeout))?;
-    let stream = TcpStream::connect_timeout(&a.connect.0, timeout)?;
-    let link = Tcp::from_stream(stream, DEFAULT_MAX_FRAME)?;
-    link.set_read_timeout(Some(timeout))?;
+    let client = Client::connect(ClientConfig {
+        request_timeout: a.timeout,
+        setup_timeout: a.setup_timeout,
+        ..ClientConfig::new(a.link.config(Vec::new(), a.connect.clone()))
+    })?;
     let opts = SimulateOptions {
         mode: Mode::Encrypted,
         plan: a.run.plan_options(info.orders, info.flat_outputs.len())?,
@@ -54,22 +67,32 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         quiet: a.quiet,
         seed: None,
     };
-    struct Plant(SimulateOptions, Tcp);
+    struct Plant(SimulateOptions, Client);
     impl SystemVisitor for Plant {
         type Output = Result<crate::closed_loop::Simulation, crate::closed_loop::LoopError>;
         fn visit<Sys: FlatSystem + Clone + Send + Sync + 'static>(
             self,
             system: &Sys,
         ) -> Self::Output {
-            run_plant(system, &self.0, self.1)
+            run_plant(system, &self.0, self.1, log)
         }
     }
-    let sim = crate::math::par::install(|| visit(&a.system, Plant(opts, link)))??;
+    let sim = crate::math::par::install(|| visit(&a.system, Plant(opts, client)))??;
     let r = &sim.report;
     if let (Some(l), Some(n)) = (&r.latency_ms, &r.network) {
         println!(
-            "{}: {} samples; sample p50 {:.2} ms, p99 {:.2} ms; round trip p50 {:.2} ms; setup {} bytes in {:.0} ms",
-            r.system, r.steps, l.p50, l.p99, n.rtt_ms.p50, n.setup_bytes, n.setup_ms
+            "{}: {} samples; sample p50 {:.2} ms, p99 {:.2} ms; round trip p50 {}; setup {} bytes in {:.0} ms; {} deadline misses, {} fallback samples, {} reconnects",
+            r.system,
+            r.steps,
+            l.p50,
+            l.p99,
+            n.rtt_ms
+                .map_or("none".to_string(), |t| format!("{:.2} ms", t.p50)),
+            n.setup_bytes,
+            n.setup_ms,
+            n.deadline_misses,
+            n.fallback_samples,
+            n.reconnects
         );
     }
     for f in &sim.files {

@@ -28,6 +28,12 @@ impl CommandGuard {
         }
     }
 
+    /// The last input applied (zero before any command): what a sample
+    /// without a command falls back from (`FlatSystem::safe_input`).
+    pub fn held(&self) -> &[f64] {
+        &self.fallback
+    }
+
     /// The input to apply for the command `u`.
     pub fn admit(&mut self, u: Vec<f64>) -> Vec<f64> {
         if u.iter().any(|x| !x.is_finite()) {

@@ -16,6 +16,19 @@ pub enum ObserverInit {
     Zero,
 }
 
+/// How fast the loop runs against the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Pace {
+    /// Each sample as soon as the last one is done (benchmarks, simulations).
+    #[default]
+    Asap,
+    /// One sample per period of wall-clock time; the period is each reply's
+    /// deadline, and a sample without a reply by then runs on the fallback
+    /// input.
+    Realtime,
+}
+
 /// Options of one run; every mode of the run shares them.
 #[derive(Debug, Clone)]
 pub struct LoopConfig {
@@ -45,6 +58,8 @@ pub struct LoopConfig {
     pub packing: Packing,
     /// How the plant decrypts the cloud's replies (flooded by default).
     pub decryption: Decryption,
+    /// Samples as fast as possible, or one per period with deadlines.
+    pub pace: Pace,
 }
 
 impl Default for LoopConfig {
@@ -63,6 +78,7 @@ impl Default for LoopConfig {
             feature_limit: 1e6,
             packing: Packing::default(),
             decryption: Decryption::default(),
+            pace: Pace::default(),
         }
     }
 }

@@ -8,6 +8,7 @@ use super::layout::{ExchangeError, Lanes, Layout, LayoutGains, SampleLanes};
 use crate::control::Gain;
 use crate::flat::FlatSystem;
 use crate::scalar::{Domain, DomainError, Traffic};
+use std::time::Duration;
 
 /// The plant's view of the cloud for one run.
 pub trait Exchange {
@@ -19,8 +20,31 @@ pub trait Exchange {
     /// renewing the keys if the sample's decryptions would exceed their
     /// budget.
     fn reference(&mut self, lanes: &Lanes) -> Result<(), ExchangeError>;
-    /// Sends a sample's values and returns the reply's values, decoded.
-    fn sample(&mut self, lanes: &SampleLanes) -> Result<Lanes, ExchangeError>;
+    /// Sends a sample's values and returns the reply's values, decoded, or
+    /// [`Answer::Missed`] if no reply came within `within` (`None`: the
+    /// link's own timeout) — a network cloud late or unreachable; an
+    /// in-process cloud always answers.
+    fn sample(
+        &mut self,
+        lanes: &SampleLanes,
+        within: Option<Duration>,
+    ) -> Result<Answer, ExchangeError>;
+    /// Whether the cloud's session was opened anew (under fresh keys, after
+    /// it was lost) since the last call: the cloud then knows nothing of
+    /// the past, and the loop restarts its observer from the measurements.
+    fn restarted(&mut self) -> bool {
+        false
+    }
+}
+
+/// The cloud's answer to one sample, as the loop sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Answer {
+    /// The reply's values, decoded.
+    Reply(Lanes),
+    /// No reply in time: the sample did not happen (the plant applies its
+    /// fallback input and keeps its estimate).
+    Missed,
 }
 
 /// Encodes gain lanes into gains of a domain (again, after new keys).
@@ -120,13 +144,17 @@ where
         Ok(())
     }
 
-    fn sample(&mut self, lanes: &SampleLanes) -> Result<Lanes, ExchangeError> {
+    fn sample(
+        &mut self,
+        lanes: &SampleLanes,
+        _within: Option<Duration>,
+    ) -> Result<Answer, ExchangeError> {
         let reference = std::mem::take(&mut self.reference);
         let sample = encode_all(self.domain, &lanes.values)?;
         let reply = self
             .layout
             .cloud(self.system, &self.gains, &reference, &sample)?;
         (self.inspect)(&reply);
-        Ok(decode_all(self.domain, &reply)?)
+        Ok(Answer::Reply(decode_all(self.domain, &reply)?))
     }
 }

@@ -23,7 +23,7 @@ pub mod session;
 pub mod simulate;
 pub mod transport;
 
-pub use config::{LoopConfig, ObserverInit};
+pub use config::{LoopConfig, ObserverInit, Pace};
 pub use error::LoopError;
 pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicGains, PublicPlan};
 pub use simulate::{Mode, SimulateOptions, Simulation, run_plant, simulate, simulate_builtin};

@@ -4,9 +4,9 @@
 //! applies the input over the next sample.
 
 use super::command::CommandGuard;
-use super::config::{LoopConfig, ObserverInit};
+use super::config::{LoopConfig, ObserverInit, Pace};
 use super::error::LoopError;
-use super::exchange::{Exchange, Local};
+use super::exchange::{Answer, Exchange, Local};
 use super::layout::{ExchangeError, Layout, LayoutGains, SampleIn};
 use super::output::progress::Progress;
 use super::output::record::Recording;
@@ -31,6 +31,14 @@ pub struct RunStats {
     pub commands_clipped: u64,
     /// Commands not applied (not finite); the held last input was.
     pub commands_rejected: u64,
+    /// Samples run on the fallback input: no reply in time, or no session.
+    pub fallback_samples: u64,
+    /// Samples without a usable reply by their deadline, the end of their
+    /// period (real-time pace only): a late reply is dropped whole.
+    pub deadline_misses: u64,
+    /// Times the observer restarted from the measurements (a new session
+    /// after the cloud lost the old one).
+    pub observer_restarts: u64,
 }
 
 /// Payload bytes of one sample, per kind of value.
@@ -218,9 +226,21 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
         let mut stats = RunStats::default();
         let mut guard = CommandGuard::new(system.input_limits(), info.inputs.len());
         let mut previous_extension: Option<Vec<f64>> = None;
+        let clock = Instant::now();
+        let realtime = cfg.pace == Pace::Realtime;
+        let period = Duration::try_from_secs_f64(cfg.period).unwrap_or(Duration::MAX);
 
         for k in 0..cfg.steps() {
             let t = t_at(k);
+            // Real time: the sample starts at its tick; its reply is due at
+            // the next one.
+            let deadline = realtime.then(|| {
+                let tick = clock + period.saturating_mul(k as u32);
+                if let Some(wait) = tick.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                tick + period
+            });
             let y = plant.measure().map_err(|e| flat(t, e))?;
             let ReferenceSample { z_ref, v_ref } =
                 cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
@@ -250,6 +270,12 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             let reference = layout.reference_lanes(&z_ref, &v_ref);
             exchange.reference(&reference).map_err(to_loop)?;
             let referenced = exchange.traffic();
+            if exchange.restarted() {
+                // A new session knows nothing of the past: the observer
+                // starts over from what the plant measures, as at t = 0.
+                z_hat = initial_estimate(&y, chains.orders(), cfg.observer_init);
+                stats.observer_restarts += 1;
+            }
 
             let started = Instant::now();
             // Plant: features from the estimate, with the extension states
@@ -268,11 +294,32 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 v_ref: &v_ref,
             };
             let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
-            let reply = exchange.sample(&lanes).map_err(to_loop)?;
-            let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
-            let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
+            let within = deadline.map(|d| d.saturating_duration_since(Instant::now()));
+            // A sample already past its deadline (after a stall: a new
+            // session's setup, say) is not sent at all.
+            let answer = match within {
+                Some(w) if w.is_zero() => Answer::Missed,
+                _ => exchange.sample(&lanes, within).map_err(to_loop)?,
+            };
+            let on_time = deadline.is_none_or(|d| Instant::now() <= d);
+            let (next, u) = match answer {
+                Answer::Reply(reply) if on_time => {
+                    let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
+                    let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
+                    stats.latencies.push(started.elapsed());
+                    (next, u)
+                }
+                // No usable reply: the sample did not happen on the cloud's
+                // side as far as the plant is concerned (a late reply is
+                // dropped whole, estimate included, since its estimate
+                // assumes its command was applied).
+                _ => {
+                    stats.deadline_misses += u64::from(realtime);
+                    stats.fallback_samples += 1;
+                    (z_hat.clone(), system.safe_input(guard.held()))
+                }
+            };
             (stats.commands_clipped, stats.commands_rejected) = (guard.clipped, guard.rejected);
-            stats.latencies.push(started.elapsed());
             let after = exchange.traffic();
             stats.bytes = SampleBytes {
                 reference: referenced.up - before.up,

@@ -11,8 +11,7 @@ use super::output::report::{
 use super::output::report::{CommandReport, NetworkReport};
 use super::plan::{Plan, PlanOptions};
 use super::run::{RunStats, run, run_over};
-use super::session::Remote;
-use super::transport::Transport;
+use super::session::{CloudLink, Remote};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
 use crate::scalar::{Clear, DecryptionReport, Quantized};
@@ -115,10 +114,11 @@ pub fn simulate<Sys: FlatSystem>(
 /// The plant program: `plan`'s loop with the cloud at the other end of
 /// `link`, the physical plant simulated here, written as `simulate` writes
 /// (its rows with mode `encrypted`), with the link's numbers in the report.
-pub fn run_plant<Sys: FlatSystem, T: Transport>(
+pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
     system: &Sys,
     opts: &SimulateOptions,
-    link: T,
+    link: L,
+    log: fn(&str),
 ) -> Result<Simulation, LoopError> {
     let plan = Plan::new(system, &opts.plan)?;
     write_runs(system, plan, opts, |plan, rec| {
@@ -129,23 +129,30 @@ pub fn run_plant<Sys: FlatSystem, T: Transport>(
             source: Box::new(e),
         };
         let started = std::time::Instant::now();
-        let mut remote = Remote::open(system, plan, &mut plant, link).map_err(session)?;
+        let mut remote = Remote::open(system, plan, &mut plant, link, log).map_err(session)?;
         let setup_ms = started.elapsed().as_secs_f64() * 1e3;
         let progress = Progress::new(plan.steps() as u64, "encrypted", opts.quiet);
         let stats = run_over(system, plan, &mut remote, "encrypted", rec, &progress);
         progress.finish();
-        let network = LatencyMs::from_durations(&remote.round_trips).map(|rtt_ms| NetworkReport {
-            rtt_ms,
-            setup_bytes: remote.setup_bytes as u64,
-            setup_ms,
-        });
+        let rtt_ms = LatencyMs::from_durations(&remote.round_trips);
+        let (setup_bytes, reconnects) = (remote.setup_bytes as u64, remote.counters.reconnects);
         // A plant that leaves says so, so the cloud frees its session now.
         let closed = remote.close();
         let stats = stats?;
-        closed.map_err(session)?;
+        if let Err(e) = closed {
+            log(&format!("closing the session: {e}"));
+        }
         let decryption = Some(plant.decryption_report());
         let mut report = report(system, plan, rec, Some(&stats), decryption)?;
-        report.network = network;
+        report.network = Some(NetworkReport {
+            rtt_ms,
+            setup_bytes,
+            setup_ms,
+            deadline_misses: stats.deadline_misses,
+            fallback_samples: stats.fallback_samples,
+            reconnects,
+            observer_restarts: stats.observer_restarts,
+        });
         Ok(report)
     })
 }

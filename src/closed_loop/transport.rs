@@ -1,23 +1,15 @@
-//! Framed byte messages between plant and cloud, in process or over TCP.
-//!
-//! The loop exchanges opaque byte frames (serialized ciphertexts), so the
-//! same plant/cloud code runs in one process for simulations and across a
-//! socket for a real deployment. Every endpoint counts the payload bytes it
-//! sends and receives, which gives `bytes_per_step` in the report. A peer is
-//! untrusted: oversized, truncated or missing frames are errors, never
-//! panics or unbounded allocations.
+//! Framed byte messages between plant and cloud in one process: the
+//! session protocol's embedded link (its tests run a cloud on another
+//! thread over it). Over a network the same messages travel on the Zenoh
+//! link (`closed_loop::net`, feature `net`). Every endpoint counts the
+//! payload bytes it sends and receives; oversized frames are errors, never
+//! unbounded allocations.
 
-use std::io::{BufReader, BufWriter, Read, Write};
-use std::net::{TcpListener, TcpStream, ToSocketAddrs};
 use std::sync::mpsc;
-use std::time::Duration;
 
 /// Default bound on one frame (256 MiB): above the largest evaluation-key
 /// set we expect, far below what would exhaust memory.
 pub const DEFAULT_MAX_FRAME: u64 = 1 << 28;
-
-/// Size of the TCP frame header: the payload length as little-endian `u64`.
-pub const HEADER_BYTES: usize = 8;
 
 /// Why a frame could not be sent or received.
 #[derive(Debug, thiserror::Error)]
@@ -33,19 +25,6 @@ pub enum TransportError {
         /// Configured maximum.
         max: u64,
     },
-    /// The connection ended inside a header or payload.
-    #[error("truncated {part}: got {got} of {expected} bytes")]
-    Truncated {
-        /// `"header"` or `"payload"`.
-        part: &'static str,
-        /// Bytes the frame should have had.
-        expected: u64,
-        /// Bytes actually read.
-        got: u64,
-    },
-    /// Socket error (including read timeouts).
-    #[error("transport I/O: {0}")]
-    Io(#[from] std::io::Error),
 }
 
 /// Payload bytes and frames moved by one endpoint. Subtract two snapshots
@@ -141,103 +120,6 @@ impl Transport for InProcess {
 
     fn recv(&mut self) -> Result<Vec<u8>, TransportError> {
         let frame = self.rx.recv().map_err(|_| TransportError::Closed)?;
-        self.counters.count_received(frame.len());
-        Ok(frame)
-    }
-
-    fn counters(&self) -> ByteCounters {
-        self.counters
-    }
-}
-
-/// A TCP link: each frame is an 8-byte little-endian length, then the payload.
-#[derive(Debug)]
-pub struct Tcp {
-    reader: BufReader<TcpStream>,
-    writer: BufWriter<TcpStream>,
-    max_frame: u64,
-    counters: ByteCounters,
-}
-
-impl Tcp {
-    /// Wrap a connected stream (Nagle disabled: frames are latency-bound).
-    pub fn from_stream(stream: TcpStream, max_frame: u64) -> Result<Tcp, TransportError> {
-        stream.set_nodelay(true)?;
-        Ok(Tcp {
-            reader: BufReader::new(stream.try_clone()?),
-            writer: BufWriter::new(stream),
-            max_frame,
-            counters: ByteCounters::default(),
-        })
-    }
-
-    /// Connect to a listening peer (the plant connecting to the cloud).
-    pub fn connect(addr: impl ToSocketAddrs, max_frame: u64) -> Result<Tcp, TransportError> {
-        Tcp::from_stream(TcpStream::connect(addr)?, max_frame)
-    }
-
-    /// Accept one peer on a listener (the cloud waiting for the plant).
-    pub fn accept(listener: &TcpListener, max_frame: u64) -> Result<Tcp, TransportError> {
-        let (stream, _) = listener.accept()?;
-        Tcp::from_stream(stream, max_frame)
-    }
-
-    /// Give up on a silent peer after `timeout` (`None`: wait forever).
-    pub fn set_read_timeout(&self, timeout: Option<Duration>) -> Result<(), TransportError> {
-        Ok(self.reader.get_ref().set_read_timeout(timeout)?)
-    }
-}
-
-/// Read into `buf` until full or EOF; returns the bytes read.
-fn read_full(reader: &mut impl Read, buf: &mut [u8]) -> Result<usize, std::io::Error> {
-    let mut got = 0;
-    while got < buf.len() {
-        match reader.read(&mut buf[got..]) {
-            Ok(0) => break,
-            Ok(n) => got += n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(got)
-}
-
-impl Transport for Tcp {
-    fn send(&mut self, frame: &[u8]) -> Result<(), TransportError> {
-        let len = frame.len() as u64;
-        check_len(len, self.max_frame)?;
-        self.writer.write_all(&len.to_le_bytes())?;
-        self.writer.write_all(frame)?;
-        self.writer.flush()?;
-        self.counters.count_sent(frame.len());
-        Ok(())
-    }
-
-    fn recv(&mut self) -> Result<Vec<u8>, TransportError> {
-        let mut header = [0u8; HEADER_BYTES];
-        match read_full(&mut self.reader, &mut header)? {
-            0 => return Err(TransportError::Closed),
-            HEADER_BYTES => {}
-            got => {
-                return Err(TransportError::Truncated {
-                    part: "header",
-                    expected: HEADER_BYTES as u64,
-                    got: got as u64,
-                });
-            }
-        }
-        let len = u64::from_le_bytes(header);
-        check_len(len, self.max_frame)?;
-        // Bounded by max_frame above; read_to_end grows only as data arrives.
-        let mut frame = Vec::new();
-        let got = (&mut self.reader).take(len).read_to_end(&mut frame)?;
-        if (got as u64) < len {
-            return Err(TransportError::Truncated {
-                part: "payload",
-                expected: len,
-                got: got as u64,
-            });
-        }
         self.counters.count_received(frame.len());
         Ok(frame)
     }

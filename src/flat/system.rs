@@ -135,4 +135,14 @@ pub trait FlatSystem {
     fn default_initial_state(&self) -> Option<Vec<f64>> {
         None
     }
+
+    /// The input the plant applies for a sample with no command in time (a
+    /// late reply, a cloud that is down), from the last command it applied
+    /// (`safe_input` in `flat_system!`; default: hold it). A system whose
+    /// held input is unsafe declares a safe one: the unicycle coasts at its
+    /// speed (a = 0), since holding a deceleration drives v through 0, the
+    /// singularity of its input map.
+    fn safe_input(&self, held: &[f64]) -> Vec<f64> {
+        held.to_vec()
+    }
 }

@@ -2,6 +2,8 @@
 //! service, and servers/clients with short timeouts.
 #![allow(dead_code)]
 
+pub mod tls;
+
 use flatcrypt::closed_loop::net::{
     Client, ClientConfig, CloudService, LinkConfig, Server, ServerConfig, ServerEvent,
 };

@@ -136,12 +136,22 @@ pub struct CommandReport {
 /// What the plant measured of its link to a remote cloud.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NetworkReport {
-    /// Round trip of a sample (request sent to reply read).
-    pub rtt_ms: LatencyMs,
-    /// Bytes of the session setup (public plan, evaluation keys, gains).
+    /// Round trip of an answered sample (request sent to reply read);
+    /// absent when none was answered.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtt_ms: Option<LatencyMs>,
+    /// Bytes of every session setup (public plan, evaluation keys, gains).
     pub setup_bytes: u64,
-    /// Time from connecting to the cloud's `Ready`.
+    /// Time from connecting to the cloud's first `Ready`.
     pub setup_ms: f64,
+    /// Samples without a usable reply by their deadline (`--pace realtime`).
+    pub deadline_misses: u64,
+    /// Samples run on the fallback input (no reply in time, or no session).
+    pub fallback_samples: u64,
+    /// Sessions opened again, under fresh keys, after the cloud lost one.
+    pub reconnects: u64,
+    /// Observer restarts from the measurements (one per reconnect).
+    pub observer_restarts: u64,
 }
 
 /// max over samples of ‖x_encrypted − x_clear‖₂ against the radius the

@@ -200,7 +200,9 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
                 got: msg.fingerprint,
             });
         }
-        if msg.seq != self.next_seq {
+        // A replayed or reordered sample is refused; a skipped one (the
+        // plant gave up on it at its deadline) is not.
+        if msg.seq < self.next_seq {
             return Err(SessionError::Sequence {
                 expected: self.next_seq,
                 got: msg.seq,
@@ -225,7 +227,7 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
             crate::closed_loop::cloud::CloudError::Flat(f) => LoopError::Setup(f),
         })?;
         let blobs = self.reply_blobs(&down)?;
-        self.next_seq += 1;
+        self.next_seq = msg.seq + 1;
         Ok(Message {
             kind: Kind::Reply,
             fingerprint: self.fingerprint,

@@ -10,13 +10,19 @@
 //! [`Transport`]: super::transport::Transport
 
 mod cloud;
+mod link;
 pub mod messages;
 mod plant;
 mod serve;
+#[cfg(feature = "net")]
+mod service;
 
 pub use cloud::{CloudSession, Served, open_builtin};
-pub use plant::Remote;
+pub use link::{CloudLink, Framed};
+pub use plant::{Remote, RemoteCounters};
 pub use serve::{SessionSummary, serve};
+#[cfg(feature = "net")]
+pub use service::BuiltinCloud;
 
 use super::error::LoopError;
 use super::transport::TransportError;
@@ -65,8 +71,9 @@ pub enum SessionError {
         /// The message's.
         got: u64,
     },
-    /// A replayed, reordered or skipped sample.
-    #[error("sample number {got}, expected {expected} (replayed or out of order)")]
+    /// A replayed or reordered sample (or, on the plant, a reply to
+    /// another sample than the one it waits for).
+    #[error("sample number {got}, expected at least {expected} (replayed or out of order)")]
     Sequence {
         /// The next sample number.
         expected: u64,
@@ -107,6 +114,34 @@ pub enum SessionError {
     /// The cloud refused a message of the plant's, with its reason.
     #[error("the cloud refused: {0}")]
     Refused(String),
+    /// The network link failed, timed out or was refused.
+    #[cfg(feature = "net")]
+    #[error(transparent)]
+    Net(#[from] crate::closed_loop::net::NetError),
+}
+
+impl SessionError {
+    /// No answer this time (none within the wait, or no cloud reachable
+    /// now): the plant applies its fallback input and goes on.
+    pub fn is_miss(&self) -> bool {
+        match self {
+            #[cfg(feature = "net")]
+            SessionError::Net(e) => e.is_transient(),
+            _ => false,
+        }
+    }
+
+    /// The cloud no longer knows the session (it restarted, or freed it):
+    /// the plant opens a new one, under fresh keys.
+    pub fn is_lost(&self) -> bool {
+        match self {
+            #[cfg(feature = "net")]
+            SessionError::Net(e) => {
+                e.is_session_lost() || matches!(e, crate::closed_loop::net::NetError::NoSession)
+            }
+            _ => false,
+        }
+    }
 }
 
 impl From<LoopError> for SessionError {

@@ -39,6 +39,8 @@ crate::flat_system! {
     plant_input: [a, (curvature * wheelbase).atan()],
     // The unicycle's start of the paper (Section IV).
     initial_state: [0.5, 3.5, std::f64::consts::FRAC_PI_6, 1.0],
+    // Without a command: coast at the current speed and steering.
+    safe_input: [0.0, delta],
     singular: [
         z1[1] * z1[1] + z2[1] * z2[1] < 1e-12 => "speed v = 0: heading and steering angle are undefined",
     ],

@@ -37,6 +37,9 @@ crate::flat_system! {
     // Generous actuator limits: the paper's run peaks at |a| ≈ 12.2 and
     // |ω| = 12.5 in its first samples.
     input_limits: [(-20.0, 20.0), (-20.0, 20.0)],
+    // Without a command: coast at the current speed on the current turn (a
+    // held deceleration would drive v through 0, where (30) is singular).
+    safe_input: [0.0, omega],
     singular: [
         z1[1] * z1[1] + z2[1] * z2[1] < 1e-12 => "speed v = 0: heading θ and ω = (cos θ v₂ − sin θ v₁)/v are undefined",
     ],
