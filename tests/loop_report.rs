@@ -1,6 +1,6 @@
 //! report.json layout, the comparison helpers and latency percentiles.
 
-use flatcrypt::closed_loop::output::latency::{LatencyMs, percentile_sorted};
+use flatcrypt::closed_loop::output::latency::{Histogram, LatencyMs, percentile_sorted};
 use flatcrypt::closed_loop::output::record::Recording;
 use flatcrypt::closed_loop::output::report::{
     BytesByKind, BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, ReportError,
@@ -155,12 +155,29 @@ fn percentiles_interpolate_between_ranks() {
 
     let samples: Vec<Duration> = (0..10).rev().map(Duration::from_millis).collect();
     let l = LatencyMs::from_durations(&samples).unwrap();
-    assert!((l.p50 - 4.5).abs() < 1e-12, "{l:?}");
-    assert!((l.p99 - 8.91).abs() < 1e-9, "{l:?}");
+    let close = |got: f64, exact: f64| (got / exact - 1.0).abs() <= Histogram::RESOLUTION;
+    assert!(close(l.p50, 4.5) && close(l.p99, 8.91), "{l:?}");
     assert!(LatencyMs::from_durations(&[]).is_none());
 }
 
 proptest::proptest! {
+    /// The histogram's percentiles are the exact ones within its stated
+    /// resolution (for durations inside its range, 100 ns to hours).
+    #[test]
+    fn histogram_percentiles_are_within_the_resolution(
+        micros in proptest::collection::vec(1u64..10_000_000, 1..300),
+        q in 0.0f64..=1.0,
+    ) {
+        let mut h = Histogram::new();
+        let mut exact: Vec<f64> = micros.iter().map(|&u| u as f64 * 1e-3).collect();
+        micros.iter().for_each(|&u| h.record(Duration::from_micros(u)));
+        exact.sort_by(f64::total_cmp);
+        let want = percentile_sorted(&exact, q).unwrap();
+        let got = h.percentile_ms(q).unwrap();
+        proptest::prop_assert_eq!(h.count(), micros.len() as u64);
+        proptest::prop_assert!((got / want - 1.0).abs() <= Histogram::RESOLUTION, "{} vs {}", got, want);
+    }
+
     /// Percentiles lie within the data and grow with q.
     #[test]
     fn percentiles_are_bounded_and_monotone(

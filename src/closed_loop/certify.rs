@@ -112,7 +112,7 @@ fn flatness_lipschitz<Sys: FlatSystem>(system: &Sys, cfg: &LoopConfig) -> Result
     let chains = system.info().chains()?;
     let mut worst = 0.0f64;
     for k in 0..200 {
-        let t = cfg.horizon * k as f64 / 200.0;
+        let t = cfg.planned_horizon() * k as f64 / 200.0;
         let z = cfg.reference.sample(t, &chains)?.z_ref;
         let n = z.len();
         let h = 1e-6;

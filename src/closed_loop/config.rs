@@ -83,10 +83,37 @@ impl Default for LoopConfig {
     }
 }
 
+/// What an endless run (`horizon` = ∞) is planned over, seconds: its noise
+/// prediction and certificate cover this first stretch, which must visit
+/// the magnitudes of the whole run (the built-in references are periodic
+/// or come to rest well within it).
+pub const ENDLESS_PLANNED_HORIZON: f64 = 60.0;
+
 impl LoopConfig {
-    /// Number of samples over the horizon.
+    /// Number of samples over the horizon (`usize::MAX` for an endless run:
+    /// it stops on a signal).
     pub fn steps(&self) -> usize {
         (self.horizon / self.period).round() as usize
+    }
+
+    /// Whether the run goes on until stopped (`--horizon inf`).
+    pub fn is_endless(&self) -> bool {
+        self.horizon == f64::INFINITY
+    }
+
+    /// The stretch the plan predicts and certifies: the horizon, or
+    /// [`ENDLESS_PLANNED_HORIZON`] for an endless run.
+    pub fn planned_horizon(&self) -> f64 {
+        if self.is_endless() {
+            ENDLESS_PLANNED_HORIZON
+        } else {
+            self.horizon
+        }
+    }
+
+    /// Samples of [`LoopConfig::planned_horizon`].
+    pub fn planned_steps(&self) -> usize {
+        (self.planned_horizon() / self.period).round() as usize
     }
 }
 

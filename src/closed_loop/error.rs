@@ -64,8 +64,11 @@ pub enum LoopError {
     /// A flat-system error outside the loop (setup).
     #[error(transparent)]
     Setup(#[from] FlatError),
-    /// Horizon and period must be positive and finite.
-    #[error("horizon ({horizon}) and period ({period}) must be positive and finite")]
+    /// Horizon and period must be positive and finite (the horizon may be
+    /// `inf`: a run until stopped).
+    #[error(
+        "horizon ({horizon}) and period ({period}) must be positive and finite (or the horizon inf)"
+    )]
     BadTiming {
         /// The horizon asked for, seconds.
         horizon: f64,
@@ -145,6 +148,10 @@ pub enum LoopError {
     #[cfg(feature = "plots")]
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// An endless run (`horizon` = inf) asked for several modes, which run
+    /// one after another.
+    #[error("an endless run (horizon inf) runs one mode: choose --mode clear or --mode encrypted")]
+    EndlessModes,
     /// Files.
     #[error("{path}: {source}")]
     Io {

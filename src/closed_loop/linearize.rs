@@ -30,9 +30,9 @@ pub fn loop_mismatch<Sys: FlatSystem>(
     let (n, p) = (chains.dim(), chains.count());
     let cfg = &plan.config;
     let (phi, gamma) = zoh_chains(chains.orders(), cfg.period);
-    let mut state = Vec::with_capacity(cfg.steps());
-    let mut input_noise = Vec::with_capacity(cfg.steps());
-    for k in 0..cfg.steps() {
+    let mut state = Vec::with_capacity(cfg.planned_steps());
+    let mut input_noise = Vec::with_capacity(cfg.planned_steps());
+    for k in 0..cfg.planned_steps() {
         let t = k as f64 * cfg.period;
         let r = cfg.reference.sample(t, &chains)?;
         // The departure of the real plant step from the model's at

@@ -140,7 +140,7 @@ impl Plan {
     pub fn new<Sys: FlatSystem>(system: &Sys, opts: &PlanOptions) -> Result<Plan, LoopError> {
         let cfg = &opts.config;
         let finite_positive = |x: f64| x > 0.0 && x.is_finite();
-        if !(finite_positive(cfg.period) && finite_positive(cfg.horizon)) {
+        if !(finite_positive(cfg.period) && (finite_positive(cfg.horizon) || cfg.is_endless())) {
             return Err(LoopError::BadTiming {
                 horizon: cfg.horizon,
                 period: cfg.period,
@@ -194,6 +194,18 @@ impl Plan {
     /// Number of samples over the horizon.
     pub fn steps(&self) -> usize {
         self.config.steps()
+    }
+
+    /// This plan over its planned horizon (itself, unless it is endless):
+    /// what the dry run and the certificate go over.
+    pub fn planned(&self) -> std::borrow::Cow<'_, Plan> {
+        if self.config.is_endless() {
+            let mut p = self.clone();
+            p.config.horizon = self.config.planned_horizon();
+            std::borrow::Cow::Owned(p)
+        } else {
+            std::borrow::Cow::Borrowed(self)
+        }
     }
 
     /// The layout a domain of `lanes` lanes runs: one value per scalar for

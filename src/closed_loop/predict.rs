@@ -117,7 +117,7 @@ pub fn predict_with<Sys: FlatSystem>(
     let hidden = Progress::new(0, "", true);
     run(
         system,
-        plan,
+        &plan.planned(),
         &mut domain,
         "bound",
         &mut scratch,

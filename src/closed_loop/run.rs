@@ -8,6 +8,7 @@ use super::config::{LoopConfig, ObserverInit, Pace};
 use super::error::LoopError;
 use super::exchange::{Answer, Exchange, Local};
 use super::layout::{ExchangeError, Layout, LayoutGains, SampleIn};
+use super::output::latency::Histogram;
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
@@ -15,6 +16,7 @@ use super::plant::{Plant, PlantError};
 use crate::control::Secret;
 use crate::flat::{FlatSystem, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// What a run measured besides the recorded trajectory.
@@ -22,8 +24,8 @@ use std::time::{Duration, Instant};
 pub struct RunStats {
     /// Samples completed.
     pub steps: usize,
-    /// Plant encode + cloud + plant decode, per sample.
-    pub latencies: Vec<Duration>,
+    /// Plant encode + cloud + plant decode, per answered sample.
+    pub latencies: Histogram,
     /// Payload bytes of a sample (the last one), per kind of value; the
     /// gains and keys, sent once at setup, not.
     pub bytes: SampleBytes,
@@ -62,6 +64,21 @@ impl SampleBytes {
     pub fn down(&self) -> usize {
         self.reply
     }
+}
+
+/// Set by [`request_stop`]: running loops end after their current sample.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Asks every running loop of the process to end after its current sample
+/// (a SIGINT/SIGTERM handler's job): what ran is recorded and reported as
+/// for a run that reached its horizon. Loops started later end at once.
+pub fn request_stop() {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Whether [`request_stop`] was called.
+pub fn stop_requested() -> bool {
+    STOP.load(Ordering::SeqCst)
 }
 
 /// The initial plant state: the configured one, else the system's own
@@ -231,6 +248,9 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
         let period = Duration::try_from_secs_f64(cfg.period).unwrap_or(Duration::MAX);
 
         for k in 0..cfg.steps() {
+            if stop_requested() {
+                break;
+            }
             let t = t_at(k);
             // Real time: the sample starts at its tick; its reply is due at
             // the next one.
@@ -306,7 +326,7 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 Answer::Reply(reply) if on_time => {
                     let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
                     let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
-                    stats.latencies.push(started.elapsed());
+                    stats.latencies.record(started.elapsed());
                     (next, u)
                 }
                 // No usable reply: the sample did not happen on the cloud's

@@ -134,7 +134,7 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
         let progress = Progress::new(plan.steps() as u64, "encrypted", opts.quiet);
         let stats = run_over(system, plan, &mut remote, "encrypted", rec, &progress);
         progress.finish();
-        let rtt_ms = LatencyMs::from_durations(&remote.round_trips);
+        let rtt_ms = LatencyMs::from_histogram(&remote.round_trips);
         let (setup_bytes, reconnects) = (remote.setup_bytes as u64, remote.counters.reconnects);
         // A plant that leaves says so, so the cloud frees its session now.
         let closed = remote.close();
@@ -143,7 +143,7 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
             log(&format!("closing the session: {e}"));
         }
         let decryption = Some(plant.decryption_report());
-        let mut report = report(system, plan, rec, Some(&stats), decryption)?;
+        let mut report = report(system, plan, rec, Some(&stats), decryption, stats.steps)?;
         report.network = Some(NetworkReport {
             rtt_ms,
             setup_bytes,
@@ -157,8 +157,13 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
     })
 }
 
-/// Creates the output directory, records what `runs` runs, and writes the
-/// CSV (even when a run fails), the figures and `report.json`.
+/// Rows per mode an endless run keeps in memory (thinned evenly over the
+/// run) for its figures and report; every row is in `trajectory.csv`.
+pub const ENDLESS_ROWS_KEPT: usize = 20_000;
+
+/// Creates the output directory, records what `runs` runs (streaming the
+/// CSV as it goes; what was recorded stays even when a run fails), and
+/// writes the figures and `report.json`.
 fn write_runs<Sys: FlatSystem>(
     system: &Sys,
     plan: Plan,
@@ -171,12 +176,20 @@ fn write_runs<Sys: FlatSystem>(
         source: e,
     })?;
     let refs: Vec<String> = info.states.iter().map(|s| format!("{s}_ref")).collect();
+    let csv = opts.out.join("trajectory.csv");
+    // Rows go to the file as they come; an endless run keeps a thinned
+    // subset in memory for the figures and the report.
+    let keep = if plan.config.is_endless() {
+        ENDLESS_ROWS_KEPT
+    } else {
+        usize::MAX
+    };
     let mut rec = Recording::new(
         info.states.iter().copied(),
         refs,
         info.inputs.iter().copied(),
-    )?;
-    let csv = opts.out.join("trajectory.csv");
+    )?
+    .streaming(&csv, keep)?;
     let outcome = runs(&plan, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
     let mut files = vec![csv];
@@ -202,17 +215,26 @@ fn run_modes<Sys: FlatSystem>(
     rec: &mut Recording,
 ) -> Result<Report, LoopError> {
     let bar = |label: &str| Progress::new(plan.steps() as u64, label, opts.quiet);
-    let p = bar("clear");
-    run(
-        system,
-        plan,
-        &mut Clear::default(),
-        "clear",
-        rec,
-        &p,
-        |_| (),
-    )?;
-    p.finish();
+    // An endless run is one mode: nothing would follow it.
+    let endless = plan.config.is_endless();
+    if endless && matches!(opts.mode, Mode::All | Mode::Quantized) {
+        return Err(LoopError::EndlessModes);
+    }
+    let mut steps = 0;
+    if !endless || opts.mode == Mode::Clear {
+        let p = bar("clear");
+        steps = run(
+            system,
+            plan,
+            &mut Clear::default(),
+            "clear",
+            rec,
+            &p,
+            |_| (),
+        )?
+        .steps;
+        p.finish();
+    }
 
     let mut stats = None;
     let mut decryption = None;
@@ -237,16 +259,19 @@ fn run_modes<Sys: FlatSystem>(
         p.finish();
         decryption = Some(domain.decryption_report());
     }
-    report(system, plan, rec, stats.as_ref(), decryption)
+    let steps = stats.as_ref().map_or(steps, |s| s.steps);
+    report(system, plan, rec, stats.as_ref(), decryption, steps)
 }
 
-/// The report of `plan`'s runs in `rec`; `stats` of the encrypted run, if any.
+/// The report of `plan`'s runs in `rec` (`steps` samples each); `stats` of
+/// the encrypted run, if any.
 fn report<Sys: FlatSystem>(
     system: &Sys,
     plan: &Plan,
     rec: &Recording,
     stats: Option<&RunStats>,
     decryption: Option<DecryptionReport>,
+    steps: usize,
 ) -> Result<Report, LoopError> {
     let modes = rec.modes();
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
@@ -285,9 +310,9 @@ fn report<Sys: FlatSystem>(
             security_bits: params.security_bits(),
         },
         depth_per_step: plan.depth as u32,
-        steps: plan.steps(),
+        steps,
         period: plan.config.period,
-        latency_ms: stats.and_then(|s| LatencyMs::from_durations(&s.latencies)),
+        latency_ms: stats.and_then(|s| LatencyMs::from_histogram(&s.latencies)),
         bytes_per_step: stats.map(|s| BytesPerStep::from(s.bytes)),
         max_abs_encrypted_minus_clear: diff("encrypted")?,
         max_abs_quantized_minus_clear: diff("quantized")?,

@@ -4,9 +4,18 @@
 //! `encrypted`, ...) as it goes. The file is the evidence of a run, so a
 //! failed run must still leave what it recorded: [`Recording::write_csv_then`]
 //! writes the partial recording and then hands back the run's own outcome.
+//!
+//! A recording can also stream ([`Recording::streaming`]): every row goes
+//! to the file as it comes (flushed at least once a second), and memory
+//! holds at most a bounded number of rows per mode, thinned evenly over
+//! the run (every 2nd, then 4th, … row), for the figures and the report.
+//! That is how a plant that runs for hours keeps its memory flat.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 /// Why recording or writing failed.
 #[derive(Debug, thiserror::Error)]
@@ -66,6 +75,60 @@ pub struct Recording {
     reference_names: Vec<String>,
     input_names: Vec<String>,
     rows: Vec<Row>,
+    stream: Option<Stream>,
+}
+
+/// Where a streaming recording's rows go, and how it thins what it keeps.
+#[derive(Debug, Clone)]
+struct Stream {
+    file: Arc<Mutex<CsvFile>>,
+    /// Rows kept in memory per mode, at most.
+    keep: usize,
+    /// Per mode: rows seen, every how many a row is kept, rows kept.
+    thinning: Vec<(String, u64, u64, usize)>,
+}
+
+/// The stream is where rows also go, not part of the recorded data.
+impl PartialEq for Stream {
+    fn eq(&self, _: &Stream) -> bool {
+        true
+    }
+}
+
+#[derive(Debug)]
+struct CsvFile {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+    flushed: Instant,
+    /// The first write error; reported when the run ends.
+    failed: Option<std::io::Error>,
+}
+
+impl CsvFile {
+    fn write(&mut self, text: &str) {
+        if self.failed.is_some() {
+            return;
+        }
+        let mut done = self.out.write_all(text.as_bytes());
+        if done.is_ok() && self.flushed.elapsed() >= Duration::from_secs(1) {
+            done = self.out.flush();
+            self.flushed = Instant::now();
+        }
+        if let Err(e) = done {
+            self.failed = Some(e);
+        }
+    }
+
+    fn finish(&mut self) -> Result<(), RecordError> {
+        let flushed = match self.failed.take() {
+            Some(e) => Err(e),
+            None => self.out.flush(),
+        };
+        flushed.map_err(|source| RecordError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
 }
 
 /// Which group of columns a name belongs to.
@@ -98,7 +161,31 @@ impl Recording {
             reference_names: collect(reference_names.into_iter().map(Into::into).collect())?,
             input_names: collect(input_names.into_iter().map(Into::into).collect())?,
             rows: Vec::new(),
+            stream: None,
         })
+    }
+
+    /// This (empty) recording, streaming every row to `path` as it comes
+    /// and keeping at most `keep` rows per mode in memory (thinned evenly).
+    pub fn streaming(mut self, path: &Path, keep: usize) -> Result<Self, RecordError> {
+        let io = |source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+        out.write_all(self.header().as_bytes()).map_err(io)?;
+        out.flush().map_err(io)?;
+        self.stream = Some(Stream {
+            file: Arc::new(Mutex::new(CsvFile {
+                path: path.to_path_buf(),
+                out,
+                flushed: Instant::now(),
+                failed: None,
+            })),
+            keep: keep.max(2),
+            thinning: Vec::new(),
+        });
+        Ok(self)
     }
 
     /// Append one sample; each group must have one value per column name.
@@ -126,13 +213,52 @@ impl Recording {
                 });
             }
         }
-        self.rows.push(Row {
+        let row = Row {
             mode: mode.into(),
             t,
             state: state.to_vec(),
             reference: reference.to_vec(),
             input: input.to_vec(),
-        });
+        };
+        let Some(stream) = &mut self.stream else {
+            self.rows.push(row);
+            return Ok(());
+        };
+        let mut line = String::new();
+        csv_line(&mut line, &row);
+        stream
+            .file
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .write(&line);
+        let at = match stream.thinning.iter().position(|(m, ..)| m == mode) {
+            Some(i) => i,
+            None => {
+                stream.thinning.push((mode.to_string(), 0, 1, 0));
+                stream.thinning.len() - 1
+            }
+        };
+        let (_, seen, every, kept) = &mut stream.thinning[at];
+        *seen += 1;
+        if (*seen - 1) % *every != 0 {
+            return Ok(());
+        }
+        self.rows.push(row);
+        *kept += 1;
+        if *kept > stream.keep {
+            // Keep every other row of this mode, and from now on every
+            // other row of those it would have kept.
+            let mut k = 0usize;
+            self.rows.retain(|r| {
+                if r.mode != mode {
+                    return true;
+                }
+                k += 1;
+                (k - 1) % 2 == 0
+            });
+            *kept = k.div_ceil(2);
+            *every *= 2;
+        }
         Ok(())
     }
 
@@ -193,9 +319,8 @@ impl Recording {
             .collect())
     }
 
-    /// The CSV text: header `mode,t,<states>,<references>,<inputs>`, one line
-    /// per row. Floats use Rust's shortest round-trip form (`NaN`, `inf` as is).
-    pub fn to_csv(&self) -> String {
+    /// The CSV header line `mode,t,<states>,<references>,<inputs>`.
+    fn header(&self) -> String {
         let mut out = String::from("mode,t");
         for name in self
             .state_names
@@ -207,23 +332,25 @@ impl Recording {
             out.push_str(name);
         }
         out.push('\n');
+        out
+    }
+
+    /// The CSV text: the header, one line per row held in memory. Floats
+    /// use Rust's shortest round-trip form (`NaN`, `inf` as is).
+    pub fn to_csv(&self) -> String {
+        let mut out = self.header();
         for row in &self.rows {
-            out.push_str(&row.mode);
-            for v in std::iter::once(&row.t)
-                .chain(&row.state)
-                .chain(&row.reference)
-                .chain(&row.input)
-            {
-                // Writing into a String cannot fail.
-                let _ = write!(out, ",{v}");
-            }
-            out.push('\n');
+            csv_line(&mut out, row);
         }
         out
     }
 
-    /// Write [`Recording::to_csv`] to `path` (typically `trajectory.csv`).
+    /// Write [`Recording::to_csv`] to `path` (typically `trajectory.csv`);
+    /// a streaming recording instead flushes its own file (`path` unused).
     pub fn write_csv(&self, path: &Path) -> Result<(), RecordError> {
+        if let Some(s) = &self.stream {
+            return s.file.lock().unwrap_or_else(|p| p.into_inner()).finish();
+        }
         std::fs::write(path, self.to_csv()).map_err(|source| RecordError::Io {
             path: path.to_path_buf(),
             source,
@@ -245,6 +372,20 @@ impl Recording {
         written?;
         Ok(value)
     }
+}
+
+/// Appends `row` as one CSV line.
+fn csv_line(out: &mut String, row: &Row) {
+    out.push_str(&row.mode);
+    for v in std::iter::once(&row.t)
+        .chain(&row.state)
+        .chain(&row.reference)
+        .chain(&row.input)
+    {
+        // Writing into a String cannot fail.
+        let _ = write!(out, ",{v}");
+    }
+    out.push('\n');
 }
 
 /// The values of one group of a row.

@@ -10,6 +10,7 @@ use super::messages::{Kind, Message};
 use super::{CloudLink, SessionError};
 use crate::closed_loop::exchange::{Answer, Exchange};
 use crate::closed_loop::layout::{ExchangeError, Lanes, LayoutGains, SampleLanes};
+use crate::closed_loop::output::latency::Histogram;
 use crate::closed_loop::plan::Plan;
 use crate::flat::FlatSystem;
 use crate::scalar::{Domain, Encrypted, Traffic};
@@ -55,7 +56,7 @@ pub struct Remote<'a, L> {
     pub setup_bytes: usize,
     /// Round trip of every answered sample: from the request sent to the
     /// reply read.
-    pub round_trips: Vec<Duration>,
+    pub round_trips: Histogram,
     /// Faults survived.
     pub counters: RemoteCounters,
 }
@@ -96,7 +97,7 @@ impl<'a, L: CloudLink> Remote<'a, L> {
             restarted: false,
             log,
             setup_bytes: 0,
-            round_trips: Vec::new(),
+            round_trips: Histogram::new(),
             counters: RemoteCounters::default(),
         };
         remote.setup()?;
@@ -289,7 +290,7 @@ impl<L: CloudLink> Exchange for Remote<'_, L> {
             Err(e) if e.is_miss() || e.is_lost() => return Ok(self.missed(&e)),
             Err(e) => return Err(session(e)),
         };
-        self.round_trips.push(sent.elapsed());
+        self.round_trips.record(sent.elapsed());
         if reply.blobs.len() != self.replies {
             return Err(session(SessionError::Count {
                 what: "reply values",
