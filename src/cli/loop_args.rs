@@ -3,7 +3,9 @@
 //! defaults are the library's own.
 
 use crate::ckks::DEFAULT_LOG_SCALE;
+use crate::closed_loop::fleet::{DEFAULT_RECORDED_ROBOTS, Fleet};
 use crate::closed_loop::layout::Packing;
+use crate::closed_loop::output::record::Selection;
 use crate::closed_loop::params::ParamsChoice;
 use crate::closed_loop::{CkksOptions, Design, LoopConfig, ObserverInit, PlanOptions};
 use crate::control::{ChainPoles, Integrator, real_poles};
@@ -93,6 +95,39 @@ pub struct LoopArgs {
     /// …, z2, …). Default: from `--observer-init`.
     #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
     pub observer_start: Option<Vec<f64>>,
+    /// Robots of the system in the same ciphertexts (a fleet): robot 0 is
+    /// the loop above, every other one follows the reference moved, scaled
+    /// and shifted in time by seeded amounts (docs/fleets.md).
+    #[arg(long, default_value_t = 1)]
+    pub robots: usize,
+    /// Seed of the robots' references and initial states.
+    #[arg(long, default_value_t = 0)]
+    pub fleet_seed: u64,
+    /// Robots whose rows trajectory.csv gets: a count (the first N), a
+    /// comma-separated list of indices (`0,5,17`; one index as `5,`), or
+    /// `all`. Default: the first 16.
+    #[arg(long, value_parser = parse_selection)]
+    pub record_robots: Option<Selection>,
+}
+
+fn parse_selection(s: &str) -> Result<Selection, String> {
+    let s = s.trim();
+    if s == "all" {
+        return Ok(Selection::All);
+    }
+    let index = |p: &str| {
+        p.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{p:?} is not a robot index or count (or `all`)"))
+    };
+    if !s.contains(',') {
+        return index(s).map(Selection::First);
+    }
+    s.split(',')
+        .filter(|p| !p.trim().is_empty())
+        .map(index)
+        .collect::<Result<Vec<_>, _>>()
+        .map(Selection::Robots)
 }
 
 /// Real pole lists, one per chain or one for all.
@@ -151,6 +186,13 @@ impl LoopArgs {
                 ..defaults()
             },
             design: self.design(orders),
+            fleet: Fleet {
+                record: self
+                    .record_robots
+                    .clone()
+                    .unwrap_or(Selection::First(DEFAULT_RECORDED_ROBOTS)),
+                ..Fleet::new(self.robots, self.fleet_seed)
+            },
             ckks: CkksOptions {
                 ring: self.params,
                 log_scale: self.scale,

@@ -61,6 +61,26 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             println!("decryptions UNFLOODED: INSECURE once commands are observable (IND-CPA-D)");
         }
     }
+    if let Some(f) = &r.fleet {
+        println!(
+            "fleet: {} robots, {} per ciphertext, {} ciphertext set(s), {} recorded",
+            f.robots, f.robots_per_ciphertext, f.ciphertext_sets, f.recorded_robots
+        );
+        if let (Some(b), Some(t)) = (f.bytes_per_robot_per_step, f.time_per_robot_us) {
+            println!("fleet sample per robot: {b:.0} bytes, {t:.2} us (p50 / robots)");
+        }
+        if let Some(d) = f.max_abs_encrypted_minus_clear {
+            println!("fleet max |encrypted - clear| over every robot and state: {d:.2e}");
+        }
+        let e = &f.tracking_error;
+        println!(
+            "fleet final tracking error ({}): p50 {:.2e}, p99 {:.2e}, max {:.2e}",
+            f.tracking_error_mode, e.p50, e.p99, e.max
+        );
+        for s in &f.stopped {
+            eprintln!("robot {} stopped ({}, t = {:.3} s): {}", s.robot, s.mode, s.t, s.reason);
+        }
+    }
     for (state, d) in &r.max_abs_encrypted_minus_clear {
         println!("max |encrypted - clear| {state}: {d:.2e}");
     }

@@ -102,6 +102,38 @@ pub enum LoopError {
         /// The domain's.
         got: usize,
     },
+    /// Every robot of a fleet's set stopped (each one's reason is in the
+    /// run's statistics, `RunStats::stopped`).
+    #[error("{mode}: all {robots} robots of the set stopped")]
+    FleetStopped {
+        /// The run's mode.
+        mode: String,
+        /// Robots in the set.
+        robots: usize,
+    },
+    /// A fleet needs chains of one order, to share lanes.
+    #[error("a fleet needs chains of equal order to share lanes; the system's are {orders:?}")]
+    FleetOrders {
+        /// The system's chain orders.
+        orders: Vec<usize>,
+    },
+    /// The plant program runs one robot so far.
+    #[error("a fleet of {robots} robots runs in `simulate` only; the plant program runs one robot")]
+    FleetOverNetwork {
+        /// Robots asked for.
+        robots: usize,
+    },
+    /// A fleet of no robots.
+    #[error("a fleet needs at least one robot")]
+    NoRobots,
+    /// A record selection naming a robot the fleet does not have.
+    #[error("robot {robot} is not in the fleet of {robots} robot(s) (indices 0..{robots})")]
+    NoSuchRobot {
+        /// The index asked for.
+        robot: usize,
+        /// Robots of the fleet.
+        robots: usize,
+    },
     /// A sample of the cloud circuit is not linear in its inputs, so the
     /// regions layout cannot carry it as a matrix.
     #[error("the cloud sample is not linear in its inputs (output {output})")]

@@ -8,6 +8,7 @@ pub mod command;
 pub mod config;
 pub mod error;
 pub mod exchange;
+pub mod fleet;
 pub mod layout;
 pub mod linearize;
 #[cfg(feature = "net")]
@@ -25,5 +26,6 @@ pub mod transport;
 
 pub use config::{LoopConfig, ObserverInit};
 pub use error::LoopError;
+pub use fleet::Fleet;
 pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicGains, PublicPlan};
 pub use simulate::{Mode, SimulateOptions, Simulation, run_plant, simulate, simulate_builtin};

@@ -11,6 +11,7 @@
 
 use super::config::{LoopConfig, default_poles};
 use super::error::LoopError;
+use super::fleet::Fleet;
 use super::layout::Layout;
 use super::output::progress::Progress;
 use super::output::record::Recording;
@@ -110,6 +111,8 @@ pub struct PlanOptions {
     pub design: Design,
     /// CKKS ring and scale.
     pub ckks: CkksOptions,
+    /// Robots of one system in the same ciphertexts (one by default).
+    pub fleet: Fleet,
 }
 
 /// A planned loop: computed once, shared by every run of every mode.
@@ -131,8 +134,11 @@ pub struct Plan {
     pub params: Params,
     /// The worst-case noise model of `params` (fresh symmetric encryption).
     pub noise: NoiseModel,
-    /// The `Bound` dry run over the whole horizon at `params`.
+    /// The `Bound` dry run over the whole horizon at `params` (every
+    /// robot of a fleet: the largest lane of every set).
     pub prediction: Prediction,
+    /// The robots, their references and initial states.
+    pub fleet: Fleet,
 }
 
 impl Plan {
@@ -153,12 +159,23 @@ impl Plan {
         let chains = info.chains()?;
         let gains = opts.design.gains(&chains)?;
         let step_gains = CloudGains::design(&chains, &gains, cfg.period, cfg.integrator)?;
-        let layout = Layout::choose(
-            cfg.packing,
-            info.orders,
-            info.cloud_outputs.len(),
-            cfg.encrypted_gains,
-        );
+        let fleet = opts.fleet.clone();
+        if fleet.robots == 0 {
+            return Err(LoopError::NoRobots);
+        }
+        fleet.check_record()?;
+        let layout = if fleet.robots > 1 {
+            Layout::fleet(info.orders).ok_or_else(|| LoopError::FleetOrders {
+                orders: info.orders.to_vec(),
+            })?
+        } else {
+            Layout::choose(
+                cfg.packing,
+                info.orders,
+                info.cloud_outputs.len(),
+                cfg.encrypted_gains,
+            )
+        };
 
         // The depth: one sample dry-run on a chain deep enough for any loop.
         let generous = Params::new(ParamsLiteral::for_depth(15, 12, opts.ckks.log_scale))?;
@@ -175,6 +192,8 @@ impl Plan {
             noise: noise_model(&generous)?,
             params: generous,
             prediction: Prediction::default(),
+            // One robot for the depth: every robot runs the same circuit.
+            fleet: Fleet::default(),
         };
         let sample = predict_with(system, &plan, Tightness::WorstCase, 0.0)?;
         plan.depth = sample.depth;
@@ -187,6 +206,11 @@ impl Plan {
         plan.noise = noise_model(&plan.params)?;
         plan.config = cfg.clone();
         check_conditioning(system, &plan)?;
+        // As many robots per set as the ring's slots hold, dealt evenly.
+        let capacity = (plan.params.slots() / plan.layout.robot_lanes()).max(1);
+        let per = fleet.sets(capacity).first().map_or(1, |s| s.len());
+        plan.fleet = fleet;
+        plan.layout = plan.layout.with_robots(per);
         plan.prediction = predict(system, &plan)?;
         Ok(plan)
     }
@@ -194,6 +218,12 @@ impl Plan {
     /// Number of samples over the horizon.
     pub fn steps(&self) -> usize {
         self.config.steps()
+    }
+
+    /// The fleet's robots per ciphertext set (one set of one robot unless
+    /// a fleet).
+    pub fn sets(&self) -> Vec<std::ops::Range<usize>> {
+        self.fleet.sets(self.layout.robots())
     }
 
     /// The layout a domain of `lanes` lanes runs: one value per scalar for
@@ -266,11 +296,13 @@ pub const MAX_FEATURE_GAIN: f64 = 1e6;
 fn check_conditioning<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<(), LoopError> {
     let info = system.info();
     let samples = info.orders.iter().copied().max().unwrap_or(0) + 1;
+    // Robot 0: the structure of the first estimates is every robot's.
     let probe = Plan {
         config: LoopConfig {
             horizon: plan.config.period * samples as f64,
             ..plan.config.clone()
         },
+        fleet: Fleet::default(),
         ..plan.clone()
     };
     let mut rec = Recording::new(

@@ -5,7 +5,7 @@ use super::error::LoopError;
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
-use super::run::run;
+use super::run::run_set;
 use crate::ckks::{Params, Trim};
 use crate::flat::FlatSystem;
 use crate::scalar::{Bound, FreshEncryption, NoiseModel, Predicted, Replies, Tightness};
@@ -62,7 +62,7 @@ pub fn predict<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Prediction,
 /// whose added error stays within the reply's high-probability noise, and
 /// that error. Other layouts return pending tensors, which travel whole.
 fn reply_trim(plan: &Plan, replies: &Replies) -> Option<(Trim, f64)> {
-    plan.layout.groups()?;
+    // One kind of reply, relinearized (the regions layout's and a fleet's).
     let [reply] = replies.as_slice() else {
         return None;
     };
@@ -115,14 +115,18 @@ pub fn predict_with<Sys: FlatSystem>(
         info.inputs.iter().copied(),
     )?;
     let hidden = Progress::new(0, "", true);
-    run(
-        system,
-        plan,
-        &mut domain,
-        "bound",
-        &mut scratch,
-        &hidden,
-        &mut inspect,
-    )?;
+    // Every set of a fleet: the bounds are of the largest lane of any set.
+    for set in plan.sets() {
+        run_set(
+            system,
+            plan,
+            set,
+            &mut domain,
+            "bound",
+            &mut scratch,
+            &hidden,
+            &mut inspect,
+        )?;
+    }
     Ok(out)
 }

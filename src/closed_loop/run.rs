@@ -13,7 +13,9 @@ use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
 use crate::control::Secret;
-use crate::flat::{FlatSystem, ReferenceSample};
+use crate::flat::{FlatSystem, Reference, ReferenceSample};
+use super::layout::{Lanes, SampleLanes};
+use std::ops::Range;
 use crate::scalar::{Domain, DomainError, Scalar};
 use std::time::{Duration, Instant};
 
@@ -31,6 +33,20 @@ pub struct RunStats {
     pub commands_clipped: u64,
     /// Commands not applied (not finite); the held last input was.
     pub commands_rejected: u64,
+    /// Robots of a fleet that stopped (a singular input map, say), the
+    /// others going on; a single robot's failure is the run's error.
+    pub stopped: Vec<StoppedRobot>,
+}
+
+/// A fleet's robot that stopped, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoppedRobot {
+    /// Its index in the fleet.
+    pub robot: usize,
+    /// The sample time it stopped at (the singularity's, when one).
+    pub t: f64,
+    /// The error that stopped it.
+    pub reason: String,
 }
 
 /// Payload bytes of one sample, per kind of value.
@@ -93,14 +109,32 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
     z
 }
 
-/// Runs the loop in one domain (`mode` names it in records and errors).
+/// Runs the loop in one domain (`mode` names it in records and errors) for
+/// the plan's first set of robots (the only one unless a fleet).
 /// Every completed sample is recorded even if a later one fails.
 /// `inspect` sees every cloud answer (the `Bound` run reads its error bounds
 /// there: the reply's values). A domain of one lane runs one value per
-/// scalar; one with the lanes of the plan's layout runs that layout.
+/// scalar (each robot its own values); one with the lanes of the plan's
+/// layout runs that layout (a fleet set's robots side by side).
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
     plan: &Plan,
+    domain: &mut D,
+    mode: &str,
+    rec: &mut Recording,
+    progress: &Progress,
+    inspect: impl FnMut(&[D::Value]),
+) -> Result<RunStats, LoopError> {
+    let set = plan.sets().into_iter().next().unwrap_or(0..1);
+    run_set(system, plan, set, domain, mode, rec, progress, inspect)
+}
+
+/// [`run`] for the robots `set` of the plan's fleet (one ciphertext set).
+#[allow(clippy::too_many_arguments)]
+pub fn run_set<Sys: FlatSystem, D: Domain>(
+    system: &Sys,
+    plan: &Plan,
+    set: Range<usize>,
     domain: &mut D,
     mode: &str,
     rec: &mut Recording,
@@ -112,6 +146,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
         system,
         plan,
         layout,
+        set,
         mode,
         rec,
         progress,
@@ -148,6 +183,7 @@ pub fn run_over<Sys: FlatSystem>(
         system,
         plan,
         layout,
+        set: plan.sets().into_iter().next().unwrap_or(0..1),
         mode,
         rec,
         progress,
@@ -179,9 +215,31 @@ struct Looped<'a, Sys> {
     system: &'a Sys,
     plan: &'a Plan,
     layout: Layout,
+    /// The fleet's robots this run carries.
+    set: Range<usize>,
     mode: &'a str,
     rec: &'a mut Recording,
     progress: &'a Progress,
+}
+
+/// One robot of a run: its plant, reference, estimate and command guard.
+struct Robot<'a, Sys> {
+    index: usize,
+    plant: Plant<'a, Sys>,
+    reference: Reference,
+    z_hat: Vec<f64>,
+    guard: CommandGuard,
+    previous_extension: Option<Vec<f64>>,
+    stopped: bool,
+}
+
+/// What a robot measured and sent this sample.
+struct Sent {
+    y: Vec<f64>,
+    z_ref: Vec<f64>,
+    v_ref: Vec<f64>,
+    reference: Lanes,
+    sample: Option<SampleLanes>,
 }
 
 impl<Sys: FlatSystem> Looped<'_, Sys> {
@@ -195,7 +253,9 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             .iter()
             .filter_map(|e| info.states.iter().position(|s| s == e))
             .collect();
-        let mut plant = Plant::new(system, initial_state(system, cfg)?);
+        let fleet = &self.plan.fleet;
+        // A fleet's robot stops on its own error; a single robot's is the run's.
+        let alone = fleet.robots <= 1;
         let t_at = |k: usize| k as f64 * cfg.period;
         let flat = |t: f64, source| LoopError::Flat {
             mode: mode.into(),
@@ -207,33 +267,34 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             t,
             source,
         };
-        let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
-        let mut z_hat = match &cfg.initial_estimate {
-            Some(z) => {
-                crate::flat::check_len(info.name, "initial estimate", chains.dim(), z.len())?;
-                z.clone()
-            }
-            None => initial_estimate(&y0, chains.orders(), cfg.observer_init),
-        };
+        let mut robots = Vec::with_capacity(self.set.len());
+        for index in self.set.clone() {
+            let plant = Plant::new(system, fleet.initial_state(system, cfg, index)?);
+            let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
+            let z_hat = match &cfg.initial_estimate {
+                Some(z) if index == 0 => {
+                    crate::flat::check_len(info.name, "initial estimate", chains.dim(), z.len())?;
+                    z.clone()
+                }
+                _ => initial_estimate(&y0, chains.orders(), cfg.observer_init),
+            };
+            robots.push(Robot {
+                index,
+                plant,
+                reference: fleet.reference(&cfg.reference, index),
+                z_hat,
+                guard: CommandGuard::new(system.input_limits(), info.inputs.len()),
+                previous_extension: None,
+                stopped: false,
+            });
+        }
         let mut stats = RunStats::default();
-        let mut guard = CommandGuard::new(system.input_limits(), info.inputs.len());
-        let mut previous_extension: Option<Vec<f64>> = None;
+        // Robots side by side in one exchange, or one exchange each (a
+        // one-lane domain).
+        let joined = layout.robots() > 1;
 
         for k in 0..cfg.steps() {
             let t = t_at(k);
-            let y = plant.measure().map_err(|e| flat(t, e))?;
-            let ReferenceSample { z_ref, v_ref } =
-                cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
-            check_extension(
-                system,
-                mode,
-                t,
-                cfg.period,
-                plant.state(),
-                &extension[..extension.len().min(1)],
-                &mut previous_extension,
-            )?;
-
             let to_loop = |e| match e {
                 ExchangeError::Domain(d) => dom(t, d),
                 ExchangeError::Control(c) => LoopError::Control(c),
@@ -244,35 +305,157 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                     source,
                 },
             };
+            let mut stop = |robot: &mut Robot<Sys>, e: LoopError| -> Result<(), LoopError> {
+                if alone {
+                    return Err(e);
+                }
+                robot.stopped = true;
+                stats.stopped.push(StoppedRobot {
+                    robot: robot.index,
+                    t: match &e {
+                        LoopError::Singular { t, .. } => *t,
+                        _ => t,
+                    },
+                    reason: e.to_string(),
+                });
+                Ok(())
+            };
+            // Plant, off the clock: measure, sample the reference, watch
+            // the extension state.
+            let mut sent: Vec<Option<Sent>> = Vec::with_capacity(robots.len());
+            for robot in robots.iter_mut() {
+                if robot.stopped {
+                    sent.push(None);
+                    continue;
+                }
+                let measured = (|| {
+                    let y = robot.plant.measure().map_err(|e| flat(t, e))?;
+                    let ReferenceSample { z_ref, v_ref } =
+                        robot.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
+                    check_extension(
+                        system,
+                        mode,
+                        t,
+                        cfg.period,
+                        robot.plant.state(),
+                        &extension[..extension.len().min(1)],
+                        &mut robot.previous_extension,
+                    )?;
+                    Ok::<_, LoopError>((y, z_ref, v_ref))
+                })();
+                match measured {
+                    Ok((y, z_ref, v_ref)) => sent.push(Some(Sent {
+                        reference: layout.reference_lanes(&z_ref, &v_ref),
+                        y,
+                        z_ref,
+                        v_ref,
+                        sample: None,
+                    })),
+                    Err(e) => {
+                        stop(robot, e)?;
+                        sent.push(None);
+                    }
+                }
+            }
+            if sent.iter().all(Option::is_none) {
+                break;
+            }
             let before = exchange.traffic();
             // The reference is known in advance: it is encrypted off the
             // critical path (its bytes still count).
-            let reference = layout.reference_lanes(&z_ref, &v_ref);
-            exchange.reference(&reference).map_err(to_loop)?;
+            let single = !joined && robots.len() == 1;
+            if joined || single {
+                let refs: Vec<Option<&Lanes>> =
+                    sent.iter().map(|s| s.as_ref().map(|s| &s.reference)).collect();
+                if let Some(lanes) = layout.join(&refs) {
+                    exchange.reference(&lanes).map_err(to_loop)?;
+                }
+            }
             let referenced = exchange.traffic();
 
             let started = Instant::now();
             // Plant: features from the estimate, with the extension states
             // (controller integrators) known exactly.
-            let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
-            for &i in &extension {
-                x_hat[i] = plant.state()[i];
+            for (robot, s) in robots.iter_mut().zip(sent.iter_mut()) {
+                let Some(s) = s else { continue };
+                let lanes = (|| {
+                    let mut x_hat = system.state_unchecked(&robot.z_hat).map_err(|e| flat(t, e))?;
+                    for &i in &extension {
+                        x_hat[i] = robot.plant.state()[i];
+                    }
+                    let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
+                    check_features(system, mode, t, cfg.feature_limit, &features)?;
+                    let sample = SampleIn {
+                        z_hat: &robot.z_hat,
+                        y: &s.y,
+                        features: &features,
+                        z_ref: &s.z_ref,
+                        v_ref: &s.v_ref,
+                    };
+                    layout.sample_lanes(system, &sample).map_err(to_loop)
+                })();
+                match lanes {
+                    Ok(l) => s.sample = Some(l),
+                    Err(e) => stop(robot, e)?,
+                }
             }
-            let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
-            check_features(system, mode, t, cfg.feature_limit, &features)?;
-            let sample = SampleIn {
-                z_hat: &z_hat,
-                y: &y,
-                features: &features,
-                z_ref: &z_ref,
-                v_ref: &v_ref,
-            };
-            let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
-            let reply = exchange.sample(&lanes).map_err(to_loop)?;
-            let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
-            let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
-            (stats.commands_clipped, stats.commands_rejected) = (guard.clipped, guard.rejected);
+            let mut replies: Vec<Option<Lanes>> = vec![None; robots.len()];
+            if joined {
+                let values: Vec<Option<&Lanes>> = sent
+                    .iter()
+                    .map(|s| s.as_ref().and_then(|s| s.sample.as_ref()).map(|l| &l.values))
+                    .collect();
+                if let Some(values) = layout.join(&values) {
+                    let lanes = SampleLanes {
+                        values,
+                        offset: Vec::new(),
+                        rows: Vec::new(),
+                    };
+                    let reply = exchange.sample(&lanes).map_err(to_loop)?;
+                    for (r, lanes) in layout.split(&reply, robots.len()).into_iter().enumerate() {
+                        replies[r] = Some(lanes);
+                    }
+                }
+            } else {
+                for (r, s) in sent.iter().enumerate() {
+                    let Some(Sent {
+                        sample: Some(lanes),
+                        reference,
+                        ..
+                    }) = s
+                    else {
+                        continue;
+                    };
+                    if !single {
+                        exchange.reference(reference).map_err(to_loop)?;
+                    }
+                    replies[r] = Some(exchange.sample(lanes).map_err(to_loop)?);
+                }
+            }
+            let mut inputs: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; robots.len()];
+            for (r, robot) in robots.iter_mut().enumerate() {
+                let (Some(reply), Some(Sent {
+                    sample: Some(lanes), ..
+                })) = (&replies[r], &sent[r])
+                else {
+                    continue;
+                };
+                let read = (|| {
+                    let (next, cloud_out) = layout.read(reply, lanes).map_err(to_loop)?;
+                    let u = robot
+                        .guard
+                        .admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
+                    Ok::<_, LoopError>((next, u))
+                })();
+                match read {
+                    Ok(v) => inputs[r] = Some(v),
+                    Err(e) => stop(robot, e)?,
+                }
+            }
             stats.latencies.push(started.elapsed());
+            (stats.commands_clipped, stats.commands_rejected) = robots
+                .iter()
+                .fold((0, 0), |(c, j), r| (c + r.guard.clipped, j + r.guard.rejected));
             let after = exchange.traffic();
             stats.bytes = SampleBytes {
                 reference: referenced.up - before.up,
@@ -280,19 +463,37 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 reply: after.down - before.down,
             };
 
-            let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
-            self.rec.push(mode, t, plant.state(), &x_ref, &u)?;
-            plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
-                PlantError::Flat(f) => flat(t, f),
-                PlantError::Ode(o) => LoopError::Ode {
-                    mode: mode.into(),
-                    t,
-                    source: o,
-                },
-            })?;
-            z_hat = next;
+            for ((robot, s), input) in robots.iter_mut().zip(&sent).zip(inputs) {
+                let (Some(s), Some((next, u))) = (s, input) else {
+                    continue;
+                };
+                let advanced = (|| {
+                    let x_ref = system.state(&s.z_ref).map_err(|e| flat(t, e))?;
+                    self.rec
+                        .push_robot(mode, robot.index, t, robot.plant.state(), &x_ref, &u)?;
+                    robot.plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
+                        PlantError::Flat(f) => flat(t, f),
+                        PlantError::Ode(o) => LoopError::Ode {
+                            mode: mode.into(),
+                            t,
+                            source: o,
+                        },
+                    })
+                })();
+                match advanced {
+                    Ok(()) => robot.z_hat = next,
+                    Err(e @ LoopError::Record(_)) => return Err(e),
+                    Err(e) => stop(robot, e)?,
+                }
+            }
             stats.steps = k + 1;
             self.progress.step();
+        }
+        if !alone && robots.iter().all(|r| r.stopped) && !robots.is_empty() {
+            return Err(LoopError::FleetStopped {
+                mode: mode.into(),
+                robots: robots.len(),
+            });
         }
         Ok(stats)
     }

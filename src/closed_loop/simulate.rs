@@ -9,13 +9,15 @@ use super::output::report::{
     BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, max_abs_state_diff,
 };
 use super::output::report::{CommandReport, NetworkReport};
+use super::output::report::{FleetReport, Spread, StoppedReport, fleet_deviation, fleet_state_diff};
 use super::plan::{Plan, PlanOptions};
-use super::run::{RunStats, run, run_over};
+use super::fleet::par_map;
+use super::run::{RunStats, SampleBytes, run_over, run_set};
 use super::session::Remote;
 use super::transport::Transport;
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{Clear, DecryptionReport, Quantized};
+use crate::scalar::{Clear, DecryptionReport, Domain, Quantized};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -102,7 +104,7 @@ pub fn simulate_builtin(name: &str, opts: &SimulateOptions) -> Result<Simulation
 /// Plans `system`'s loop once, runs it in every requested mode, and writes
 /// `trajectory.csv`, `report.json` (with the certificate) and the figures
 /// to `opts.out` — what was recorded is written even when a run fails.
-pub fn simulate<Sys: FlatSystem>(
+pub fn simulate<Sys: FlatSystem + Sync>(
     system: &Sys,
     opts: &SimulateOptions,
 ) -> Result<Simulation, LoopError> {
@@ -121,6 +123,11 @@ pub fn run_plant<Sys: FlatSystem, T: Transport>(
     link: T,
 ) -> Result<Simulation, LoopError> {
     let plan = Plan::new(system, &opts.plan)?;
+    if plan.fleet.robots > 1 {
+        return Err(LoopError::FleetOverNetwork {
+            robots: plan.fleet.robots,
+        });
+    }
     write_runs(system, plan, opts, |plan, rec| {
         let mut plant = plan.plant(opts.seed)?;
         let session = |e| LoopError::Session {
@@ -169,6 +176,9 @@ fn write_runs<Sys: FlatSystem>(
         refs,
         info.inputs.iter().copied(),
     )?;
+    if plan.fleet.robots > 1 {
+        rec = rec.for_fleet(plan.fleet.record.clone());
+    }
     let csv = opts.out.join("trajectory.csv");
     let outcome = runs(&plan, &mut rec);
     let report = rec.write_csv_then(&csv, outcome)?;
@@ -188,49 +198,218 @@ fn write_runs<Sys: FlatSystem>(
     })
 }
 
-fn run_modes<Sys: FlatSystem>(
+fn run_modes<Sys: FlatSystem + Sync>(
     system: &Sys,
     plan: &Plan,
     opts: &SimulateOptions,
     rec: &mut Recording,
 ) -> Result<Report, LoopError> {
-    let bar = |label: &str| Progress::new(plan.steps() as u64, label, opts.quiet);
+    let sets = plan.sets().len() as u64;
+    let bar = |label: &str| Progress::new(plan.steps() as u64 * sets, label, opts.quiet);
+    let mut stopped = Vec::new();
+    let mut note = |mode: &str, s: &RunStats| {
+        stopped.extend(s.stopped.iter().map(|r| StoppedReport {
+            mode: mode.into(),
+            robot: r.robot,
+            t: r.t,
+            reason: r.reason.clone(),
+        }))
+    };
     let p = bar("clear");
-    run(
-        system,
-        plan,
-        &mut Clear::default(),
-        "clear",
-        rec,
-        &p,
-        |_| (),
-    )?;
+    let (s, _) = run_sets(system, plan, rec, &p, "clear", |_| Ok(Clear::default()), |_| None)?;
+    note("clear", &s);
     p.finish();
 
     let mut stats = None;
     let mut decryption = None;
     if opts.mode.quantized() {
         let p = bar("quantized");
-        let mut q = Quantized::new(plan.config.frac_bits);
-        run(system, plan, &mut q, "quantized", rec, &p, |_| ())?;
+        let quantized = |_| Ok(Quantized::new(plan.config.frac_bits));
+        let (s, _) = run_sets(system, plan, rec, &p, "quantized", quantized, |_| None)?;
+        note("quantized", &s);
         p.finish();
     }
     if opts.mode.encrypted() {
-        let mut domain = plan.plant(opts.seed)?;
         let p = bar("encrypted");
-        stats = Some(run(
-            system,
-            plan,
-            &mut domain,
-            "encrypted",
-            rec,
-            &p,
-            |_| (),
-        )?);
+        // Each set its own keys (from OS entropy, or the seed moved by the
+        // set's index).
+        let keys = |set: usize| plan.plant(opts.seed.map(|s| set_seed(s, set)));
+        let report = |d: &crate::scalar::Encrypted| Some(d.decryption_report());
+        let (s, d) = run_sets(system, plan, rec, &p, "encrypted", keys, report)?;
         p.finish();
-        decryption = Some(domain.decryption_report());
+        note("encrypted", &s);
+        stats = Some(s);
+        decryption = d;
     }
-    report(system, plan, rec, stats.as_ref(), decryption)
+    let mut report = report(system, plan, rec, stats.as_ref(), decryption)?;
+    if plan.fleet.robots > 1 {
+        fleet_report(system, plan, rec, &mut report, stopped)?;
+    }
+    Ok(report)
+}
+
+/// A fleet's report over every robot of the trace: the per-state maxima,
+/// the final tracking errors and the deviation check replace robot 0's,
+/// and `fleet` is filled in.
+fn fleet_report<Sys: FlatSystem>(
+    system: &Sys,
+    plan: &Plan,
+    rec: &Recording,
+    report: &mut Report,
+    stopped: Vec<StoppedReport>,
+) -> Result<(), LoopError> {
+    let modes = rec.modes();
+    let trace = rec.trace().ok_or(LoopError::NoRobots)?;
+    let has = |m: &str| trace.robots.keys().any(|(mode, _)| mode == m);
+    if has("encrypted") && has("clear") {
+        report.max_abs_encrypted_minus_clear = fleet_state_diff(rec, "encrypted", "clear")?;
+    }
+    if has("quantized") && has("clear") {
+        report.max_abs_quantized_minus_clear = fleet_state_diff(rec, "quantized", "clear")?;
+    }
+    let n = rec.state_names().len();
+    let tracking = |mode: &str| -> Vec<f64> {
+        trace
+            .robots
+            .iter()
+            .filter(|((m, _), _)| m == mode)
+            .map(|(_, t)| {
+                match (
+                    system.flat_outputs(t.last_state(n)),
+                    system.flat_outputs(&t.last_reference),
+                ) {
+                    (Ok(z), Ok(r)) => z
+                        .iter()
+                        .zip(&r)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt(),
+                    _ => f64::NAN,
+                }
+            })
+            .collect()
+    };
+    report.final_tracking_error.clear();
+    for m in &modes {
+        report
+            .final_tracking_error
+            .insert(m.to_string(), Spread::of(&tracking(m)).max);
+    }
+    let mode = if has("encrypted") { "encrypted" } else { "clear" };
+    let robots = plan.fleet.robots as f64;
+    let recorded: std::collections::BTreeSet<usize> = rec.rows().iter().map(|r| r.robot).collect();
+    report.fleet = Some(FleetReport {
+        robots: plan.fleet.robots,
+        robots_per_ciphertext: plan.layout.robots(),
+        ciphertext_sets: plan.sets().len(),
+        recorded_robots: recorded.len(),
+        tracking_error: Spread::of(&tracking(mode)),
+        tracking_error_mode: mode.into(),
+        max_abs_encrypted_minus_clear: has("encrypted")
+            .then(|| report.max_abs_encrypted_minus_clear.values().fold(0.0, |m: f64, &d| {
+                if d.is_nan() { f64::NAN } else { m.max(d) }
+            })),
+        bytes_per_robot_per_step: report
+            .bytes_per_step
+            .map(|b| (b.up + b.down) as f64 / robots),
+        time_per_robot_us: report.latency_ms.map(|l| l.p50 * 1e3 / robots),
+        stopped,
+    });
+    Ok(())
+}
+
+/// The seed of set `set`'s keys (set 0: the seed itself).
+fn set_seed(mut seed: [u8; 32], set: usize) -> [u8; 32] {
+    for (b, x) in seed.iter_mut().rev().zip((set as u64).to_le_bytes()) {
+        *b ^= x;
+    }
+    seed
+}
+
+/// Every set of the plan's fleet in `mode`, on the worker pool, each with
+/// the domain `domain` makes for it, recorded into `rec` in set order
+/// (whatever completed, also when a set fails). The sets' statistics are
+/// merged as one fleet's: a sample's latency is the slowest set's (they
+/// run side by side), its bytes the sum.
+fn run_sets<Sys, D, F, R>(
+    system: &Sys,
+    plan: &Plan,
+    rec: &mut Recording,
+    progress: &Progress,
+    mode: &str,
+    domain: F,
+    report: R,
+) -> Result<(RunStats, Option<DecryptionReport>), LoopError>
+where
+    Sys: FlatSystem + Sync,
+    D: Domain,
+    F: Fn(usize) -> Result<D, LoopError> + Sync,
+    R: Fn(&D) -> Option<DecryptionReport> + Sync,
+{
+    let template = rec.empty_like();
+    let sets: Vec<(usize, std::ops::Range<usize>)> = plan.sets().into_iter().enumerate().collect();
+    let outcomes = par_map(sets, &|(i, set)| {
+        let mut own = template.empty_like();
+        let outcome = domain(i).and_then(|mut d| {
+            let stats = run_set(system, plan, set, &mut d, mode, &mut own, progress, |_| ())?;
+            Ok((stats, report(&d)))
+        });
+        (own, outcome)
+    });
+    let mut merged: Option<(RunStats, Option<DecryptionReport>)> = None;
+    let mut failed = None;
+    for (own, outcome) in outcomes {
+        rec.absorb(own);
+        match outcome {
+            Ok((s, d)) => {
+                merged = Some(match merged {
+                    None => (s, d),
+                    Some((m, md)) => (merge_stats(m, s), merge_decryption(md, d)),
+                })
+            }
+            Err(e) => {
+                failed.get_or_insert(e);
+            }
+        }
+    }
+    match (failed, merged) {
+        (Some(e), _) => Err(e),
+        (None, Some(m)) => Ok(m),
+        (None, None) => Err(LoopError::NoRobots),
+    }
+}
+
+fn merge_stats(mut a: RunStats, b: RunStats) -> RunStats {
+    for (k, l) in b.latencies.iter().enumerate() {
+        match a.latencies.get_mut(k) {
+            Some(x) => *x = (*x).max(*l),
+            None => a.latencies.push(*l),
+        }
+    }
+    a.steps = a.steps.max(b.steps);
+    a.bytes = SampleBytes {
+        reference: a.bytes.reference + b.bytes.reference,
+        sample: a.bytes.sample + b.bytes.sample,
+        reply: a.bytes.reply + b.bytes.reply,
+    };
+    a.commands_clipped += b.commands_clipped;
+    a.commands_rejected += b.commands_rejected;
+    a.stopped.extend(b.stopped);
+    a
+}
+
+fn merge_decryption(
+    a: Option<DecryptionReport>,
+    b: Option<DecryptionReport>,
+) -> Option<DecryptionReport> {
+    match (a, b) {
+        (Some(mut a), Some(b)) => {
+            a.decryptions += b.decryptions;
+            a.rekeys += b.rekeys;
+            Some(a)
+        }
+        (a, b) => a.or(b),
+    }
 }
 
 /// The report of `plan`'s runs in `rec`; `stats` of the encrypted run, if any.
@@ -242,8 +421,11 @@ fn report<Sys: FlatSystem>(
     decryption: Option<DecryptionReport>,
 ) -> Result<Report, LoopError> {
     let modes = rec.modes();
+    // A fleet's rows interleave robots: its comparisons come from the
+    // trace (`fleet_report`).
+    let fleet = rec.is_fleet();
     let diff = |mode: &str| -> Result<BTreeMap<String, f64>, LoopError> {
-        if modes.contains(&mode) && modes.contains(&"clear") {
+        if !fleet && modes.contains(&mode) && modes.contains(&"clear") {
             Ok(max_abs_state_diff(rec, mode, "clear")?)
         } else {
             Ok(BTreeMap::new())
@@ -263,6 +445,13 @@ fn report<Sys: FlatSystem>(
     };
     let certificate = super::certify::certificate(system, plan)?;
     let deviation_check = match (stats, certificate.radius_state) {
+        (Some(_), Some(radius)) if fleet => Some(fleet_deviation(
+            rec,
+            "encrypted",
+            "clear",
+            plan.config.period,
+            radius,
+        )?),
         (Some(_), Some(radius)) if modes.contains(&"clear") => {
             Some(DeviationCheck::of(rec, "encrypted", "clear", radius)?)
         }
@@ -293,6 +482,7 @@ fn report<Sys: FlatSystem>(
             commands_rejected: s.commands_rejected,
         }),
         network: None,
+        fleet: None,
         certificate: Some(serde_json::to_value(certificate)?),
     })
 }

@@ -2,7 +2,7 @@
 //! circuit's inputs, one sample of observer, feedback and cloud polynomial,
 //! and the reply's values — generic over the scalar, holding no secret.
 
-use super::{Layout, LayoutGains};
+use super::{Layout, LayoutGains, Outputs};
 use crate::closed_loop::cloud::{CloudError, Uplink};
 use crate::control::{CloudGains, ControlError, Gain};
 use crate::flat::FlatSystem;
@@ -78,6 +78,14 @@ impl Layout {
             info.features.len(),
         );
         let (r, s) = match *self {
+            Layout::Packed {
+                order,
+                outputs: Outputs::Plant,
+                ..
+            } => (
+                split("reference values", reference, &[order, 1])?,
+                split("sample values", sample, &[order, 1])?,
+            ),
             Layout::Packed { order, .. } => (
                 split("reference values", reference, &[order, 1])?,
                 split("sample values", sample, &[order, 1, 1])?,
@@ -110,6 +118,17 @@ impl Layout {
         let sample = gains
             .sample(&up.z_hat, &up.y, &up.z_ref, &up.v_ref)
             .map_err(CloudError::Control)?;
+        if self.plant_outputs() {
+            // The plant forms the cloud outputs from v; every value leaves
+            // relinearized (a fleet's reply is most of its traffic, and a
+            // relinearized reply travels trimmed).
+            return Ok(sample
+                .z_hat
+                .iter()
+                .chain(&sample.v)
+                .map(Scalar::relinearized)
+                .collect());
+        }
         let input = match (self, up.features.first(), sample.v.first()) {
             (Layout::PerValue, _, _) => system
                 .cloud_input(&up.features, &sample.v)

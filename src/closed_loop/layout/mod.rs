@@ -37,6 +37,15 @@
 //!   which the flooding then multiplies: the plant's sum of independently
 //!   flooded lanes is both faster and more precise.
 //!
+//! A fleet (`Layout::Packed` with `robots` > 1) is more lanes: robot r's
+//! lanes are the one-robot lanes shifted by r times a robot's stride, so
+//! lane r·p + i holds chain i of robot r (one block: the cloud returns v
+//! and each robot's plant forms its cloud outputs u = M·v + d itself,
+//! [`Outputs::Plant`], so a robot takes p lanes and R robots need no
+//! rows on the uplink). The cloud's half is the same lane-wise circuit;
+//! the plant's half lays each robot out as for one robot and joins them
+//! ([`Layout::join`], [`Layout::split`]).
+//!
 //! Each lane is one multiplication, exactly as the per-value polynomial
 //! multiplies each term, so the `Bound` prediction of the per-value layout
 //! covers the packed one; the regions layout runs through `Bound` itself,
@@ -58,7 +67,8 @@ use serde::{Deserialize, Serialize};
 pub enum Layout {
     /// One value per scalar.
     PerValue,
-    /// One value per field, chains in lanes, tiled once per cloud output.
+    /// One value per field, chains in lanes, tiled once per cloud output
+    /// (once when the plant forms the outputs), robots side by side.
     Packed {
         /// Number of chains p.
         chains: usize,
@@ -66,6 +76,12 @@ pub enum Layout {
         order: usize,
         /// Copies of the chains side by side, one per cloud output.
         blocks: usize,
+        /// Robots side by side in every value (lane r·p·blocks + j·p + i).
+        #[serde(default = "one_robot")]
+        robots: usize,
+        /// Who forms the cloud outputs from v.
+        #[serde(default)]
+        outputs: Outputs,
     },
     /// A sample's linear map as one product, summed by the plant.
     Regions {
@@ -76,6 +92,22 @@ pub enum Layout {
         /// Copies of the chains side by side, one per cloud output.
         blocks: usize,
     },
+}
+
+fn one_robot() -> usize {
+    1
+}
+
+/// Who forms a packed sample's cloud outputs u = M(features)·v + d.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Outputs {
+    /// The cloud: one product R ⊙ v with the rows M the plant sends.
+    #[default]
+    Cloud,
+    /// The plant, from the decrypted v (fleets: no rows on the uplink, one
+    /// block of lanes per robot, and the reply relinearized so it can be
+    /// trimmed).
+    Plant,
 }
 
 /// What an encrypted run (and its dry run) asks of the layout.
@@ -168,22 +200,83 @@ impl Layout {
         let (chains, order) = (orders.len(), orders[0]);
         match packing {
             Packing::PerValue => Layout::PerValue,
-            Packing::Lanes => Layout::Packed {
-                chains,
-                order,
-                blocks,
-            },
-            Packing::Regions if !encrypted_gains => Layout::Packed {
-                chains,
-                order,
-                blocks,
-            },
+            Packing::Lanes => Layout::packed(chains, order, blocks),
+            Packing::Regions if !encrypted_gains => Layout::packed(chains, order, blocks),
             Packing::Regions => Layout::Regions {
                 chains,
                 order,
                 blocks,
             },
         }
+    }
+
+    /// One robot's chains in lanes, the cloud forming the outputs.
+    fn packed(chains: usize, order: usize, blocks: usize) -> Layout {
+        Layout::Packed {
+            chains,
+            order,
+            blocks,
+            robots: 1,
+            outputs: Outputs::Cloud,
+        }
+    }
+
+    /// The layout of a fleet of robots with chains of `orders`: lane
+    /// r·p + i holds chain i of robot r, `robots` robots per value (one
+    /// to start with: the planner sets the count once the ring is known,
+    /// [`Layout::with_robots`]); `None` when the chains differ in order.
+    pub fn fleet(orders: &[usize]) -> Option<Layout> {
+        packable(orders).then(|| Layout::Packed {
+            chains: orders.len(),
+            order: orders[0],
+            blocks: 1,
+            robots: 1,
+            outputs: Outputs::Plant,
+        })
+    }
+
+    /// The same layout with `robots` robots per value (packed layouts only).
+    pub fn with_robots(self, robots: usize) -> Layout {
+        match self {
+            Layout::Packed {
+                chains,
+                order,
+                blocks,
+                outputs,
+                ..
+            } => Layout::Packed {
+                chains,
+                order,
+                blocks,
+                robots: robots.max(1),
+                outputs,
+            },
+            other => other,
+        }
+    }
+
+    /// Robots side by side in every value (1 unless a fleet).
+    pub fn robots(&self) -> usize {
+        match *self {
+            Layout::Packed { robots, .. } => robots,
+            _ => 1,
+        }
+    }
+
+    /// Lanes one robot takes in every value.
+    pub fn robot_lanes(&self) -> usize {
+        self.lanes() / self.robots()
+    }
+
+    /// Whether the plant forms the cloud outputs from a returned v.
+    pub fn plant_outputs(&self) -> bool {
+        matches!(
+            self,
+            Layout::Packed {
+                outputs: Outputs::Plant,
+                ..
+            }
+        )
     }
 
     /// This layout checked against chains of `orders` and `blocks` cloud
@@ -195,8 +288,20 @@ impl Layout {
                 chains,
                 order,
                 blocks: b,
+                robots,
+                outputs,
+            } => {
+                let b_ok = match outputs {
+                    Outputs::Cloud => b == blocks.max(1),
+                    Outputs::Plant => b == 1,
+                };
+                packable(orders)
+                    && chains == orders.len()
+                    && order == orders[0]
+                    && robots >= 1
+                    && b_ok
             }
-            | Layout::Regions {
+            Layout::Regions {
                 chains,
                 order,
                 blocks: b,
@@ -226,8 +331,10 @@ impl Layout {
                 chains,
                 order,
                 blocks,
-            }
-            | Layout::Regions {
+                robots,
+                ..
+            } => Some(Geometry::new(chains * robots, order, blocks)),
+            Layout::Regions {
                 chains,
                 order,
                 blocks,
@@ -273,6 +380,11 @@ impl Layout {
         let (n, p) = (orders.iter().sum::<usize>(), orders.len());
         match *self {
             Layout::PerValue => (n + p, n + p + features),
+            Layout::Packed {
+                order,
+                outputs: Outputs::Plant,
+                ..
+            } => (order + 1, order + 1),
             Layout::Packed { order, .. } => (order + 1, order + 2),
             Layout::Regions { .. } => (0, 1),
         }

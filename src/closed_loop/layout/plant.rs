@@ -65,6 +65,10 @@ pub struct SampleLanes {
     /// of the cloud polynomial when packed, zeros per value (one per cloud
     /// output).
     pub offset: Vec<f64>,
+    /// The rows M of the affine cloud polynomial, one per cloud output,
+    /// when the plant forms u = M·v + d from the returned v (fleets);
+    /// empty otherwise.
+    pub rows: Vec<Vec<f64>>,
 }
 
 fn dimension(what: &'static str, expected: usize, got: usize) -> ExchangeError {
@@ -88,6 +92,46 @@ impl Layout {
         }
     }
 
+    /// Chains of one robot.
+    fn chains(&self) -> usize {
+        match *self {
+            Layout::PerValue => 1,
+            Layout::Packed { chains, .. } | Layout::Regions { chains, .. } => chains,
+        }
+    }
+
+    /// Plant: the values of a set of robots from each robot's own lanes (as
+    /// laid out for one robot), robot r's in lanes r·w.. of every value (w
+    /// = [`Layout::robot_lanes`]); a robot given as `None` (stopped) and the
+    /// set's unused robots hold zeros. `None` when no robot has lanes.
+    pub fn join(&self, robots: &[Option<&Lanes>]) -> Option<Lanes> {
+        let first = robots.iter().flatten().next()?;
+        let w = self.robot_lanes();
+        let mut joined = vec![vec![0.0; self.lanes()]; first.len()];
+        for (r, lanes) in robots.iter().enumerate().take(self.robots()) {
+            let Some(lanes) = lanes else { continue };
+            for (value, own) in joined.iter_mut().zip(lanes.iter()) {
+                let n = own.len().min(w);
+                value[r * w..r * w + n].copy_from_slice(&own[..n]);
+            }
+        }
+        Some(joined)
+    }
+
+    /// Plant: robot r's lanes of every value of a decoded reply (the
+    /// inverse of [`Layout::join`]), for the set's first `robots` robots.
+    pub fn split(&self, reply: &[Vec<f64>], robots: usize) -> Vec<Lanes> {
+        let w = self.robot_lanes();
+        (0..robots)
+            .map(|r| {
+                reply
+                    .iter()
+                    .map(|v| v.get(r * w..(r + 1) * w).unwrap_or(&[]).to_vec())
+                    .collect()
+            })
+            .collect()
+    }
+
     /// The gains the cloud runs with, as lanes of one value each (the plant
     /// encodes and sends them once): per chain for one value per scalar; one
     /// chain of lane vectors, entry e holding every chain's e-th gain, when
@@ -99,8 +143,10 @@ impl Layout {
         match self.geometry() {
             None => Ok(LayoutGains::Step(design.map(|&g| vec![g]))),
             Some(g) => {
-                let packed = pack_gains(design, |lanes| tile(lanes, self.blocks()))
-                    .ok_or(LoopError::NoChains)?;
+                let robots = self.robots();
+                let packed =
+                    pack_gains(design, |lanes| tile(&tile(lanes, self.blocks()), robots))
+                        .ok_or(LoopError::NoChains)?;
                 Ok(LayoutGains::Step(CloudGains {
                     chains: Chains::new(&[g.order])?,
                     per_chain: vec![packed],
@@ -173,11 +219,12 @@ impl Layout {
                     .chain(each(s.features))
                     .collect(),
                 offset: vec![0.0; system.info().cloud_outputs.len()],
+                rows: Vec::new(),
             });
         };
-        let chains = g.width / self.blocks();
+        let chains = self.chains();
         let (m, offset) = affine_form(system, s.features, chains)?;
-        if m.len() != self.blocks() {
+        if !self.plant_outputs() && m.len() != self.blocks() {
             return Err(dimension(
                 "cloud outputs (blocks of lanes)",
                 self.blocks(),
@@ -189,23 +236,34 @@ impl Layout {
             return Ok(SampleLanes {
                 values: vec![x],
                 offset,
+                rows: Vec::new(),
             });
         }
         let mut fields = self.by_derivative(s.z_hat, chains, g.order);
         fields.push(tile(s.y, self.blocks()));
+        if self.plant_outputs() {
+            return Ok(SampleLanes {
+                values: fields,
+                offset,
+                rows: m,
+            });
+        }
         fields.push(m.concat());
         Ok(SampleLanes {
             values: fields,
             offset,
+            rows: Vec::new(),
         })
     }
 
-    /// Plant: the decoded reply as (ẑ at the next sample, cloud outputs).
+    /// Plant: one robot's decoded reply as (ẑ at the next sample, cloud
+    /// outputs), with what the plant kept of its sample (`sent`).
     pub fn read(
         &self,
         reply: &[Vec<f64>],
-        offset: Vec<f64>,
+        sent: &SampleLanes,
     ) -> Result<(Vec<f64>, Vec<f64>), ExchangeError> {
+        let offset = sent.offset.clone();
         let lane = |v: &[f64], i: usize| -> Result<f64, ExchangeError> {
             v.get(i)
                 .copied()
@@ -228,7 +286,7 @@ impl Layout {
             outputs.iter_mut().zip(&offset).for_each(|(u, d)| *u += d);
             return Ok((z, outputs));
         };
-        let chains = g.width / self.blocks();
+        let chains = self.chains();
         let expected = self.reply_values(0, 0);
         if reply.len() != expected {
             return Err(dimension("reply values", expected, reply.len()));
@@ -261,6 +319,18 @@ impl Layout {
             }
         }
         let mut outputs = offset;
+        if self.plant_outputs() {
+            // Value γ holds v: the plant forms u = M·v + d.
+            if sent.rows.len() != outputs.len() {
+                return Err(dimension("rows of the cloud polynomial", outputs.len(), sent.rows.len()));
+            }
+            for (out, row) in outputs.iter_mut().zip(&sent.rows) {
+                for (i, m) in row.iter().enumerate().take(chains) {
+                    *out += m * lane(&reply[g.order], i)?;
+                }
+            }
+            return Ok((stacked, outputs));
+        }
         for (j, out) in outputs.iter_mut().enumerate() {
             for i in 0..chains {
                 *out += lane(&reply[g.order], j * chains + i)?;

@@ -19,6 +19,12 @@ pub fn write<Sys: FlatSystem>(
     report: &Report,
     out: &Path,
 ) -> Result<Vec<PathBuf>, LoopError> {
+    if rec.is_fleet() {
+        // Robot 0's figures as for one robot, then the fleet's own.
+        let mut files = write(system, &rec.only_robot(0), report, out)?;
+        files.extend(fleet(system, rec, out)?);
+        return Ok(files);
+    }
     let info = system.info();
     let name = info.name;
     let modes = rec.modes();
@@ -165,6 +171,88 @@ pub fn write<Sys: FlatSystem>(
         &format!("{name}: path of the flat outputs"),
         (&zx, &zy),
         &path,
+    )?);
+    Ok(files)
+}
+
+/// A fleet's figures: `fleet_paths` (the recorded robots' paths, the
+/// clear loop's reference and the encrypted loop, or clear without it) and
+/// `fleet_errors` (every robot's final tracking error against its quantile,
+/// per mode).
+fn fleet<Sys: FlatSystem>(
+    system: &Sys,
+    rec: &Recording,
+    out: &Path,
+) -> Result<Vec<PathBuf>, LoopError> {
+    let name = system.info().name;
+    let modes = rec.modes();
+    let shown = if modes.contains(&"encrypted") { "encrypted" } else { "clear" };
+    let robots: std::collections::BTreeSet<usize> = rec.rows().iter().map(|r| r.robot).collect();
+    let plane = |r: &Row, reference: bool| {
+        system
+            .flat_outputs(if reference { &r.reference } else { &r.state })
+            .ok()
+            .filter(|z| z.len() >= 2)
+            .map(|z| (z[0], z[1]))
+    };
+    let mut series = Vec::new();
+    for &robot in &robots {
+        let rows = || rec.mode_rows(shown).filter(move |r| r.robot == robot);
+        series.push(Series {
+            label: if series.is_empty() { "reference".into() } else { String::new() },
+            role: Role::Reference,
+            points: rows().filter_map(|r| plane(r, true)).collect(),
+        });
+        series.push(Series {
+            label: if series.len() == 1 { shown.to_string() } else { String::new() },
+            role: role(shown),
+            points: rows().filter_map(|r| plane(r, false)).collect(),
+        });
+    }
+    let (zx, zy) = plane_labels(name);
+    let mut files = vec![super::plot::named_path_figure(
+        out,
+        "fleet_paths",
+        &format!("{name}: {} recorded robots of the fleet ({shown})", robots.len()),
+        (&zx, &zy),
+        &series,
+    )?];
+    let n = rec.state_names().len();
+    let mut panel = Panel {
+        y_label: "final ‖h(x) − h(x_ref)‖".into(),
+        series: Vec::new(),
+    };
+    if let Some(trace) = rec.trace() {
+        for m in &modes {
+            let mut e: Vec<f64> = trace
+                .robots
+                .iter()
+                .filter(|((mode, _), _)| mode == m)
+                .filter_map(|(_, t)| {
+                    let z = system.flat_outputs(t.last_state(n)).ok()?;
+                    let r = system.flat_outputs(&t.last_reference).ok()?;
+                    Some(z.iter().zip(&r).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+                })
+                .collect();
+            e.sort_by(f64::total_cmp);
+            let count = e.len().max(1) as f64;
+            panel.series.push(Series {
+                label: m.to_string(),
+                role: role(m),
+                points: e
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, x)| ((i as f64 + 0.5) / count, x))
+                    .collect(),
+            });
+        }
+    }
+    files.extend(super::plot::distribution_figure(
+        out,
+        "fleet_errors",
+        &format!("{name}: final tracking error over the fleet"),
+        "quantile over the robots",
+        &[panel],
     )?);
     Ok(files)
 }

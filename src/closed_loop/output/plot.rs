@@ -166,6 +166,35 @@ pub fn path_figure(
     Ok(png)
 }
 
+/// Write `<stem>.png` into `dir`: [`path_figure`] under another name (a
+/// fleet's sampled robots, `fleet_paths`).
+pub fn named_path_figure(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    labels: (&str, &str),
+    series: &[Series],
+) -> Result<PathBuf, PlotError> {
+    register_embedded_font()?;
+    let png = dir.join(format!("{stem}.png"));
+    let root = BitMapBackend::new(&png, (800, 880)).into_drawing_area();
+    draw_path(root, title, labels, series).map_err(|m| draw_error(&png, m))?;
+    Ok(png)
+}
+
+/// Write `<stem>.png` and `.svg` into `dir`: panels of a quantity against
+/// its quantile over a population on a log scale (a fleet's tracking
+/// errors, `fleet_errors`).
+pub fn distribution_figure(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+) -> Result<Vec<PathBuf>, PlotError> {
+    stacked_figure(dir, stem, title, x_label, panels, Scale::Log(Vec::new()))
+}
+
 /// A horizontal line across a log-scale panel: a bound with its name.
 #[derive(Debug, Clone)]
 struct Level {

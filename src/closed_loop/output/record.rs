@@ -49,6 +49,8 @@ pub enum RecordError {
 pub struct Row {
     /// Which loop produced it (`clear`, `encrypted`, ...).
     pub mode: String,
+    /// Which robot of a fleet (0 for a single robot).
+    pub robot: usize,
     /// Sample time.
     pub t: f64,
     /// Plant state values, in the order of [`Recording::state_names`].
@@ -66,6 +68,58 @@ pub struct Recording {
     reference_names: Vec<String>,
     input_names: Vec<String>,
     rows: Vec<Row>,
+    /// Which robots get rows (every robot unless a fleet chose).
+    selection: Selection,
+    /// Every robot's states, when kept (fleets: the report compares every
+    /// robot, while only the selected ones are written).
+    trace: Option<Trace>,
+}
+
+/// Which robots of a fleet a recording keeps rows of.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Selection {
+    /// Every robot.
+    #[default]
+    All,
+    /// The first n robots.
+    First(usize),
+    /// These robots.
+    Robots(Vec<usize>),
+}
+
+impl Selection {
+    /// Whether `robot` gets rows.
+    pub fn contains(&self, robot: usize) -> bool {
+        match self {
+            Selection::All => true,
+            Selection::First(n) => robot < *n,
+            Selection::Robots(r) => r.contains(&robot),
+        }
+    }
+}
+
+/// Every robot's trajectory of every mode, states only, sample by sample:
+/// what fleet statistics are computed from without a row per robot.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    /// (mode, robot) → the robot's trace in that mode.
+    pub robots: std::collections::BTreeMap<(String, usize), RobotTrace>,
+}
+
+/// One robot's trajectory in one mode.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RobotTrace {
+    /// The states of every sample, one after the other.
+    pub states: Vec<f64>,
+    /// The reference state at the last sample.
+    pub last_reference: Vec<f64>,
+}
+
+impl RobotTrace {
+    /// The state at the last sample (empty before the first).
+    pub fn last_state(&self, n: usize) -> &[f64] {
+        &self.states[self.states.len().saturating_sub(n)..]
+    }
 }
 
 /// Which group of columns a name belongs to.
@@ -98,13 +152,88 @@ impl Recording {
             reference_names: collect(reference_names.into_iter().map(Into::into).collect())?,
             input_names: collect(input_names.into_iter().map(Into::into).collect())?,
             rows: Vec::new(),
+            selection: Selection::All,
+            trace: None,
         })
+    }
+
+    /// This recording keeping rows of the robots `selection` names only,
+    /// and every robot's states in a [`Trace`] (a fleet's recording: the
+    /// file carries a `robot` column).
+    pub fn for_fleet(mut self, selection: Selection) -> Self {
+        self.selection = selection;
+        self.trace = Some(Trace::default());
+        self
+    }
+
+    /// Whether this is a fleet's recording (a `robot` column, a trace).
+    pub fn is_fleet(&self) -> bool {
+        self.trace.is_some()
+    }
+
+    /// Every robot's states, when kept.
+    pub fn trace(&self) -> Option<&Trace> {
+        self.trace.as_ref()
+    }
+
+    /// An empty recording with the same columns, selection and tracing
+    /// (what a parallel set of a fleet records into).
+    pub fn empty_like(&self) -> Self {
+        Recording {
+            rows: Vec::new(),
+            trace: self.trace.as_ref().map(|_| Trace::default()),
+            ..self.clone_columns()
+        }
+    }
+
+    fn clone_columns(&self) -> Self {
+        Recording {
+            state_names: self.state_names.clone(),
+            reference_names: self.reference_names.clone(),
+            input_names: self.input_names.clone(),
+            rows: Vec::new(),
+            selection: self.selection.clone(),
+            trace: None,
+        }
+    }
+
+    /// Robot `robot`'s rows alone, as a one-robot recording (what the
+    /// single-robot figures of a fleet are drawn from).
+    pub fn only_robot(&self, robot: usize) -> Recording {
+        Recording {
+            rows: self.rows.iter().filter(|r| r.robot == robot).cloned().collect(),
+            selection: Selection::All,
+            ..self.clone_columns()
+        }
+    }
+
+    /// `other`'s rows appended and its trace merged (a fleet's sets, in
+    /// order).
+    pub fn absorb(&mut self, other: Recording) {
+        self.rows.extend(other.rows);
+        if let (Some(mine), Some(theirs)) = (self.trace.as_mut(), other.trace) {
+            mine.robots.extend(theirs.robots);
+        }
     }
 
     /// Append one sample; each group must have one value per column name.
     pub fn push(
         &mut self,
         mode: &str,
+        t: f64,
+        state: &[f64],
+        reference: &[f64],
+        input: &[f64],
+    ) -> Result<(), RecordError> {
+        self.push_robot(mode, 0, t, state, reference, input)
+    }
+
+    /// [`Recording::push`] for robot `robot` of a fleet: a row if the
+    /// selection keeps it, and its states in the trace if one is kept.
+    pub fn push_robot(
+        &mut self,
+        mode: &str,
+        robot: usize,
         t: f64,
         state: &[f64],
         reference: &[f64],
@@ -126,8 +255,17 @@ impl Recording {
                 });
             }
         }
+        if let Some(trace) = self.trace.as_mut() {
+            let entry = trace.robots.entry((mode.to_string(), robot)).or_default();
+            entry.states.extend_from_slice(state);
+            entry.last_reference = reference.to_vec();
+        }
+        if !self.selection.contains(robot) {
+            return Ok(());
+        }
         self.rows.push(Row {
             mode: mode.into(),
+            robot,
             t,
             state: state.to_vec(),
             reference: reference.to_vec(),
@@ -193,10 +331,12 @@ impl Recording {
             .collect())
     }
 
-    /// The CSV text: header `mode,t,<states>,<references>,<inputs>`, one line
-    /// per row. Floats use Rust's shortest round-trip form (`NaN`, `inf` as is).
+    /// The CSV text: header `mode,t,<states>,<references>,<inputs>`
+    /// (`mode,robot,t,…` for a fleet), one line per row. Floats use Rust's
+    /// shortest round-trip form (`NaN`, `inf` as is).
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("mode,t");
+        let fleet = self.is_fleet();
+        let mut out = String::from(if fleet { "mode,robot,t" } else { "mode,t" });
         for name in self
             .state_names
             .iter()
@@ -209,6 +349,9 @@ impl Recording {
         out.push('\n');
         for row in &self.rows {
             out.push_str(&row.mode);
+            if fleet {
+                let _ = write!(out, ",{}", row.robot);
+            }
             for v in std::iter::once(&row.t)
                 .chain(&row.state)
                 .chain(&row.reference)

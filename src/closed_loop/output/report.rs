@@ -119,9 +119,164 @@ pub struct Report {
     /// The link to a remote cloud (plant program only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub network: Option<NetworkReport>,
+    /// A fleet's numbers over every robot (absent for one robot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fleet: Option<FleetReport>,
     /// Practical-stability certificate (Theorem 2), when computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certificate: Option<serde_json::Value>,
+}
+
+/// A fleet's numbers, over every robot (not only the recorded ones).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FleetReport {
+    /// Robots R.
+    pub robots: usize,
+    /// Robots side by side in one set of ciphertexts.
+    pub robots_per_ciphertext: usize,
+    /// Sets of ciphertexts (run in parallel, each with its own keys).
+    pub ciphertext_sets: usize,
+    /// Robots with rows in `trajectory.csv`.
+    pub recorded_robots: usize,
+    /// Final tracking error ‖h(x) − h(x_ref)‖ over the robots, of the
+    /// encrypted run (the clear one without it).
+    pub tracking_error: Spread,
+    /// The mode `tracking_error` is of.
+    pub tracking_error_mode: String,
+    /// Max over every robot, state and sample of |encrypted − clear|
+    /// (absent without an encrypted run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_abs_encrypted_minus_clear: Option<f64>,
+    /// A sample's bytes up and down, every set, divided by R.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bytes_per_robot_per_step: Option<f64>,
+    /// The fleet sample's median latency divided by R, microseconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_per_robot_us: Option<f64>,
+    /// Robots that stopped while the others went on (a singular input
+    /// map, say), by index, in every mode.
+    pub stopped: Vec<StoppedReport>,
+}
+
+/// Median, 99th percentile and maximum of a quantity over the robots.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Spread {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest (NaN, written null, if any robot's is).
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (NaN counts as the largest).
+    pub fn of(values: &[f64]) -> Spread {
+        let mut v = values.to_vec();
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q = |q| super::latency::percentile_sorted(&v, q).unwrap_or(f64::NAN);
+        let max = if v.iter().any(|x| x.is_nan()) {
+            f64::NAN
+        } else {
+            v.last().copied().unwrap_or(f64::NAN)
+        };
+        Spread {
+            p50: q(0.5),
+            p99: q(0.99),
+            max,
+        }
+    }
+}
+
+/// A robot of a fleet that stopped in one mode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StoppedReport {
+    /// The mode it stopped in.
+    pub mode: String,
+    /// Its index.
+    pub robot: usize,
+    /// When.
+    pub t: f64,
+    /// Why.
+    pub reason: String,
+}
+
+/// Max over every robot and sample of |a − b| per state, from a fleet's
+/// trace (robots compared over the samples both modes have; NaN
+/// propagates).
+pub fn fleet_state_diff(
+    rec: &Recording,
+    a: &str,
+    b: &str,
+) -> Result<BTreeMap<String, f64>, ReportError> {
+    let n = rec.state_names().len();
+    let mut max = vec![0.0f64; n];
+    for_each_pair(rec, a, b, |x, y| {
+        for (i, (xa, xb)) in x.iter().zip(y).enumerate() {
+            let d = (xa - xb).abs();
+            if d.is_nan() || d > max[i % n] {
+                max[i % n] = d;
+            }
+        }
+    })?;
+    Ok(rec.state_names().iter().cloned().zip(max).collect())
+}
+
+/// [`DeviationCheck`] over every robot of a fleet's trace: the largest
+/// ‖x_a − x_b‖₂ of any robot at any sample, and the first sample time any
+/// robot left the radius.
+pub fn fleet_deviation(
+    rec: &Recording,
+    a: &str,
+    b: &str,
+    period: f64,
+    predicted: f64,
+) -> Result<DeviationCheck, ReportError> {
+    let n = rec.state_names().len().max(1);
+    let mut check = DeviationCheck {
+        predicted,
+        measured: 0.0,
+        bound_violated: None,
+    };
+    for_each_pair(rec, a, b, |x, y| {
+        for (k, (xs, ys)) in x.chunks(n).zip(y.chunks(n)).enumerate() {
+            let d = xs
+                .iter()
+                .zip(ys)
+                .map(|(p, q)| (p - q).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if d.is_nan() || d > predicted {
+                let t = k as f64 * period;
+                check.bound_violated = Some(check.bound_violated.map_or(t, |v: f64| v.min(t)));
+            }
+            check.measured = check
+                .measured
+                .max(if d.is_nan() { f64::INFINITY } else { d });
+        }
+    })?;
+    Ok(check)
+}
+
+/// `f` on the states of every robot both modes traced, over their common
+/// samples.
+fn for_each_pair(
+    rec: &Recording,
+    a: &str,
+    b: &str,
+    mut f: impl FnMut(&[f64], &[f64]),
+) -> Result<(), ReportError> {
+    let trace = rec.trace().ok_or_else(|| RecordError::Missing {
+        name: "fleet trace".into(),
+    })?;
+    for ((mode, robot), ta) in trace.robots.range((a.to_string(), 0)..=(a.to_string(), usize::MAX)) {
+        debug_assert_eq!(mode, a);
+        if let Some(tb) = trace.robots.get(&(b.to_string(), *robot)) {
+            let common = ta.states.len().min(tb.states.len());
+            f(&ta.states[..common], &tb.states[..common]);
+        }
+    }
+    Ok(())
 }
 
 /// Decrypted commands the plant did not apply as they came.
