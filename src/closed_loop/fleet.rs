@@ -96,16 +96,20 @@ impl Fleet {
     }
 
     /// Robot r's variation (`None` for robot 0, the configured loop).
-    /// Centres on a square of side 20 m, radii in [0.5, 1.5], phases in
-    /// [0, 2π) s, starting offsets in [−0.5, 0.5].
+    /// Centres on a square of side 6 m, radii in [1, 2] (no robot slower
+    /// than robot 0's circle, whose 1/v features amplify the noise),
+    /// phases in [0, 2π) s, starting offsets in [−0.5, 0.5]. (Positions
+    /// enter the ciphertexts as they are, and the flooding of a set is
+    /// sized by its largest lane: a fleet spread over a larger area would
+    /// want each robot in its own frame.)
     pub fn variation(&self, robot: usize) -> Option<Variation> {
         if robot == 0 {
             return None;
         }
         let u = |k| uniform(self.seed, robot, k);
         Some(Variation {
-            centre: [20.0 * u(0) - 10.0, 20.0 * u(1) - 10.0],
-            radius: 0.5 + u(2),
+            centre: [6.0 * u(0) - 3.0, 6.0 * u(1) - 3.0],
+            radius: 1.0 + u(2),
             phase: std::f64::consts::TAU * u(3),
             start: [u(4) - 0.5, u(5) - 0.5],
         })

@@ -62,7 +62,9 @@ pub fn predict<Sys: FlatSystem>(system: &Sys, plan: &Plan) -> Result<Prediction,
 /// whose added error stays within the reply's high-probability noise, and
 /// that error. Other layouts return pending tensors, which travel whole.
 fn reply_trim(plan: &Plan, replies: &Replies) -> Option<(Trim, f64)> {
-    // One kind of reply, relinearized (the regions layout's and a fleet's).
+    // A fleet's replies travel whole: trimming would double the flooding
+    // its largest lane calls for, and cost more time than the bytes it saves.
+    plan.layout.groups()?;
     let [reply] = replies.as_slice() else {
         return None;
     };
