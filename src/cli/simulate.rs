@@ -78,7 +78,10 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             f.tracking_error_mode, e.p50, e.p99, e.max
         );
         for s in &f.stopped {
-            eprintln!("robot {} stopped ({}, t = {:.3} s): {}", s.robot, s.mode, s.t, s.reason);
+            eprintln!(
+                "robot {} stopped ({}, t = {:.3} s): {}",
+                s.robot, s.mode, s.t, s.reason
+            );
         }
     }
     for (state, d) in &r.max_abs_encrypted_minus_clear {

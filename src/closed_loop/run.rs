@@ -8,15 +8,15 @@ use super::config::{LoopConfig, ObserverInit};
 use super::error::LoopError;
 use super::exchange::{Exchange, Local};
 use super::layout::{ExchangeError, Layout, LayoutGains, SampleIn};
+use super::layout::{Lanes, SampleLanes};
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
 use crate::control::Secret;
 use crate::flat::{FlatSystem, Reference, ReferenceSample};
-use super::layout::{Lanes, SampleLanes};
-use std::ops::Range;
 use crate::scalar::{Domain, DomainError, Scalar};
+use std::ops::Range;
 use std::time::{Duration, Instant};
 
 /// What a run measured besides the recorded trajectory.
@@ -365,8 +365,10 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             // critical path (its bytes still count).
             let single = !joined && robots.len() == 1;
             if joined || single {
-                let refs: Vec<Option<&Lanes>> =
-                    sent.iter().map(|s| s.as_ref().map(|s| &s.reference)).collect();
+                let refs: Vec<Option<&Lanes>> = sent
+                    .iter()
+                    .map(|s| s.as_ref().map(|s| &s.reference))
+                    .collect();
                 if let Some(lanes) = layout.join(&refs) {
                     exchange.reference(&lanes).map_err(to_loop)?;
                 }
@@ -379,7 +381,9 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             for (robot, s) in robots.iter_mut().zip(sent.iter_mut()) {
                 let Some(s) = s else { continue };
                 let lanes = (|| {
-                    let mut x_hat = system.state_unchecked(&robot.z_hat).map_err(|e| flat(t, e))?;
+                    let mut x_hat = system
+                        .state_unchecked(&robot.z_hat)
+                        .map_err(|e| flat(t, e))?;
                     for &i in &extension {
                         x_hat[i] = robot.plant.state()[i];
                     }
@@ -403,7 +407,11 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             if joined {
                 let values: Vec<Option<&Lanes>> = sent
                     .iter()
-                    .map(|s| s.as_ref().and_then(|s| s.sample.as_ref()).map(|l| &l.values))
+                    .map(|s| {
+                        s.as_ref()
+                            .and_then(|s| s.sample.as_ref())
+                            .map(|l| &l.values)
+                    })
                     .collect();
                 if let Some(values) = layout.join(&values) {
                     let lanes = SampleLanes {
@@ -434,9 +442,13 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             }
             let mut inputs: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; robots.len()];
             for (r, robot) in robots.iter_mut().enumerate() {
-                let (Some(reply), Some(Sent {
-                    sample: Some(lanes), ..
-                })) = (&replies[r], &sent[r])
+                let (
+                    Some(reply),
+                    Some(Sent {
+                        sample: Some(lanes),
+                        ..
+                    }),
+                ) = (&replies[r], &sent[r])
                 else {
                     continue;
                 };
@@ -453,9 +465,10 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 }
             }
             stats.latencies.push(started.elapsed());
-            (stats.commands_clipped, stats.commands_rejected) = robots
-                .iter()
-                .fold((0, 0), |(c, j), r| (c + r.guard.clipped, j + r.guard.rejected));
+            (stats.commands_clipped, stats.commands_rejected) =
+                robots.iter().fold((0, 0), |(c, j), r| {
+                    (c + r.guard.clipped, j + r.guard.rejected)
+                });
             let after = exchange.traffic();
             stats.bytes = SampleBytes {
                 reference: referenced.up - before.up,
@@ -471,14 +484,17 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                     let x_ref = system.state(&s.z_ref).map_err(|e| flat(t, e))?;
                     self.rec
                         .push_robot(mode, robot.index, t, robot.plant.state(), &x_ref, &u)?;
-                    robot.plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
-                        PlantError::Flat(f) => flat(t, f),
-                        PlantError::Ode(o) => LoopError::Ode {
-                            mode: mode.into(),
-                            t,
-                            source: o,
-                        },
-                    })
+                    robot
+                        .plant
+                        .advance(&u, t, t_at(k + 1))
+                        .map_err(|e| match e {
+                            PlantError::Flat(f) => flat(t, f),
+                            PlantError::Ode(o) => LoopError::Ode {
+                                mode: mode.into(),
+                                t,
+                                source: o,
+                            },
+                        })
                 })();
                 match advanced {
                     Ok(()) => robot.z_hat = next,

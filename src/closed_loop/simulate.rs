@@ -2,6 +2,7 @@
 //! with the trajectory, Figure 2 and a report written to one directory.
 
 use super::error::LoopError;
+use super::fleet::par_map;
 use super::output::latency::LatencyMs;
 use super::output::progress::Progress;
 use super::output::record::Recording;
@@ -9,9 +10,10 @@ use super::output::report::{
     BytesPerStep, DeviationCheck, ErrorBound, ParamsReport, Report, max_abs_state_diff,
 };
 use super::output::report::{CommandReport, NetworkReport};
-use super::output::report::{FleetReport, Spread, StoppedReport, fleet_deviation, fleet_state_diff};
+use super::output::report::{
+    FleetReport, Spread, StoppedReport, fleet_deviation, fleet_state_diff,
+};
 use super::plan::{Plan, PlanOptions};
-use super::fleet::par_map;
 use super::run::{RunStats, SampleBytes, run_over, run_set};
 use super::session::Remote;
 use super::transport::Transport;
@@ -216,7 +218,15 @@ fn run_modes<Sys: FlatSystem + Sync>(
         }))
     };
     let p = bar("clear");
-    let (s, _) = run_sets(system, plan, rec, &p, "clear", |_| Ok(Clear::default()), |_| None)?;
+    let (s, _) = run_sets(
+        system,
+        plan,
+        rec,
+        &p,
+        "clear",
+        |_| Ok(Clear::default()),
+        |_| None,
+    )?;
     note("clear", &s);
     p.finish();
 
@@ -295,7 +305,11 @@ fn fleet_report<Sys: FlatSystem>(
             .final_tracking_error
             .insert(m.to_string(), Spread::of(&tracking(m)).max);
     }
-    let mode = if has("encrypted") { "encrypted" } else { "clear" };
+    let mode = if has("encrypted") {
+        "encrypted"
+    } else {
+        "clear"
+    };
     let robots = plan.fleet.robots as f64;
     let recorded: std::collections::BTreeSet<usize> = rec.rows().iter().map(|r| r.robot).collect();
     report.fleet = Some(FleetReport {
@@ -305,10 +319,17 @@ fn fleet_report<Sys: FlatSystem>(
         recorded_robots: recorded.len(),
         tracking_error: Spread::of(&tracking(mode)),
         tracking_error_mode: mode.into(),
-        max_abs_encrypted_minus_clear: has("encrypted")
-            .then(|| report.max_abs_encrypted_minus_clear.values().fold(0.0, |m: f64, &d| {
-                if d.is_nan() { f64::NAN } else { m.max(d) }
-            })),
+        max_abs_encrypted_minus_clear: has("encrypted").then(|| {
+            report
+                .max_abs_encrypted_minus_clear
+                .values()
+                .fold(
+                    0.0,
+                    |m: f64, &d| {
+                        if d.is_nan() { f64::NAN } else { m.max(d) }
+                    },
+                )
+        }),
         bytes_per_robot_per_step: report
             .bytes_per_step
             .map(|b| (b.up + b.down) as f64 / robots),

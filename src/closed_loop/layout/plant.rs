@@ -144,9 +144,8 @@ impl Layout {
             None => Ok(LayoutGains::Step(design.map(|&g| vec![g]))),
             Some(g) => {
                 let robots = self.robots();
-                let packed =
-                    pack_gains(design, |lanes| tile(&tile(lanes, self.blocks()), robots))
-                        .ok_or(LoopError::NoChains)?;
+                let packed = pack_gains(design, |lanes| tile(&tile(lanes, self.blocks()), robots))
+                    .ok_or(LoopError::NoChains)?;
                 Ok(LayoutGains::Step(CloudGains {
                     chains: Chains::new(&[g.order])?,
                     per_chain: vec![packed],
@@ -322,7 +321,11 @@ impl Layout {
         if self.plant_outputs() {
             // Value γ holds v: the plant forms u = M·v + d.
             if sent.rows.len() != outputs.len() {
-                return Err(dimension("rows of the cloud polynomial", outputs.len(), sent.rows.len()));
+                return Err(dimension(
+                    "rows of the cloud polynomial",
+                    outputs.len(),
+                    sent.rows.len(),
+                ));
             }
             for (out, row) in outputs.iter_mut().zip(&sent.rows) {
                 for (i, m) in row.iter().enumerate().take(chains) {

@@ -186,7 +186,11 @@ fn fleet<Sys: FlatSystem>(
 ) -> Result<Vec<PathBuf>, LoopError> {
     let name = system.info().name;
     let modes = rec.modes();
-    let shown = if modes.contains(&"encrypted") { "encrypted" } else { "clear" };
+    let shown = if modes.contains(&"encrypted") {
+        "encrypted"
+    } else {
+        "clear"
+    };
     let robots: std::collections::BTreeSet<usize> = rec.rows().iter().map(|r| r.robot).collect();
     let plane = |r: &Row, reference: bool| {
         system
@@ -199,12 +203,20 @@ fn fleet<Sys: FlatSystem>(
     for &robot in &robots {
         let rows = || rec.mode_rows(shown).filter(move |r| r.robot == robot);
         series.push(Series {
-            label: if series.is_empty() { "reference".into() } else { String::new() },
+            label: if series.is_empty() {
+                "reference".into()
+            } else {
+                String::new()
+            },
             role: Role::Reference,
             points: rows().filter_map(|r| plane(r, true)).collect(),
         });
         series.push(Series {
-            label: if series.len() == 1 { shown.to_string() } else { String::new() },
+            label: if series.len() == 1 {
+                shown.to_string()
+            } else {
+                String::new()
+            },
             role: role(shown),
             points: rows().filter_map(|r| plane(r, false)).collect(),
         });
@@ -213,7 +225,10 @@ fn fleet<Sys: FlatSystem>(
     let mut files = vec![super::plot::named_path_figure(
         out,
         "fleet_paths",
-        &format!("{name}: {} recorded robots of the fleet ({shown})", robots.len()),
+        &format!(
+            "{name}: {} recorded robots of the fleet ({shown})",
+            robots.len()
+        ),
         (&zx, &zy),
         &series,
     )?];
@@ -231,7 +246,13 @@ fn fleet<Sys: FlatSystem>(
                 .filter_map(|(_, t)| {
                     let z = system.flat_outputs(t.last_state(n)).ok()?;
                     let r = system.flat_outputs(&t.last_reference).ok()?;
-                    Some(z.iter().zip(&r).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+                    Some(
+                        z.iter()
+                            .zip(&r)
+                            .map(|(a, b)| (a - b).powi(2))
+                            .sum::<f64>()
+                            .sqrt(),
+                    )
                 })
                 .collect();
             e.sort_by(f64::total_cmp);

@@ -201,7 +201,12 @@ impl Recording {
     /// single-robot figures of a fleet are drawn from).
     pub fn only_robot(&self, robot: usize) -> Recording {
         Recording {
-            rows: self.rows.iter().filter(|r| r.robot == robot).cloned().collect(),
+            rows: self
+                .rows
+                .iter()
+                .filter(|r| r.robot == robot)
+                .cloned()
+                .collect(),
             selection: Selection::All,
             ..self.clone_columns()
         }

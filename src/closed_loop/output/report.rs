@@ -269,7 +269,10 @@ fn for_each_pair(
     let trace = rec.trace().ok_or_else(|| RecordError::Missing {
         name: "fleet trace".into(),
     })?;
-    for ((mode, robot), ta) in trace.robots.range((a.to_string(), 0)..=(a.to_string(), usize::MAX)) {
+    for ((mode, robot), ta) in trace
+        .robots
+        .range((a.to_string(), 0)..=(a.to_string(), usize::MAX))
+    {
         debug_assert_eq!(mode, a);
         if let Some(tb) = trace.robots.get(&(b.to_string(), *robot)) {
             let common = ta.states.len().min(tb.states.len());
