@@ -86,7 +86,7 @@ fn every_robot_tracks_its_clear_loop_within_the_certified_radius() {
     assert!(starts[0] != starts[1] && starts[1] != starts[2]);
 
     // The robot column.
-    let csv = std::fs::read_to_string(&dir.join("trajectory.csv")).unwrap();
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     assert!(lines.next().unwrap().starts_with("mode,robot,t,x,"));
     let robots: std::collections::BTreeSet<&str> =
@@ -95,7 +95,7 @@ fn every_robot_tracks_its_clear_loop_within_the_certified_radius() {
 
     // The report's fleet keys.
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&dir.join("report.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     for key in [
         "robots",
         "robots_per_ciphertext",
@@ -153,8 +153,8 @@ fn robots_are_dealt_evenly_into_as_few_sets_as_fit() {
     let sets = |robots, capacity| Fleet::new(robots, 0).sets(capacity);
     assert_eq!(sets(8192, 4096), [0..4096, 4096..8192]);
     assert_eq!(sets(5000, 4096), [0..2500, 2500..5000]);
-    assert_eq!(sets(2048, 4096), [0..2048]);
-    assert_eq!(sets(1, 4096), [0..1]);
+    assert_eq!(sets(2048, 4096), vec![(0..2048)]);
+    assert_eq!(sets(1, 4096), vec![(0..1)]);
     // Robot r's reference does not depend on the fleet's size.
     assert_eq!(
         Fleet::new(3, 5).variation(2),

@@ -109,6 +109,7 @@ fn report_json_has_the_agreed_keys_and_round_trips() {
         final_tracking_error: [("clear".to_string(), 0.0)].into(),
         commands: None,
         network: None,
+        fleet: None,
         deviation_check: Some(DeviationCheck::of(&rec, "encrypted", "clear", 1.0).unwrap()),
         certificate: None,
     };
