@@ -76,16 +76,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     )?;
 
     // 3. What it cost and how close the two runs stayed.
-    let mut ms: Vec<f64> = stats
-        .latencies
-        .iter()
-        .map(|d| d.as_secs_f64() * 1e3)
-        .collect();
-    ms.sort_by(f64::total_cmp);
     println!(
         "encrypted: {} samples, median {:.1} ms per sample, {} B up / {} B down per sample",
         stats.steps,
-        ms[ms.len() / 2],
+        stats.latencies.percentile_ms(0.5).unwrap_or(f64::NAN),
         stats.bytes.up(),
         stats.bytes.down()
     );

@@ -8,14 +8,16 @@ use super::config::{LoopConfig, ObserverInit, Pace};
 use super::error::LoopError;
 use super::exchange::{Answer, Exchange, Local};
 use super::layout::{ExchangeError, Layout, LayoutGains, SampleIn};
+use super::layout::{Lanes, SampleLanes};
 use super::output::latency::Histogram;
 use super::output::progress::Progress;
 use super::output::record::Recording;
 use super::plan::Plan;
 use super::plant::{Plant, PlantError};
 use crate::control::Secret;
-use crate::flat::{FlatSystem, ReferenceSample};
+use crate::flat::{FlatSystem, Reference, ReferenceSample};
 use crate::scalar::{Domain, DomainError, Scalar};
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -41,6 +43,20 @@ pub struct RunStats {
     /// Times the observer restarted from the measurements (a new session
     /// after the cloud lost the old one).
     pub observer_restarts: u64,
+    /// Robots of a fleet that stopped (a singular input map, say), the
+    /// others going on; a single robot's failure is the run's error.
+    pub stopped: Vec<StoppedRobot>,
+}
+
+/// A fleet's robot that stopped, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoppedRobot {
+    /// Its index in the fleet.
+    pub robot: usize,
+    /// The sample time it stopped at (the singularity's, when one).
+    pub t: f64,
+    /// The error that stopped it.
+    pub reason: String,
 }
 
 /// Payload bytes of one sample, per kind of value.
@@ -118,14 +134,32 @@ fn initial_estimate(y: &[f64], orders: &[usize], init: ObserverInit) -> Vec<f64>
     z
 }
 
-/// Runs the loop in one domain (`mode` names it in records and errors).
+/// Runs the loop in one domain (`mode` names it in records and errors) for
+/// the plan's first set of robots (the only one unless a fleet).
 /// Every completed sample is recorded even if a later one fails.
 /// `inspect` sees every cloud answer (the `Bound` run reads its error bounds
 /// there: the reply's values). A domain of one lane runs one value per
-/// scalar; one with the lanes of the plan's layout runs that layout.
+/// scalar (each robot its own values); one with the lanes of the plan's
+/// layout runs that layout (a fleet set's robots side by side).
 pub fn run<Sys: FlatSystem, D: Domain>(
     system: &Sys,
     plan: &Plan,
+    domain: &mut D,
+    mode: &str,
+    rec: &mut Recording,
+    progress: &Progress,
+    inspect: impl FnMut(&[D::Value]),
+) -> Result<RunStats, LoopError> {
+    let set = plan.sets().into_iter().next().unwrap_or(0..1);
+    run_set(system, plan, set, domain, mode, rec, progress, inspect)
+}
+
+/// [`run`] for the robots `set` of the plan's fleet (one ciphertext set).
+#[allow(clippy::too_many_arguments)]
+pub fn run_set<Sys: FlatSystem, D: Domain>(
+    system: &Sys,
+    plan: &Plan,
+    set: Range<usize>,
     domain: &mut D,
     mode: &str,
     rec: &mut Recording,
@@ -137,6 +171,7 @@ pub fn run<Sys: FlatSystem, D: Domain>(
         system,
         plan,
         layout,
+        set,
         mode,
         rec,
         progress,
@@ -173,6 +208,7 @@ pub fn run_over<Sys: FlatSystem>(
         system,
         plan,
         layout,
+        set: plan.sets().into_iter().next().unwrap_or(0..1),
         mode,
         rec,
         progress,
@@ -204,9 +240,31 @@ struct Looped<'a, Sys> {
     system: &'a Sys,
     plan: &'a Plan,
     layout: Layout,
+    /// The fleet's robots this run carries.
+    set: Range<usize>,
     mode: &'a str,
     rec: &'a mut Recording,
     progress: &'a Progress,
+}
+
+/// One robot of a run: its plant, reference, estimate and command guard.
+struct Robot<'a, Sys> {
+    index: usize,
+    plant: Plant<'a, Sys>,
+    reference: Reference,
+    z_hat: Vec<f64>,
+    guard: CommandGuard,
+    previous_extension: Option<Vec<f64>>,
+    stopped: bool,
+}
+
+/// What a robot measured and sent this sample.
+struct Sent {
+    y: Vec<f64>,
+    z_ref: Vec<f64>,
+    v_ref: Vec<f64>,
+    reference: Lanes,
+    sample: Option<SampleLanes>,
 }
 
 impl<Sys: FlatSystem> Looped<'_, Sys> {
@@ -220,7 +278,9 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             .iter()
             .filter_map(|e| info.states.iter().position(|s| s == e))
             .collect();
-        let mut plant = Plant::new(system, initial_state(system, cfg)?);
+        let fleet = &self.plan.fleet;
+        // A fleet's robot stops on its own error; a single robot's is the run's.
+        let alone = fleet.robots <= 1;
         let t_at = |k: usize| k as f64 * cfg.period;
         let flat = |t: f64, source| LoopError::Flat {
             mode: mode.into(),
@@ -232,17 +292,31 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             t,
             source,
         };
-        let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
-        let mut z_hat = match &cfg.initial_estimate {
-            Some(z) => {
-                crate::flat::check_len(info.name, "initial estimate", chains.dim(), z.len())?;
-                z.clone()
-            }
-            None => initial_estimate(&y0, chains.orders(), cfg.observer_init),
-        };
+        let mut robots = Vec::with_capacity(self.set.len());
+        for index in self.set.clone() {
+            let plant = Plant::new(system, fleet.initial_state(system, cfg, index)?);
+            let y0 = plant.measure().map_err(|e| flat(0.0, e))?;
+            let z_hat = match &cfg.initial_estimate {
+                Some(z) if index == 0 => {
+                    crate::flat::check_len(info.name, "initial estimate", chains.dim(), z.len())?;
+                    z.clone()
+                }
+                _ => initial_estimate(&y0, chains.orders(), cfg.observer_init),
+            };
+            robots.push(Robot {
+                index,
+                plant,
+                reference: fleet.reference(&cfg.reference, index),
+                z_hat,
+                guard: CommandGuard::new(system.input_limits(), info.inputs.len()),
+                previous_extension: None,
+                stopped: false,
+            });
+        }
         let mut stats = RunStats::default();
-        let mut guard = CommandGuard::new(system.input_limits(), info.inputs.len());
-        let mut previous_extension: Option<Vec<f64>> = None;
+        // Robots side by side in one exchange, or one exchange each (a
+        // one-lane domain).
+        let joined = layout.robots() > 1;
         let clock = Instant::now();
         let realtime = cfg.pace == Pace::Realtime;
         let period = Duration::try_from_secs_f64(cfg.period).unwrap_or(Duration::MAX);
@@ -261,19 +335,6 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 }
                 tick + period
             });
-            let y = plant.measure().map_err(|e| flat(t, e))?;
-            let ReferenceSample { z_ref, v_ref } =
-                cfg.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
-            check_extension(
-                system,
-                mode,
-                t,
-                cfg.period,
-                plant.state(),
-                &extension[..extension.len().min(1)],
-                &mut previous_extension,
-            )?;
-
             let to_loop = |e| match e {
                 ExchangeError::Domain(d) => dom(t, d),
                 ExchangeError::Control(c) => LoopError::Control(c),
@@ -284,62 +345,218 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                     source,
                 },
             };
+            let mut stop = |robot: &mut Robot<Sys>, e: LoopError| -> Result<(), LoopError> {
+                if alone {
+                    return Err(e);
+                }
+                robot.stopped = true;
+                stats.stopped.push(StoppedRobot {
+                    robot: robot.index,
+                    t: match &e {
+                        LoopError::Singular { t, .. } => *t,
+                        _ => t,
+                    },
+                    reason: e.to_string(),
+                });
+                Ok(())
+            };
+            // Plant, off the clock: measure, sample the reference, watch
+            // the extension state.
+            let mut sent: Vec<Option<Sent>> = Vec::with_capacity(robots.len());
+            for robot in robots.iter_mut() {
+                if robot.stopped {
+                    sent.push(None);
+                    continue;
+                }
+                let measured = (|| {
+                    let y = robot.plant.measure().map_err(|e| flat(t, e))?;
+                    let ReferenceSample { z_ref, v_ref } =
+                        robot.reference.sample(t, &chains).map_err(|e| flat(t, e))?;
+                    check_extension(
+                        system,
+                        mode,
+                        t,
+                        cfg.period,
+                        robot.plant.state(),
+                        &extension[..extension.len().min(1)],
+                        &mut robot.previous_extension,
+                    )?;
+                    Ok::<_, LoopError>((y, z_ref, v_ref))
+                })();
+                match measured {
+                    Ok((y, z_ref, v_ref)) => sent.push(Some(Sent {
+                        reference: layout.reference_lanes(&z_ref, &v_ref),
+                        y,
+                        z_ref,
+                        v_ref,
+                        sample: None,
+                    })),
+                    Err(e) => {
+                        stop(robot, e)?;
+                        sent.push(None);
+                    }
+                }
+            }
+            if sent.iter().all(Option::is_none) {
+                break;
+            }
             let before = exchange.traffic();
             // The reference is known in advance: it is encrypted off the
             // critical path (its bytes still count).
-            let reference = layout.reference_lanes(&z_ref, &v_ref);
-            exchange.reference(&reference).map_err(to_loop)?;
+            let single = !joined && robots.len() == 1;
+            if joined || single {
+                let refs: Vec<Option<&Lanes>> = sent
+                    .iter()
+                    .map(|s| s.as_ref().map(|s| &s.reference))
+                    .collect();
+                if let Some(lanes) = layout.join(&refs) {
+                    exchange.reference(&lanes).map_err(to_loop)?;
+                }
+            }
             let referenced = exchange.traffic();
             if exchange.restarted() {
                 // A new session knows nothing of the past: the observer
                 // starts over from what the plant measures, as at t = 0.
-                z_hat = initial_estimate(&y, chains.orders(), cfg.observer_init);
+                for (robot, s) in robots.iter_mut().zip(&sent) {
+                    if let Some(s) = s {
+                        robot.z_hat = initial_estimate(&s.y, chains.orders(), cfg.observer_init);
+                    }
+                }
                 stats.observer_restarts += 1;
             }
 
             let started = Instant::now();
             // Plant: features from the estimate, with the extension states
             // (controller integrators) known exactly.
-            let mut x_hat = system.state_unchecked(&z_hat).map_err(|e| flat(t, e))?;
-            for &i in &extension {
-                x_hat[i] = plant.state()[i];
+            for (robot, s) in robots.iter_mut().zip(sent.iter_mut()) {
+                let Some(s) = s else { continue };
+                let lanes = (|| {
+                    let mut x_hat = system
+                        .state_unchecked(&robot.z_hat)
+                        .map_err(|e| flat(t, e))?;
+                    for &i in &extension {
+                        x_hat[i] = robot.plant.state()[i];
+                    }
+                    let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
+                    check_features(system, mode, t, cfg.feature_limit, &features)?;
+                    let sample = SampleIn {
+                        z_hat: &robot.z_hat,
+                        y: &s.y,
+                        features: &features,
+                        z_ref: &s.z_ref,
+                        v_ref: &s.v_ref,
+                    };
+                    layout.sample_lanes(system, &sample).map_err(to_loop)
+                })();
+                match lanes {
+                    Ok(l) => s.sample = Some(l),
+                    Err(e) => stop(robot, e)?,
+                }
             }
-            let features = system.state_features(&x_hat).map_err(|e| flat(t, e))?;
-            check_features(system, mode, t, cfg.feature_limit, &features)?;
-            let sample = SampleIn {
-                z_hat: &z_hat,
-                y: &y,
-                features: &features,
-                z_ref: &z_ref,
-                v_ref: &v_ref,
-            };
-            let lanes = layout.sample_lanes(system, &sample).map_err(to_loop)?;
-            let within = deadline.map(|d| d.saturating_duration_since(Instant::now()));
-            // A sample already past its deadline (after a stall: a new
-            // session's setup, say) is not sent at all.
-            let answer = match within {
-                Some(w) if w.is_zero() => Answer::Missed,
-                _ => exchange.sample(&lanes, within).map_err(to_loop)?,
-            };
-            let on_time = deadline.is_none_or(|d| Instant::now() <= d);
-            let (next, u) = match answer {
-                Answer::Reply(reply) if on_time => {
-                    let (next, cloud_out) = layout.read(&reply, lanes.offset).map_err(to_loop)?;
-                    let u = guard.admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
-                    stats.latencies.record(started.elapsed());
-                    (next, u)
+            let mut replies: Vec<Option<Lanes>> = vec![None; robots.len()];
+            // No usable reply (none in time, or late): the sample did not
+            // happen as far as the plant is concerned — a late reply is
+            // dropped whole, estimate included, since its estimate assumes
+            // its command was applied.
+            let mut missed = false;
+            let mut ask =
+                |exchange: &mut dyn FnMut(Option<Duration>) -> Result<Answer, LoopError>| {
+                    let within = deadline.map(|d| d.saturating_duration_since(Instant::now()));
+                    // A sample already past its deadline (after a stall: a new
+                    // session's setup, say) is not sent at all.
+                    let answer = match within {
+                        Some(w) if w.is_zero() => Answer::Missed,
+                        _ => exchange(within)?,
+                    };
+                    match answer {
+                        Answer::Reply(r) if deadline.is_none_or(|d| Instant::now() <= d) => {
+                            Ok(Some(r))
+                        }
+                        _ => {
+                            missed = true;
+                            Ok::<_, LoopError>(None)
+                        }
+                    }
+                };
+            if joined {
+                let values: Vec<Option<&Lanes>> = sent
+                    .iter()
+                    .map(|s| {
+                        s.as_ref()
+                            .and_then(|s| s.sample.as_ref())
+                            .map(|l| &l.values)
+                    })
+                    .collect();
+                if let Some(values) = layout.join(&values) {
+                    let lanes = SampleLanes {
+                        values,
+                        offset: Vec::new(),
+                        rows: Vec::new(),
+                    };
+                    let reply = ask(&mut |w| exchange.sample(&lanes, w).map_err(to_loop))?;
+                    if let Some(reply) = reply {
+                        for (r, lanes) in layout.split(&reply, robots.len()).into_iter().enumerate()
+                        {
+                            replies[r] = Some(lanes);
+                        }
+                    }
                 }
-                // No usable reply: the sample did not happen on the cloud's
-                // side as far as the plant is concerned (a late reply is
-                // dropped whole, estimate included, since its estimate
-                // assumes its command was applied).
-                _ => {
-                    stats.deadline_misses += u64::from(realtime);
-                    stats.fallback_samples += 1;
-                    (z_hat.clone(), system.safe_input(guard.held()))
+            } else {
+                for (r, s) in sent.iter().enumerate() {
+                    let Some(Sent {
+                        sample: Some(lanes),
+                        reference,
+                        ..
+                    }) = s
+                    else {
+                        continue;
+                    };
+                    if !single {
+                        exchange.reference(reference).map_err(to_loop)?;
+                    }
+                    replies[r] = ask(&mut |w| exchange.sample(lanes, w).map_err(to_loop))?;
                 }
-            };
-            (stats.commands_clipped, stats.commands_rejected) = (guard.clipped, guard.rejected);
+            }
+            let mut inputs: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; robots.len()];
+            for (r, robot) in robots.iter_mut().enumerate() {
+                if replies[r].is_none() && sent[r].as_ref().is_some_and(|s| s.sample.is_some()) {
+                    // Sent, not answered in time: the fallback input, the
+                    // estimate kept.
+                    inputs[r] = Some((robot.z_hat.clone(), system.safe_input(robot.guard.held())));
+                    continue;
+                }
+                let (
+                    Some(reply),
+                    Some(Sent {
+                        sample: Some(lanes),
+                        ..
+                    }),
+                ) = (&replies[r], &sent[r])
+                else {
+                    continue;
+                };
+                let read = (|| {
+                    let (next, cloud_out) = layout.read(reply, lanes).map_err(to_loop)?;
+                    let u = robot
+                        .guard
+                        .admit(system.plant_input(&cloud_out).map_err(|e| flat(t, e))?);
+                    Ok::<_, LoopError>((next, u))
+                })();
+                match read {
+                    Ok(v) => inputs[r] = Some(v),
+                    Err(e) => stop(robot, e)?,
+                }
+            }
+            if missed {
+                stats.fallback_samples += 1;
+                stats.deadline_misses += u64::from(realtime);
+            } else {
+                stats.latencies.record(started.elapsed());
+            }
+            (stats.commands_clipped, stats.commands_rejected) =
+                robots.iter().fold((0, 0), |(c, j), r| {
+                    (c + r.guard.clipped, j + r.guard.rejected)
+                });
             let after = exchange.traffic();
             stats.bytes = SampleBytes {
                 reference: referenced.up - before.up,
@@ -347,19 +564,40 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 reply: after.down - before.down,
             };
 
-            let x_ref = system.state(&z_ref).map_err(|e| flat(t, e))?;
-            self.rec.push(mode, t, plant.state(), &x_ref, &u)?;
-            plant.advance(&u, t, t_at(k + 1)).map_err(|e| match e {
-                PlantError::Flat(f) => flat(t, f),
-                PlantError::Ode(o) => LoopError::Ode {
-                    mode: mode.into(),
-                    t,
-                    source: o,
-                },
-            })?;
-            z_hat = next;
+            for ((robot, s), input) in robots.iter_mut().zip(&sent).zip(inputs) {
+                let (Some(s), Some((next, u))) = (s, input) else {
+                    continue;
+                };
+                let advanced = (|| {
+                    let x_ref = system.state(&s.z_ref).map_err(|e| flat(t, e))?;
+                    self.rec
+                        .push_robot(mode, robot.index, t, robot.plant.state(), &x_ref, &u)?;
+                    robot
+                        .plant
+                        .advance(&u, t, t_at(k + 1))
+                        .map_err(|e| match e {
+                            PlantError::Flat(f) => flat(t, f),
+                            PlantError::Ode(o) => LoopError::Ode {
+                                mode: mode.into(),
+                                t,
+                                source: o,
+                            },
+                        })
+                })();
+                match advanced {
+                    Ok(()) => robot.z_hat = next,
+                    Err(e @ LoopError::Record(_)) => return Err(e),
+                    Err(e) => stop(robot, e)?,
+                }
+            }
             stats.steps = k + 1;
             self.progress.step();
+        }
+        if !alone && robots.iter().all(|r| r.stopped) && !robots.is_empty() {
+            return Err(LoopError::FleetStopped {
+                mode: mode.into(),
+                robots: robots.len(),
+            });
         }
         Ok(stats)
     }

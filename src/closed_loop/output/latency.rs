@@ -58,6 +58,14 @@ impl Histogram {
         self.total += 1;
     }
 
+    /// Adds `other`'s counts (sets of a fleet that ran side by side).
+    pub fn merge(&mut self, other: &Histogram) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            *a += b;
+        }
+        self.total += other.total;
+    }
+
     /// Durations counted.
     pub fn count(&self) -> u64 {
         self.total

@@ -58,6 +58,8 @@ pub enum RecordError {
 pub struct Row {
     /// Which loop produced it (`clear`, `encrypted`, ...).
     pub mode: String,
+    /// Which robot of a fleet (0 for a single robot).
+    pub robot: usize,
     /// Sample time.
     pub t: f64,
     /// Plant state values, in the order of [`Recording::state_names`].
@@ -75,6 +77,11 @@ pub struct Recording {
     reference_names: Vec<String>,
     input_names: Vec<String>,
     rows: Vec<Row>,
+    /// Which robots get rows (every robot unless a fleet chose).
+    selection: Selection,
+    /// Every robot's states, when kept (fleets: the report compares every
+    /// robot, while only the selected ones are written).
+    trace: Option<Trace>,
     stream: Option<Stream>,
 }
 
@@ -131,6 +138,53 @@ impl CsvFile {
     }
 }
 
+/// Which robots of a fleet a recording keeps rows of.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Selection {
+    /// Every robot.
+    #[default]
+    All,
+    /// The first n robots.
+    First(usize),
+    /// These robots.
+    Robots(Vec<usize>),
+}
+
+impl Selection {
+    /// Whether `robot` gets rows.
+    pub fn contains(&self, robot: usize) -> bool {
+        match self {
+            Selection::All => true,
+            Selection::First(n) => robot < *n,
+            Selection::Robots(r) => r.contains(&robot),
+        }
+    }
+}
+
+/// Every robot's trajectory of every mode, states only, sample by sample:
+/// what fleet statistics are computed from without a row per robot.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    /// (mode, robot) → the robot's trace in that mode.
+    pub robots: std::collections::BTreeMap<(String, usize), RobotTrace>,
+}
+
+/// One robot's trajectory in one mode.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RobotTrace {
+    /// The states of every sample, one after the other.
+    pub states: Vec<f64>,
+    /// The reference state at the last sample.
+    pub last_reference: Vec<f64>,
+}
+
+impl RobotTrace {
+    /// The state at the last sample (empty before the first).
+    pub fn last_state(&self, n: usize) -> &[f64] {
+        &self.states[self.states.len().saturating_sub(n)..]
+    }
+}
+
 /// Which group of columns a name belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Group {
@@ -161,6 +215,8 @@ impl Recording {
             reference_names: collect(reference_names.into_iter().map(Into::into).collect())?,
             input_names: collect(input_names.into_iter().map(Into::into).collect())?,
             rows: Vec::new(),
+            selection: Selection::All,
+            trace: None,
             stream: None,
         })
     }
@@ -188,10 +244,91 @@ impl Recording {
         Ok(self)
     }
 
+    /// This recording keeping rows of the robots `selection` names only,
+    /// and every robot's states in a [`Trace`] (a fleet's recording: the
+    /// file carries a `robot` column).
+    pub fn for_fleet(mut self, selection: Selection) -> Self {
+        self.selection = selection;
+        self.trace = Some(Trace::default());
+        self
+    }
+
+    /// Whether this is a fleet's recording (a `robot` column, a trace).
+    pub fn is_fleet(&self) -> bool {
+        self.trace.is_some()
+    }
+
+    /// Every robot's states, when kept.
+    pub fn trace(&self) -> Option<&Trace> {
+        self.trace.as_ref()
+    }
+
+    /// An empty recording with the same columns, selection and tracing
+    /// (what a parallel set of a fleet records into).
+    pub fn empty_like(&self) -> Self {
+        Recording {
+            rows: Vec::new(),
+            trace: self.trace.as_ref().map(|_| Trace::default()),
+            ..self.clone_columns()
+        }
+    }
+
+    fn clone_columns(&self) -> Self {
+        Recording {
+            state_names: self.state_names.clone(),
+            reference_names: self.reference_names.clone(),
+            input_names: self.input_names.clone(),
+            rows: Vec::new(),
+            selection: self.selection.clone(),
+            trace: None,
+            stream: None,
+        }
+    }
+
+    /// Robot `robot`'s rows alone, as a one-robot recording (what the
+    /// single-robot figures of a fleet are drawn from).
+    pub fn only_robot(&self, robot: usize) -> Recording {
+        Recording {
+            rows: self
+                .rows
+                .iter()
+                .filter(|r| r.robot == robot)
+                .cloned()
+                .collect(),
+            selection: Selection::All,
+            ..self.clone_columns()
+        }
+    }
+
+    /// `other`'s rows appended and its trace merged (a fleet's sets, in
+    /// order).
+    pub fn absorb(&mut self, other: Recording) {
+        for row in other.rows {
+            self.keep(row);
+        }
+        if let (Some(mine), Some(theirs)) = (self.trace.as_mut(), other.trace) {
+            mine.robots.extend(theirs.robots);
+        }
+    }
+
     /// Append one sample; each group must have one value per column name.
     pub fn push(
         &mut self,
         mode: &str,
+        t: f64,
+        state: &[f64],
+        reference: &[f64],
+        input: &[f64],
+    ) -> Result<(), RecordError> {
+        self.push_robot(mode, 0, t, state, reference, input)
+    }
+
+    /// [`Recording::push`] for robot `robot` of a fleet: a row if the
+    /// selection keeps it, and its states in the trace if one is kept.
+    pub fn push_robot(
+        &mut self,
+        mode: &str,
+        robot: usize,
         t: f64,
         state: &[f64],
         reference: &[f64],
@@ -213,36 +350,52 @@ impl Recording {
                 });
             }
         }
-        let row = Row {
+        if let Some(trace) = self.trace.as_mut() {
+            let entry = trace.robots.entry((mode.to_string(), robot)).or_default();
+            entry.states.extend_from_slice(state);
+            entry.last_reference = reference.to_vec();
+        }
+        if !self.selection.contains(robot) {
+            return Ok(());
+        }
+        self.keep(Row {
             mode: mode.into(),
+            robot,
             t,
             state: state.to_vec(),
             reference: reference.to_vec(),
             input: input.to_vec(),
-        };
+        });
+        Ok(())
+    }
+
+    /// A checked row: into memory, or to the stream (and, thinned, memory).
+    fn keep(&mut self, row: Row) {
+        let fleet = self.is_fleet();
         let Some(stream) = &mut self.stream else {
             self.rows.push(row);
-            return Ok(());
+            return;
         };
         let mut line = String::new();
-        csv_line(&mut line, &row);
+        csv_line(&mut line, &row, fleet);
         stream
             .file
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .write(&line);
-        let at = match stream.thinning.iter().position(|(m, ..)| m == mode) {
+        let at = match stream.thinning.iter().position(|(m, ..)| *m == row.mode) {
             Some(i) => i,
             None => {
-                stream.thinning.push((mode.to_string(), 0, 1, 0));
+                stream.thinning.push((row.mode.clone(), 0, 1, 0));
                 stream.thinning.len() - 1
             }
         };
         let (_, seen, every, kept) = &mut stream.thinning[at];
         *seen += 1;
-        if (*seen - 1) % *every != 0 {
-            return Ok(());
+        if !(*seen - 1).is_multiple_of(*every) {
+            return;
         }
+        let mode = row.mode.clone();
         self.rows.push(row);
         *kept += 1;
         if *kept > stream.keep {
@@ -254,12 +407,11 @@ impl Recording {
                     return true;
                 }
                 k += 1;
-                (k - 1) % 2 == 0
+                (k - 1).is_multiple_of(2)
             });
             *kept = k.div_ceil(2);
             *every *= 2;
         }
-        Ok(())
     }
 
     /// Names of the state columns.
@@ -319,9 +471,14 @@ impl Recording {
             .collect())
     }
 
-    /// The CSV header line `mode,t,<states>,<references>,<inputs>`.
+    /// The CSV header line `mode,t,<states>,<references>,<inputs>`
+    /// (`mode,robot,t,…` for a fleet).
     fn header(&self) -> String {
-        let mut out = String::from("mode,t");
+        let mut out = String::from(if self.is_fleet() {
+            "mode,robot,t"
+        } else {
+            "mode,t"
+        });
         for name in self
             .state_names
             .iter()
@@ -340,7 +497,7 @@ impl Recording {
     pub fn to_csv(&self) -> String {
         let mut out = self.header();
         for row in &self.rows {
-            csv_line(&mut out, row);
+            csv_line(&mut out, row, self.is_fleet());
         }
         out
     }
@@ -374,9 +531,12 @@ impl Recording {
     }
 }
 
-/// Appends `row` as one CSV line.
-fn csv_line(out: &mut String, row: &Row) {
+/// Appends `row` as one CSV line (with its robot for a fleet).
+fn csv_line(out: &mut String, row: &Row, fleet: bool) {
     out.push_str(&row.mode);
+    if fleet {
+        let _ = write!(out, ",{}", row.robot);
+    }
     for v in std::iter::once(&row.t)
         .chain(&row.state)
         .chain(&row.reference)
