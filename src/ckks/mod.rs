@@ -66,6 +66,7 @@ mod levels;
 mod params;
 mod presets;
 mod products;
+pub mod public;
 mod rotation;
 mod security;
 mod trim;
@@ -84,6 +85,7 @@ pub use evaluator::{
 pub use keys::{GaloisKey, GaloisKeys, KeyGenerator, KeySwitchKey, PublicKey, RelinKey, SecretKey};
 pub use params::{ModuliSpec, Params, ParamsLiteral, SecretDistribution};
 pub use presets::{BASE_MAGNITUDE_BITS, DEFAULT_LOG_SCALE, SECURE_LOG_N};
+pub use public::{CloudHeld, cloud_held};
 pub use security::{SecurityLevel, max_log_qp};
 pub use trim::{Trim, TrimNoise};
 pub use wire::{EvaluationKeys, WireError};

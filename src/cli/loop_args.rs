@@ -40,7 +40,8 @@ pub enum DecryptArg {
 /// Options of the loop, shared by the subcommands that plan one.
 #[derive(Debug, Clone, clap::Args)]
 pub struct LoopArgs {
-    /// Simulated time in seconds.
+    /// Simulated time in seconds; `inf` runs until SIGINT/SIGTERM (one mode,
+    /// rows streamed to trajectory.csv, the report written for what ran).
     #[arg(long, default_value_t = defaults().horizon)]
     pub horizon: f64,
     /// Sample period in seconds.

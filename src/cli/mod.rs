@@ -15,6 +15,7 @@ mod plant;
 #[cfg(feature = "net")]
 mod router;
 mod simulate;
+mod stop;
 mod threads;
 
 use clap::{Parser, Subcommand};

@@ -77,6 +77,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             run_plant(system, &self.0, self.1, log)
         }
     }
+    super::stop::on_signal_finish_the_run()?;
     let sim = crate::math::par::install(|| visit(&a.system, Plant(opts, client)))??;
     let r = &sim.report;
     if let (Some(l), Some(n)) = (&r.latency_ms, &r.network) {

@@ -39,6 +39,7 @@ pub(super) fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         quiet: a.quiet,
         seed: None,
     };
+    super::stop::on_signal_finish_the_run()?;
     let sim = crate::math::par::install(|| simulate_builtin(&a.system, &opts))?;
     let r = &sim.report;
     println!(

@@ -445,3 +445,7 @@ impl PublicPlan {
         Ok(params)
     }
 }
+
+/// The public plan is, by construction, what the cloud may know.
+impl crate::ckks::public::sealed::Sealed for PublicPlan {}
+impl crate::ckks::CloudHeld for PublicPlan {}

@@ -255,7 +255,32 @@ struct Robot<'a, Sys> {
     z_hat: Vec<f64>,
     guard: CommandGuard,
     previous_extension: Option<Vec<f64>>,
+    /// The last measurements, newest last (as many as the longest chain):
+    /// what the observer restarts from after a new session.
+    recent: std::collections::VecDeque<Vec<f64>>,
     stopped: bool,
+}
+
+/// The estimate a restarted observer starts from: each flat output and its
+/// derivatives from backward differences of the last measurements (zero
+/// for the derivatives the history is too short for). After an outage the
+/// robot is moving, and a zero velocity estimate would give the input map
+/// a wrong heading.
+fn estimate_from_measurements(
+    recent: &std::collections::VecDeque<Vec<f64>>,
+    orders: &[usize],
+    period: f64,
+) -> Vec<f64> {
+    let mut z = Vec::new();
+    for (i, &g) in orders.iter().enumerate() {
+        // Newest first: d[0] = y_k, then differences of increasing order.
+        let mut d: Vec<f64> = recent.iter().rev().map(|y| y[i]).collect();
+        for j in 0..g {
+            z.push(d.first().map_or(0.0, |&v| v / period.powi(j as i32)));
+            d = d.windows(2).map(|w| w[0] - w[1]).collect();
+        }
+    }
+    z
 }
 
 /// What a robot measured and sent this sample.
@@ -310,6 +335,7 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                 z_hat,
                 guard: CommandGuard::new(system.input_limits(), info.inputs.len()),
                 previous_extension: None,
+                recent: std::collections::VecDeque::new(),
                 stopped: false,
             });
         }
@@ -384,12 +410,19 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
                     Ok::<_, LoopError>((y, z_ref, v_ref))
                 })();
                 match measured {
-                    Ok((y, z_ref, v_ref)) => sent.push(Some(Sent {
-                        reference: layout.reference_lanes(&z_ref, &v_ref),
-                        y,
-                        z_ref,
-                        v_ref,
-                        sample: None,
+                    Ok((y, z_ref, v_ref)) => sent.push(Some({
+                        if robot.recent.len() == chains.orders().iter().copied().max().unwrap_or(1)
+                        {
+                            robot.recent.pop_front();
+                        }
+                        robot.recent.push_back(y.clone());
+                        Sent {
+                            reference: layout.reference_lanes(&z_ref, &v_ref),
+                            y,
+                            z_ref,
+                            v_ref,
+                            sample: None,
+                        }
                     })),
                     Err(e) => {
                         stop(robot, e)?;
@@ -416,10 +449,11 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             let referenced = exchange.traffic();
             if exchange.restarted() {
                 // A new session knows nothing of the past: the observer
-                // starts over from what the plant measures, as at t = 0.
+                // starts over from what the plant measures.
                 for (robot, s) in robots.iter_mut().zip(&sent) {
-                    if let Some(s) = s {
-                        robot.z_hat = initial_estimate(&s.y, chains.orders(), cfg.observer_init);
+                    if s.is_some() {
+                        robot.z_hat =
+                            estimate_from_measurements(&robot.recent, chains.orders(), cfg.period);
                     }
                 }
                 stats.observer_restarts += 1;
@@ -669,5 +703,30 @@ fn check_features<Sys: FlatSystem>(
             reason: singularity_reason(system, "a denominator"),
         }),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::estimate_from_measurements;
+
+    #[test]
+    fn a_restarted_estimate_differences_the_last_measurements() {
+        // y = (t², 3t) sampled at t = 0.1, 0.2, 0.3 (period 0.1).
+        let recent = [0.1f64, 0.2, 0.3]
+            .iter()
+            .map(|&t| vec![t * t, 3.0 * t])
+            .collect();
+        let z = estimate_from_measurements(&recent, &[3, 2], 0.1);
+        let want = [0.09, 0.5, 2.0, 0.9, 3.0];
+        for (a, b) in z.iter().zip(want) {
+            assert!((a - b).abs() < 1e-9, "{z:?}");
+        }
+        // Too short a history: the derivatives it cannot give are zero.
+        let one = [vec![1.0, 2.0]].into_iter().collect();
+        assert_eq!(
+            estimate_from_measurements(&one, &[2, 2], 0.1),
+            [1.0, 0.0, 2.0, 0.0]
+        );
     }
 }

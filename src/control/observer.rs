@@ -145,3 +145,7 @@ mod tests {
         assert!(observer_rhs::<f64, f64>(&[], &0.0, &0.0, &[]).is_err());
     }
 }
+
+/// A gain held as a secret value is as public as that value (a ciphertext).
+impl<S: crate::ckks::CloudHeld> crate::ckks::public::sealed::Sealed for Secret<S> {}
+impl<S: crate::ckks::CloudHeld> crate::ckks::CloudHeld for Secret<S> {}

@@ -343,3 +343,8 @@ impl PartialEq for Cipher {
         }
     }
 }
+
+/// A ciphertext and the evaluator it is bound to: what the cloud computes
+/// with.
+impl crate::ckks::public::sealed::Sealed for Cipher {}
+impl crate::ckks::CloudHeld for Cipher {}

@@ -154,3 +154,8 @@ impl Groups {
         o * self.width()
     }
 }
+
+/// Gains laid out for the cloud are as public as their values (the
+/// structure, chain orders and periods, is in the public plan).
+impl<G: crate::ckks::CloudHeld> crate::ckks::public::sealed::Sealed for LayoutGains<G> {}
+impl<G: crate::ckks::CloudHeld> crate::ckks::CloudHeld for LayoutGains<G> {}

@@ -400,3 +400,7 @@ impl Layout {
         }
     }
 }
+
+/// Where values sit in ciphertexts: part of the public plan.
+impl crate::ckks::public::sealed::Sealed for Layout {}
+impl crate::ckks::CloudHeld for Layout {}

@@ -36,7 +36,9 @@ impl Progress {
         let style = ProgressStyle::with_template(template)
             .map(|s| s.progress_chars("=> "))
             .unwrap_or_else(|_| ProgressStyle::default_bar());
-        let bar = ProgressBar::with_draw_target(Some(total), target)
+        // An endless run (`usize::MAX` samples) has no length to show.
+        let len = (total < usize::MAX as u64).then_some(total);
+        let bar = ProgressBar::with_draw_target(len, target)
             .with_style(style)
             .with_prefix(label.to_string());
         Progress { bar }

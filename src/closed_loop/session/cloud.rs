@@ -5,7 +5,7 @@
 
 use super::SessionError;
 use super::messages::{Kind, Message};
-use crate::ckks::{EvaluationKeys, Evaluator, Params, SeededCiphertext};
+use crate::ckks::{EvaluationKeys, Evaluator, Params, SeededCiphertext, cloud_held};
 use crate::closed_loop::layout::{Layout, LayoutGains};
 use crate::closed_loop::plan::PublicPlan;
 use crate::closed_loop::{LoopError, PublicGains};
@@ -32,8 +32,38 @@ pub struct CloudSession<Sys> {
     next_seq: u64,
 }
 
-/// A session the cloud serves, whatever its system.
-pub trait Served: Send {
+/// The gains as the cloud holds them: public, or ciphertexts.
+impl crate::ckks::public::sealed::Sealed for Gains {}
+impl crate::ckks::CloudHeld for Gains {}
+
+/// Compile-time: every field of a cloud session is material the cloud may
+/// hold ([`CloudHeld`](crate::ckks::CloudHeld)), the system being public
+/// structure. A field added without that fails the build here (the pattern
+/// names every field).
+fn holds_cloud_material_only<Sys: FlatSystem>(s: &CloudSession<Sys>) {
+    fn structure<S: FlatSystem>(_: &S) {}
+    let CloudSession {
+        system,
+        public,
+        fingerprint,
+        params,
+        evaluator,
+        layout,
+        gains,
+        next_seq,
+    } = s;
+    structure(system);
+    cloud_held(public);
+    cloud_held(fingerprint);
+    cloud_held(params);
+    cloud_held(evaluator);
+    cloud_held(layout);
+    cloud_held(gains);
+    cloud_held(next_seq);
+}
+
+/// A session the cloud serves, whatever its system: cloud material only.
+pub trait Served: Send + crate::ckks::CloudHeld {
     /// The answer to one sample message (or the reason it is refused; the
     /// session goes on either way).
     fn step(&mut self, msg: &Message) -> Result<Message, SessionError>;
@@ -188,6 +218,7 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
             gains,
             next_seq: 0,
         };
+        holds_cloud_material_only(&session);
         Ok((session, ready))
     }
 
@@ -252,6 +283,10 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
             .collect()
     }
 }
+
+/// Checked field by field in `holds_cloud_material_only`.
+impl<Sys: FlatSystem> crate::ckks::public::sealed::Sealed for CloudSession<Sys> {}
+impl<Sys: FlatSystem> crate::ckks::CloudHeld for CloudSession<Sys> {}
 
 impl<Sys: FlatSystem + Send> Served for CloudSession<Sys> {
     fn step(&mut self, msg: &Message) -> Result<Message, SessionError> {
