@@ -21,6 +21,10 @@ pub trait Gain<S: Scalar>: Clone + Debug {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Secret<S>(pub S);
 
+/// A gain held as a secret value is as public as that value (a ciphertext).
+impl<S: crate::ckks::CloudHeld> crate::ckks::public::sealed::Sealed for Secret<S> {}
+impl<S: crate::ckks::CloudHeld> crate::ckks::CloudHeld for Secret<S> {}
+
 impl<S: Scalar> Gain<S> for f64 {
     fn times(&self, x: &S) -> S {
         x.clone() * *self
@@ -145,7 +149,3 @@ mod tests {
         assert!(observer_rhs::<f64, f64>(&[], &0.0, &0.0, &[]).is_err());
     }
 }
-
-/// A gain held as a secret value is as public as that value (a ciphertext).
-impl<S: crate::ckks::CloudHeld> crate::ckks::public::sealed::Sealed for Secret<S> {}
-impl<S: crate::ckks::CloudHeld> crate::ckks::CloudHeld for Secret<S> {}
