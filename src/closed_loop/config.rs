@@ -83,11 +83,11 @@ impl Default for LoopConfig {
     }
 }
 
-/// What an endless run (`horizon` = ∞) is planned over, seconds: its noise
-/// prediction and certificate cover this first stretch, which must visit
-/// the magnitudes of the whole run (the built-in references are periodic
-/// or come to rest well within it).
-pub const ENDLESS_PLANNED_HORIZON: f64 = 60.0;
+/// The longest stretch a run is planned over, seconds: the noise
+/// prediction and the certificate of a longer (or endless) run cover its
+/// first minute, which must visit the magnitudes of the whole run (the
+/// built-in references are periodic or come to rest well within it).
+pub const PLANNED_HORIZON_LIMIT: f64 = 60.0;
 
 impl LoopConfig {
     /// Number of samples over the horizon (`usize::MAX` for an endless run:
@@ -101,14 +101,17 @@ impl LoopConfig {
         self.horizon == f64::INFINITY
     }
 
-    /// The stretch the plan predicts and certifies: the horizon, or
-    /// [`ENDLESS_PLANNED_HORIZON`] for an endless run.
+    /// Whether the run is longer than it is planned over (see
+    /// [`PLANNED_HORIZON_LIMIT`]); its memory then holds a thinned subset
+    /// of its rows.
+    pub fn is_long(&self) -> bool {
+        self.horizon > PLANNED_HORIZON_LIMIT
+    }
+
+    /// The stretch the plan predicts and certifies: the horizon, at most
+    /// [`PLANNED_HORIZON_LIMIT`].
     pub fn planned_horizon(&self) -> f64 {
-        if self.is_endless() {
-            ENDLESS_PLANNED_HORIZON
-        } else {
-            self.horizon
-        }
+        self.horizon.min(PLANNED_HORIZON_LIMIT)
     }
 
     /// Samples of [`LoopConfig::planned_horizon`].

@@ -220,10 +220,10 @@ impl Plan {
         self.config.steps()
     }
 
-    /// This plan over its planned horizon (itself, unless it is endless):
-    /// what the dry run and the certificate go over.
+    /// This plan over its planned horizon (itself, unless it is long or
+    /// endless): what the dry run and the certificate go over.
     pub fn planned(&self) -> std::borrow::Cow<'_, Plan> {
-        if self.config.is_endless() {
+        if self.config.is_long() {
             let mut p = self.clone();
             p.config.horizon = self.config.planned_horizon();
             std::borrow::Cow::Owned(p)

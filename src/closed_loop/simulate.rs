@@ -166,8 +166,9 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
     })
 }
 
-/// Rows per mode an endless run keeps in memory (thinned evenly over the
-/// run) for its figures and report; every row is in `trajectory.csv`.
+/// Rows per mode a long or endless run keeps in memory (thinned evenly
+/// over the run) for its figures and report; every row is in
+/// `trajectory.csv`.
 pub const ENDLESS_ROWS_KEPT: usize = 20_000;
 
 /// Creates the output directory, records what `runs` runs (streaming the
@@ -194,9 +195,9 @@ fn write_runs<Sys: FlatSystem>(
         rec = rec.for_fleet(plan.fleet.record.clone());
     }
     let csv = opts.out.join("trajectory.csv");
-    // Rows go to the file as they come; an endless run keeps a thinned
-    // subset in memory for the figures and the report.
-    let keep = if plan.config.is_endless() {
+    // Rows go to the file as they come; a long or endless run keeps a
+    // thinned subset in memory for the figures and the report.
+    let keep = if plan.config.is_long() {
         ENDLESS_ROWS_KEPT
     } else {
         usize::MAX

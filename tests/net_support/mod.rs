@@ -25,7 +25,7 @@ pub fn tcp_endpoint() -> String {
 
 /// Counts live session states, to show that freeing a session frees them.
 #[derive(Debug)]
-pub struct Live(Arc<AtomicUsize>);
+pub struct Live(pub Arc<AtomicUsize>);
 
 impl Drop for Live {
     fn drop(&mut self) {
