@@ -2,6 +2,7 @@
 //! service, and servers/clients with short timeouts.
 #![allow(dead_code)]
 
+pub mod programs;
 pub mod tls;
 
 use flatcrypt::closed_loop::net::{
