@@ -120,11 +120,15 @@ pub enum LoopError {
         /// The system's chain orders.
         orders: Vec<usize>,
     },
-    /// The plant program runs one robot so far.
-    #[error("a fleet of {robots} robots runs in `simulate` only; the plant program runs one robot")]
+    /// The plant program runs one set of ciphertexts (one session) so far.
+    #[error(
+        "a fleet of {robots} robots needs several ciphertext sets ({per_set} robots each); the plant program runs one set (at most {per_set} robots)"
+    )]
     FleetOverNetwork {
         /// Robots asked for.
         robots: usize,
+        /// Robots one set holds.
+        per_set: usize,
     },
     /// A fleet of no robots.
     #[error("a fleet needs at least one robot")]

@@ -125,9 +125,11 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
     log: fn(&str),
 ) -> Result<Simulation, LoopError> {
     let plan = Plan::new(system, &opts.plan)?;
-    if plan.fleet.robots > 1 {
+    // One session carries one set of ciphertexts.
+    if plan.sets().len() > 1 {
         return Err(LoopError::FleetOverNetwork {
             robots: plan.fleet.robots,
+            per_set: plan.layout.robots(),
         });
     }
     write_runs(system, plan, opts, |plan, rec| {
@@ -153,6 +155,19 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
         }
         let decryption = Some(plant.decryption_report());
         let mut report = report(system, plan, rec, Some(&stats), decryption, stats.steps)?;
+        if plan.fleet.robots > 1 {
+            let stopped = stats
+                .stopped
+                .iter()
+                .map(|r| StoppedReport {
+                    mode: "encrypted".into(),
+                    robot: r.robot,
+                    t: r.t,
+                    reason: r.reason.clone(),
+                })
+                .collect();
+            fleet_report(system, plan, rec, &mut report, stopped)?;
+        }
         report.network = Some(NetworkReport {
             rtt_ms,
             setup_bytes,
