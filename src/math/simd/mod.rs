@@ -394,7 +394,9 @@ pub(crate) fn permute_blocks(dst: &mut [u64], src: &[u64], blocks: &[(u32, [u8; 
 pub(crate) mod scalar {
     use super::super::modular::{Modulus, ShoupConst};
 
-    /// Exact u128 accumulation (≤ 16 terms), one Barrett reduction.
+    /// Exact u128 accumulation (≤ 16 terms), one Barrett reduction: the
+    /// one-multiply [`ShortBarrett`] for p < 2^60 and up to eight terms
+    /// (unrolled per term count), else the two-word [`Modulus::reduce_u128`].
     pub(crate) fn dot_products<const T: usize>(
         out: [&mut [u64]; T],
         a: &[&[u64]],
@@ -402,6 +404,17 @@ pub(crate) mod scalar {
         m: &Modulus,
         start: usize,
     ) {
+        if let Some(r) = ShortBarrett::new(m, a.len()) {
+            macro_rules! by_terms {
+                ($($k:literal)*) => {
+                    match a.len() {
+                        $($k => return dot_short::<T, $k>(out, a, b, &r, start),)*
+                        _ => {}
+                    }
+                };
+            }
+            by_terms!(1 2 3 4 5 6 7 8);
+        }
         for (o, bt) in out.into_iter().zip(b) {
             for (c, oc) in o.iter_mut().enumerate().skip(start) {
                 let s = a
@@ -409,6 +422,79 @@ pub(crate) mod scalar {
                     .zip(bt)
                     .fold(0u128, |s, (x, y)| s + x[c] as u128 * y[c] as u128);
                 *oc = m.reduce_u128(s);
+            }
+        }
+    }
+
+    /// Barrett reduction of a sum of at most eight products of residues
+    /// modulo p < 2^60 with one 64×64-bit multiply for the quotient: for
+    /// k = bit length of p and s < 8p² < 2^(2k+3), a = ⌊s/2^(k−1)⌋ <
+    /// 2^(k+4) ≤ 2^64 and μ = ⌊2^(k+63)/p⌋ < 2^64 (p not a power of two),
+    /// and q̂ = ⌊a·μ/2^64⌋ > s/p − s/2^(k+63) − 2^(k−1)/p − 1 > s/p − 3, so
+    /// q̂ ∈ {q − 2, q − 1, q} for q = ⌊s/p⌋ and s − q̂·p < 3p < 2^62 needs
+    /// two conditional subtractions.
+    pub(crate) struct ShortBarrett {
+        p: u64,
+        mu: u64,
+        /// k − 1, in 1..=59.
+        shift: u32,
+    }
+
+    impl ShortBarrett {
+        /// For sums of `terms` products modulo m; `None` if the bounds
+        /// above do not hold (p ≥ 2^60, p a power of two, or more than
+        /// eight terms).
+        pub(crate) fn new(m: &Modulus, terms: usize) -> Option<Self> {
+            let p = m.value();
+            if p >= 1 << 60 || p.is_power_of_two() || terms > 8 {
+                return None;
+            }
+            let k = u64::BITS - p.leading_zeros();
+            Some(ShortBarrett {
+                p,
+                mu: ((1u128 << (k + 63)) / p as u128) as u64,
+                shift: k - 1,
+            })
+        }
+
+        /// s mod p, for s < 8p².
+        #[inline(always)]
+        pub(crate) fn reduce(&self, s: u128) -> u64 {
+            let (lo, hi) = (s as u64, (s >> 64) as u64);
+            // ⌊s/2^(k−1)⌋, one word since s < 2^(2k+3); 1 ≤ k − 1 ≤ 59.
+            let a = (lo >> self.shift) | (hi << (64 - self.shift));
+            let q = ((a as u128 * self.mu as u128) >> 64) as u64;
+            let r = lo.wrapping_sub(q.wrapping_mul(self.p));
+            let r = r.min(r.wrapping_sub(self.p));
+            r.min(r.wrapping_sub(self.p))
+        }
+    }
+
+    /// [`dot_products`] for K terms: operands cut to one common length
+    /// first, so the unrolled loop indexes them without checks.
+    fn dot_short<const T: usize, const K: usize>(
+        out: [&mut [u64]; T],
+        a: &[&[u64]],
+        b: [&[&[u64]]; T],
+        r: &ShortBarrett,
+        start: usize,
+    ) {
+        let len = out.iter().map(|o| o.len()).min().unwrap_or(0);
+        let len = a
+            .iter()
+            .chain(b.iter().flat_map(|bt| bt.iter()))
+            .fold(len, |l, s| l.min(s.len()));
+        let a: [&[u64]; K] = std::array::from_fn(|j| &a[j][..len]);
+        let b: [[&[u64]; K]; T] = b.map(|bt| std::array::from_fn(|j| &bt[j][..len]));
+        for (o, bt) in out.into_iter().zip(&b) {
+            let o = &mut o[..len];
+            for c in start..len {
+                let s = a
+                    .iter()
+                    .zip(bt)
+                    .fold(0u128, |s, (x, y)| s + x[c] as u128 * y[c] as u128);
+                // Kept scalar: vectorized, the reductions lost to lane moves.
+                o[c] = std::hint::black_box(r.reduce(s));
             }
         }
     }

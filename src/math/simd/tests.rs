@@ -50,6 +50,9 @@ fn modulus() -> impl Strategy<Value = Modulus> {
         Just((1u64 << 62) - 57),
         Just((1u64 << 50) - 27),
         Just((1u64 << 45) - 1),
+        (1u64 << 59)..(1 << 60),
+        Just((1u64 << 60) - 1),
+        Just(1u64 << 59),
     ]
     .prop_map(|p| Modulus::new(p).unwrap())
 }
@@ -313,6 +316,27 @@ fn long_dot_products_match_u128() {
                 let done = unsafe { avx512::dot_products([&mut o], &ar, [&br], &m) };
                 assert_eq!(o[..done], expect[..done], "plain kernel, p={p}");
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The one-multiply Barrett reduction is exact on every sum it takes
+    /// (below 8p²), including the largest, 8(p − 1)², and sums just
+    /// below and above multiples of p.
+    #[test]
+    fn short_barrett_is_exact(m in modulus(), hi in any::<u128>(), near in any::<u64>()) {
+        let p = m.value();
+        if let Some(r) = scalar::ShortBarrett::new(&m, 8) {
+            let top = 8 * (p as u128 - 1) * (p as u128 - 1);
+            let q = (near as u128) % (top / p as u128 + 1);
+            for s in [top, hi % (top + 1), q * p as u128, (q * p as u128).saturating_sub(1), (q * p as u128 + 1).min(top)] {
+                prop_assert_eq!(r.reduce(s), (s % p as u128) as u64, "p = {}, s = {}", p, s);
+            }
+        } else {
+            prop_assert!(p >= 1 << 60 || p.is_power_of_two());
         }
     }
 }
