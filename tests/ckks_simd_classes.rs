@@ -2,7 +2,8 @@
 //! for bit, as the portable class (the oracle): key generation, public-key
 //! and seeded encryption (ChaCha, samplers, NTTs), products with
 //! relinearization and rescale (inner products, basis conversion),
-//! rotations and conjugation (automorphisms), decryption. Parameters, keys
+//! rotations and conjugation (automorphisms), decryption, the trimmed wire
+//! forms. Parameters, keys
 //! and operations are all built inside each class's scope, so the NTT plans
 //! are that class's too. The bytes compared are the wire encodings. The
 //! oracle runs on one thread ([`par::sequential`]), the classes on the
@@ -73,6 +74,23 @@ fn transcript(lit: &ParamsLiteral, s1: u64, s2: u64) -> (Vec<Vec<u8>>, Vec<Vec<f
         }
         bytes.extend(many.iter().map(|c| c.to_bytes(&k.params)));
     }
+    // The trimmed wire forms, written and read on the pool by ranges of
+    // coefficients and by parts (the top level is the wide integer path).
+    for ct in [&ca, &prod] {
+        let trim = Trim {
+            c0_bits: 9,
+            c1_bits: 17,
+        };
+        let wire = ct.to_trimmed_bytes(&k.params, trim).unwrap();
+        let (back, got) = Ciphertext::from_trimmed_bytes(&k.params, &wire).unwrap();
+        assert_eq!(got, trim);
+        bytes.push(back.to_bytes(&k.params));
+        bytes.push(wire);
+    }
+    let wire = seeded.to_trimmed_bytes(&k.params, 11).unwrap();
+    let (back, _) = SeededCiphertext::from_trimmed_bytes(&k.params, &wire).unwrap();
+    bytes.push(back.to_bytes(&k.params));
+    bytes.push(wire);
     bytes.push(seeded.to_bytes(&k.params));
     bytes.push(k.pke.encrypt(&pt).unwrap().to_bytes(&k.params));
     let slots = cts.iter().map(|c| k.decrypt(c)).collect();

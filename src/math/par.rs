@@ -1,10 +1,11 @@
 //! Threads for one operation's independent work (RNS limbs, ciphertext
-//! parts): a process-wide pool of worker threads (rayon), sized once by the
-//! programs' `--threads` (default: every core), and two primitives,
-//! [`join`] and [`for_each_limb`]. Each task computes what the sequential
-//! code computes, so results do not depend on the thread count; tasks run
-//! in the caller's SIMD class ([`crate::math::simd_class`]), and each
-//! worker keeps its own scratch pool.
+//! parts, ranges of coefficients): a process-wide pool of worker threads
+//! (rayon), sized once by the programs' `--threads` (default: every core),
+//! and three primitives, [`join`], [`for_each_limb`] and [`map_ranges`].
+//! Each task computes what the sequential code computes, so results do not
+//! depend on the thread count; tasks run in the caller's SIMD class
+//! ([`crate::math::simd_class`]), and each worker keeps its own scratch
+//! pool.
 
 use crate::math::simd_class::SimdClass;
 use std::cell::Cell;
@@ -177,6 +178,38 @@ where
     }
 }
 
+/// f over consecutive ranges covering 0..len, one per thread at most,
+/// every range but the last a multiple of `align` long, the results in
+/// range order; what a result holds must not depend on where the cuts fall
+/// (each range's output is a slice of the whole's).
+pub fn map_ranges<R, F>(len: usize, align: usize, f: F) -> Vec<R>
+where
+    R: Send,
+    F: Fn(std::ops::Range<usize>) -> R + Sync,
+{
+    let align = align.max(1);
+    let parts = threads().min(len / align).max(1);
+    let step = (len / parts).div_ceil(align) * align;
+    let ranges: Vec<_> = (0..parts)
+        .map(|i| (i * step).min(len)..((i + 1) * step).min(len))
+        .filter(|r| !r.is_empty() || len == 0)
+        .collect();
+    match parallel() {
+        Some(pool) if ranges.len() > 1 => {
+            use rayon::prelude::*;
+            let class = SimdClass::active();
+            pool.install(|| {
+                ranges
+                    .into_par_iter()
+                    .with_max_len(1)
+                    .map(|r| class.carry(|| f(r)))
+                    .collect()
+            })
+        }
+        _ => ranges.into_iter().map(f).collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,6 +240,24 @@ mod tests {
                 assert!(seen.iter().all(|&s| s == Some(class)));
                 let want: Vec<u64> = (0..15).map(|k| k / 3 + 1).collect();
                 assert_eq!(data, want);
+            }
+        }
+    }
+
+    #[test]
+    fn ranges_cover_everything_in_order_and_aligned() {
+        for len in [0, 1, 7, 8, 9, 16, 100, 16384] {
+            for align in [1, 8] {
+                for one in [true, false] {
+                    let run = || map_ranges(len, align, |r| r);
+                    let got = if one { sequential(run) } else { run() };
+                    assert_eq!(got.first().map_or(0, |r| r.start), 0);
+                    assert_eq!(got.last().map_or(0, |r| r.end), len);
+                    for w in got.windows(2) {
+                        assert_eq!(w[0].end, w[1].start);
+                        assert_eq!(w[0].len() % align, 0);
+                    }
+                }
             }
         }
     }

@@ -172,7 +172,8 @@ fn packed_len(params: &Params, bits: u32, k: u32) -> usize {
 
 /// Writes the N coefficients of `poly` (NTT form over q_0..q_ℓ), each
 /// rounded to a multiple of 2^k, as their quotients by 2^k in ⌈log2 Q_ℓ⌉ − k
-/// bits, LSB first.
+/// bits, LSB first. Ranges of eight coefficients (a whole number of bytes)
+/// and more are written on the worker pool and joined in order.
 fn write_trimmed(
     crt: &Crt<'_>,
     params: &Params,
@@ -182,20 +183,37 @@ fn write_trimmed(
 ) -> Vec<u8> {
     let n = params.n();
     let coeff: RnsPoly<Coeff> = poly.clone().into_coeff(params.q_plans(level));
-    let width = crt.bits - k;
     // Largest quotient whose multiple stays below Q: ⌊(Q − 1)/2^k⌋.
     let mut q_minus_1 = crt.q.clone();
     q_minus_1[0] -= 1; // Q is odd
     let mut y_max = vec![0u64; crt.words];
     shr(&q_minus_1, k, &mut y_max);
-    let mut bits = BitWriter::new(packed_len(params, crt.bits, k));
-    let mut digits = coeff;
-    crt.mixed_radix(&mut digits.data, n);
+    let limbs = crt.moduli.len();
+    let pieces = crate::math::par::map_ranges(n, 8, |range| {
+        // This range's residues, limb-major, turned into Garner's digits.
+        let len = range.len();
+        let mut digits = vec![0u64; limbs * len];
+        for (d, i) in digits.chunks_exact_mut(len.max(1)).zip(0..limbs) {
+            d.copy_from_slice(&coeff.limb(i)[range.clone()]);
+        }
+        crt.mixed_radix(&mut digits, len);
+        write_range(crt, &digits, len, k, &y_max)
+    });
+    let mut out = Vec::with_capacity(packed_len(params, crt.bits, k));
+    pieces.iter().for_each(|p| out.extend_from_slice(p));
+    out
+}
+
+/// The packed quotients of `len` coefficients given by their Garner digits
+/// (limb-major), as in [`write_trimmed`].
+fn write_range(crt: &Crt<'_>, digits: &[u64], len: usize, k: u32, y_max: &[u64]) -> Vec<u8> {
+    let width = crt.bits - k;
+    let mut bits = BitWriter::new(len * width as usize / 8 + 8);
     let (mut x, mut y) = (vec![0u64; crt.words], vec![0u64; crt.words]);
     // Q < 2^127 (the low levels a downlink uses): the same steps in u128.
-    let small = (crt.words <= 2).then(|| words_to_u128(&y_max));
-    for j in 0..n {
-        let digit = |i: usize| digits.data[i * n + j];
+    let small = (crt.words <= 2).then(|| words_to_u128(y_max));
+    for j in 0..len {
+        let digit = |i: usize| digits[i * len + j];
         if let Some(y_max) = small {
             let x = crt.horner128(digit);
             let y = if k > 0 { (x + (1 << (k - 1))) >> k } else { x };
@@ -210,7 +228,7 @@ fn write_trimmed(
         shr(&x, k, &mut y);
         // x within 2^(k−1) below Q rounds up to Q ≡ 0: send 0 (the same
         // error, and the quotient stays canonical).
-        if greater(&y, &y_max) {
+        if greater(&y, y_max) {
             y.fill(0);
         }
         bits.put(&y, width);
@@ -285,9 +303,11 @@ impl BitWriter {
 
 /// Reads a polynomial written by [`write_trimmed`]: every quotient y must
 /// satisfy y·2^k < Q; the coefficient is y·2^k,
-/// reduced modulo each prime and transformed to NTT form.
+/// reduced modulo each prime and transformed to NTT form. `src` holds its
+/// packed bytes, which start at byte `start` of the object.
 fn read_trimmed(
-    r: &mut Reader<'_>,
+    src: &[u8],
+    start: usize,
     poly: &'static str,
     crt: &Crt<'_>,
     params: &Params,
@@ -295,8 +315,6 @@ fn read_trimmed(
     k: u32,
 ) -> Result<RnsPoly<Ntt>, WireError> {
     let n = params.n();
-    let start = r.pos();
-    let src = r.take(poly, packed_len(params, crt.bits, k))?;
     let width = crt.bits - k;
     let mut q_minus_1 = crt.q.clone();
     q_minus_1[0] -= 1;
@@ -315,6 +333,9 @@ fn read_trimmed(
         index: j,
         trim: k,
     };
+    // The quotients of each range of coefficients, then each limb's
+    // residues, on the pool; the first range's error is the first
+    // coefficient out of range.
     if width <= 120 && crt.words <= 2 {
         // Each quotient inside one 16-byte window (a copy padded with 16
         // zero bytes serves the last ones).
@@ -322,41 +343,55 @@ fn read_trimmed(
         let mut padded = src.to_vec();
         padded.resize(src.len() + 16, 0);
         let mask = (1u128 << width) - 1;
-        let ys = (0..n)
-            .map(|j| {
+        let parts = crate::math::par::map_ranges(n, 8, |range| {
+            let mut out = Vec::with_capacity(range.len());
+            for j in range {
                 let bit = j * width as usize;
                 let w: [u8; 16] = padded[bit / 8..bit / 8 + 16].try_into().unwrap_or([0; 16]);
                 let y = (u128::from_le_bytes(w) >> (bit % 8)) & mask;
                 if y > y_max {
-                    Err(out_of_range(j))
-                } else {
-                    Ok(y)
+                    return Err(out_of_range(j));
                 }
-            })
-            .collect::<Result<Vec<u128>, _>>()?;
-        for (i, m) in crt.moduli.iter().enumerate() {
-            for (c, &y) in coeff.limb_mut(i).iter_mut().zip(&ys) {
+                out.push(y);
+            }
+            Ok(out)
+        });
+        let mut ys = Vec::with_capacity(n);
+        for part in parts {
+            ys.extend_from_slice(&part?);
+        }
+        crate::math::par::for_each_limb(&mut coeff.data[..limbs * n], n, |i, limb| {
+            let m = &crt.moduli[i];
+            for (c, &y) in limb.iter_mut().zip(&ys) {
                 *c = m.mul_shoup(m.reduce_u128(y), pow2[i]);
             }
-        }
+        });
         return Ok(coeff.into_ntt(params.q_plans(level)));
     }
     let words = crt.words;
-    let mut ys = vec![0u64; n * words];
-    for (j, y) in ys.chunks_exact_mut(words).enumerate() {
-        get_bits(src, j * width as usize, width, y);
-        if greater(y, &y_max) {
-            return Err(out_of_range(j));
+    let parts = crate::math::par::map_ranges(n, 8, |range| {
+        let mut out = vec![0u64; range.len() * words];
+        for (j, y) in range.zip(out.chunks_exact_mut(words)) {
+            get_bits(src, j * width as usize, width, y);
+            if greater(y, &y_max) {
+                return Err(out_of_range(j));
+            }
         }
+        Ok(out)
+    });
+    let mut ys = Vec::with_capacity(n * words);
+    for part in parts {
+        ys.extend_from_slice(&part?);
     }
-    for (i, m) in crt.moduli.iter().enumerate() {
-        for (c, y) in coeff.limb_mut(i).iter_mut().zip(ys.chunks_exact(words)) {
+    crate::math::par::for_each_limb(&mut coeff.data[..limbs * n], n, |i, limb| {
+        let m = &crt.moduli[i];
+        for (c, y) in limb.iter_mut().zip(ys.chunks_exact(words)) {
             let rem = y.iter().rev().fold(0u64, |acc, &w| {
                 m.reduce_u128((acc as u128) << 64 | w as u128)
             });
             *c = m.mul_shoup(rem, pow2[i]);
         }
-    }
+    });
     Ok(coeff.into_ntt(params.q_plans(level)))
 }
 
@@ -444,9 +479,10 @@ impl Ciphertext {
         w.u8(trim.c0_bits as u8);
         w.u8(trim.c1_bits as u8);
         let crt = Crt::new(params.q_moduli(self.level));
-        for (p, k) in self.parts.iter().zip([trim.c0_bits, trim.c1_bits]) {
-            w.bytes(&write_trimmed(&crt, params, self.level, p, k));
-        }
+        let write = |i: usize, k: u32| write_trimmed(&crt, params, self.level, &self.parts[i], k);
+        let (c0, c1) = crate::math::par::join(|| write(0, trim.c0_bits), || write(1, trim.c1_bits));
+        w.bytes(&c0);
+        w.bytes(&c1);
         Ok(w.finish())
     }
 
@@ -470,8 +506,20 @@ impl Ciphertext {
         let c0_bits = read_trim(&mut r, params, level, "c0")?;
         let c1_bits = read_trim(&mut r, params, level, "c1")?;
         let crt = Crt::new(params.q_moduli(level));
-        let c0 = read_trimmed(&mut r, "c0", &crt, params, level, c0_bits)?;
-        let c1 = read_trimmed(&mut r, "c1", &crt, params, level, c1_bits)?;
+        let (at0, src0) = (
+            r.pos(),
+            r.take("c0", packed_len(params, crt.bits, c0_bits))?,
+        );
+        let read0 = || read_trimmed(src0, at0, "c0", &crt, params, level, c0_bits);
+        let (at1, src1) = match r.take("c1", packed_len(params, crt.bits, c1_bits)) {
+            Ok(src1) => (r.pos() - src1.len(), src1),
+            // c0's own errors come first, as in reading order.
+            Err(e) => return Err(read0().err().unwrap_or(e)),
+        };
+        let (c0, c1) = crate::math::par::join(read0, || {
+            read_trimmed(src1, at1, "c1", &crt, params, level, c1_bits)
+        });
+        let (c0, c1) = (c0?, c1?);
         r.finish()?;
         let ct = Ciphertext {
             parts: vec![c0, c1],
@@ -521,7 +569,9 @@ impl SeededCiphertext {
         let c0_bits = read_trim(&mut r, params, level, "c0")?;
         let seed = r.array::<32>("seed")?;
         let crt = Crt::new(params.q_moduli(level));
-        let c0 = read_trimmed(&mut r, "c0", &crt, params, level, c0_bits)?;
+        let at = r.pos();
+        let src = r.take("c0", packed_len(params, crt.bits, c0_bits))?;
+        let c0 = read_trimmed(src, at, "c0", &crt, params, level, c0_bits)?;
         r.finish()?;
         let ct = SeededCiphertext {
             c0,
