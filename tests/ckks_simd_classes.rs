@@ -2,8 +2,8 @@
 //! for bit, as the portable class (the oracle): key generation, public-key
 //! and seeded encryption (ChaCha, samplers, NTTs), products with
 //! relinearization and rescale (inner products, basis conversion),
-//! rotations and conjugation (automorphisms), decryption, the trimmed wire
-//! forms. Parameters, keys
+//! rotations and conjugation (automorphisms), decryption (plain and
+//! flooded), the trimmed wire forms. Parameters, keys
 //! and operations are all built inside each class's scope, so the NTT plans
 //! are that class's too. The bytes compared are the wire encodings. The
 //! oracle runs on one thread ([`par::sequential`]), the classes on the
@@ -93,7 +93,22 @@ fn transcript(lit: &ParamsLiteral, s1: u64, s2: u64) -> (Vec<Vec<u8>>, Vec<Vec<f
     bytes.push(wire);
     bytes.push(seeded.to_bytes(&k.params));
     bytes.push(k.pke.encrypt(&pt).unwrap().to_bytes(&k.params));
-    let slots = cts.iter().map(|c| k.decrypt(c)).collect();
+    // Encryption straight from values (the error drawn while encoding).
+    let direct = k
+        .ske
+        .encrypt_values_seeded(&k.enc, &a, k.params.max_level(), k.params.default_scale())
+        .unwrap();
+    bytes.push(direct.to_bytes(&k.params));
+    let mut slots: Vec<Vec<f64>> = cts.iter().map(|c| k.decrypt(c)).collect();
+    // Flooded decryptions (the noise drawn while decrypting), two in a row
+    // so that the sampler's state after the first counts too.
+    let flooding = Flooding {
+        max_slot_std: f64::INFINITY,
+        ..Flooding::default()
+    };
+    for c in [&ca, &prod] {
+        slots.push(k.dec.decrypt_flooded(c, 1e-9, &flooding).unwrap());
+    }
     (bytes, slots)
 }
 

@@ -7,9 +7,11 @@ use super::encoder::decode_coeffs;
 use super::error::CkksError;
 use super::keys::SecretKey;
 use super::params::Params;
+use crate::math::par;
 use crate::math::poly::{RnsPoly, SecretPoly};
 use crate::math::sampler::Sampler;
 use std::sync::Arc;
+use zeroize::Zeroize;
 
 /// Decrypts with the secret key.
 pub struct Decryptor {
@@ -46,31 +48,7 @@ impl Decryptor {
 
     /// The plaintext c0 + c1·s (same level and scale).
     pub fn decrypt(&self, ct: &Ciphertext) -> Result<Plaintext, CkksError> {
-        check_fingerprint(&self.params, ct.fingerprint)?;
-        let plans = self.params.q_plans(ct.level);
-        // Horner in s: m = (c2·s + c1)·s + c0.
-        let (top, rest) = ct.parts.split_last().ok_or(CkksError::Degree {
-            op: "decrypt",
-            degree: 0,
-        })?;
-        // Every partial sum holds a product with s: zeroed when dropped.
-        let mut m: Option<SecretPoly<_>> = None;
-        for p in rest.iter().rev() {
-            let mut next = SecretPoly(RnsPoly::mul(
-                m.as_deref().unwrap_or(top),
-                &self.sk.ntt,
-                plans,
-            ));
-            next.add_assign(p, self.params.q_moduli(ct.level));
-            m = Some(next);
-        }
-        let m = m.map_or_else(|| top.clone(), SecretPoly::reveal);
-        Ok(Plaintext {
-            poly: m,
-            level: ct.level,
-            scale: ct.scale,
-            fingerprint: ct.fingerprint,
-        })
+        decrypt_with(&self.params, &self.sk, ct)
     }
 
     /// Decrypts and decodes to N/2 values. Do NOT reveal the result to a
@@ -106,15 +84,65 @@ impl Decryptor {
                 noise_std,
             ));
         }
-        let pt = self.decrypt(ct)?;
-        let coeff = SecretPoly(pt.poly.into_coeff(self.params.q_plans(ct.level)));
-        let sampler = &mut self.sampler;
-        let out = decode_coeffs(&self.params, &coeff, ct.scale, |_| sigma * sampler.normal());
+        // The noise does not depend on the ciphertext: drawn, in the same
+        // order, while the decryption runs.
+        let (params, sk, sampler) = (&self.params, &self.sk, &mut self.sampler);
+        check_decryptable(params, ct)?;
+        let (coeff, mut noise) = par::join(
+            || {
+                let pt = decrypt_with(params, sk, ct)?;
+                Ok::<_, CkksError>(SecretPoly(pt.poly.into_coeff(params.q_plans(ct.level))))
+            },
+            || {
+                (0..params.n())
+                    .map(|_| sigma * sampler.normal())
+                    .collect::<Vec<f64>>()
+            },
+        );
+        let out = coeff.map(|c| decode_coeffs(params, &c, ct.scale, |k| noise[k]));
+        noise.zeroize();
+        let out = out?;
         match out.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(CkksError::NonFinite { index }),
             None => Ok(out),
         }
     }
+}
+
+/// Why `ct` cannot be decrypted under `params`, if it cannot.
+fn check_decryptable(params: &Params, ct: &Ciphertext) -> Result<(), CkksError> {
+    check_fingerprint(params, ct.fingerprint)?;
+    if ct.parts.is_empty() {
+        return Err(CkksError::Degree {
+            op: "decrypt",
+            degree: 0,
+        });
+    }
+    Ok(())
+}
+
+/// [`Decryptor::decrypt`]: m = (c2·s + c1)·s + c0 by Horner in s.
+fn decrypt_with(params: &Params, sk: &SecretKey, ct: &Ciphertext) -> Result<Plaintext, CkksError> {
+    check_decryptable(params, ct)?;
+    let plans = params.q_plans(ct.level);
+    let (top, rest) = ct.parts.split_last().ok_or(CkksError::Degree {
+        op: "decrypt",
+        degree: 0,
+    })?;
+    // Every partial sum holds a product with s: zeroed when dropped.
+    let mut m: Option<SecretPoly<_>> = None;
+    for p in rest.iter().rev() {
+        let mut next = SecretPoly(RnsPoly::mul(m.as_deref().unwrap_or(top), &sk.ntt, plans));
+        next.add_assign(p, params.q_moduli(ct.level));
+        m = Some(next);
+    }
+    let m = m.map_or_else(|| top.clone(), SecretPoly::reveal);
+    Ok(Plaintext {
+        poly: m,
+        level: ct.level,
+        scale: ct.scale,
+        fingerprint: ct.fingerprint,
+    })
 }
 
 /// Statistical security of a flooded decryption by default, in bits: the

@@ -156,15 +156,25 @@ impl SymmetricEncryptor {
         scale: f64,
     ) -> Result<SeededCiphertext, CkksError> {
         check_fingerprint(&self.params, encoder.params().fingerprint())?;
-        let mut coeffs = encoder.encode_coefficients(values, level, scale)?;
-        let params = &self.params;
-        let mut e = self.sampler.gaussian(params.n());
+        let (params, sampler) = (&self.params, &mut self.sampler);
+        // The error and the seed (drawn in this order) do not depend on
+        // the values: drawn while they are encoded.
+        let (coeffs, (mut e, seed)) = par::join(
+            || encoder.encode_coefficients(values, level, scale),
+            || (sampler.gaussian(params.n()), sampler.seed()),
+        );
+        let mut coeffs = match coeffs {
+            Ok(c) => c,
+            Err(err) => {
+                e.zeroize();
+                return Err(err);
+            }
+        };
         for (c, e) in coeffs.iter_mut().zip(&e) {
             // |c| < 2^62 and |e| ≤ 19: no overflow.
             *c += e;
         }
         e.zeroize();
-        let seed = self.sampler.seed();
         // a·s (a expanded from the seed) and the message's NTT are independent.
         let sk = &self.sk.ntt;
         let (a_s, mut c0) = par::join(
