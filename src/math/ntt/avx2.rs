@@ -44,7 +44,7 @@
 //! converts back; the inverse mirrors that.
 
 use crate::math::modular::Modulus;
-use crate::math::simd::avx2::{cond_sub, splat as splat_u64};
+use crate::math::simd::avx2::{cond_sub, mul_sub_lo, splat as splat_u64};
 use core::arch::x86_64::*;
 
 /// Elements per cache block (16 KiB) for the inner layers.
@@ -517,16 +517,7 @@ impl<const WIDE: bool> Arith<WIDE> {
                 ),
             );
             let q_h = _mm256_srli_epi64::<32>(q);
-            // y·w − q·p mod 2^64, the cross terms of both shifted at once.
-            let cross = _mm256_sub_epi64(
-                _mm256_add_epi64(_mm256_mul_epu32(y_h, t.w), _mm256_mul_epu32(y, t.w_h)),
-                _mm256_add_epi64(
-                    _mm256_mul_epu32(q_h, self.p_i),
-                    _mm256_mul_epu32(q, self.p_h),
-                ),
-            );
-            let low = _mm256_sub_epi64(_mm256_mul_epu32(y, t.w), _mm256_mul_epu32(q, self.p_i));
-            _mm256_castsi256_pd(_mm256_add_epi64(low, _mm256_slli_epi64::<32>(cross)))
+            _mm256_castsi256_pd(mul_sub_lo(y, y_h, t.w, t.w_h, q, q_h, self.p_i, self.p_h))
         } else {
             let w = _mm256_castsi256_pd(t.w);
             let h = _mm256_mul_pd(z, w);

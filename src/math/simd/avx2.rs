@@ -155,12 +155,28 @@ pub(crate) fn cond_sub(x: __m256i, m: __m256i) -> __m256i {
     _mm256_sub_epi64(x, _mm256_and_si256(ge, m))
 }
 
-/// x·y mod 2^64 from three 32×32-bit multiplies.
+/// x·y − u·v mod 2^64 from six 32×32-bit multiplies (`_h`: the high
+/// halves), the cross terms of both products shifted once: a Shoup
+/// product's remainder.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) fn mul_lo(x: __m256i, x_h: __m256i, y: __m256i, y_h: __m256i) -> __m256i {
-    let cross = _mm256_add_epi64(_mm256_mul_epu32(x_h, y), _mm256_mul_epu32(x, y_h));
-    _mm256_add_epi64(_mm256_mul_epu32(x, y), _mm256_slli_epi64::<32>(cross))
+#[allow(clippy::too_many_arguments)] // four operands and their halves
+pub(crate) fn mul_sub_lo(
+    x: __m256i,
+    x_h: __m256i,
+    y: __m256i,
+    y_h: __m256i,
+    u: __m256i,
+    u_h: __m256i,
+    v: __m256i,
+    v_h: __m256i,
+) -> __m256i {
+    let cross = _mm256_sub_epi64(
+        _mm256_add_epi64(_mm256_mul_epu32(x_h, y), _mm256_mul_epu32(x, y_h)),
+        _mm256_add_epi64(_mm256_mul_epu32(u_h, v), _mm256_mul_epu32(u, v_h)),
+    );
+    let low = _mm256_sub_epi64(_mm256_mul_epu32(x, y), _mm256_mul_epu32(u, v));
+    _mm256_add_epi64(low, _mm256_slli_epi64::<32>(cross))
 }
 
 /// A Shoup constant (w, w' = ⌊w·2^64/p⌋) and p < [`SHOUP_MODULUS`] in
@@ -210,10 +226,7 @@ impl VShoup {
             ),
         );
         let q_h = _mm256_srli_epi64::<32>(q);
-        let t = _mm256_sub_epi64(
-            mul_lo(y, y_h, self.w, self.w_h),
-            mul_lo(q, q_h, self.p, self.p_h),
-        );
+        let t = mul_sub_lo(y, y_h, self.w, self.w_h, q, q_h, self.p, self.p_h);
         cond_sub(t, self.two_p)
     }
 
