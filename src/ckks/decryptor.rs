@@ -84,8 +84,8 @@ impl Decryptor {
                 noise_std,
             ));
         }
-        // The noise does not depend on the ciphertext: drawn, in the same
-        // order, while the decryption runs.
+        // The noise does not depend on the ciphertext: drawn while the
+        // decryption runs.
         let (params, sk, sampler) = (&self.params, &self.sk, &mut self.sampler);
         check_decryptable(params, ct)?;
         let (coeff, mut noise) = par::join(
@@ -94,9 +94,9 @@ impl Decryptor {
                 Ok::<_, CkksError>(SecretPoly(pt.poly.into_coeff(params.q_plans(ct.level))))
             },
             || {
-                (0..params.n())
-                    .map(|_| sigma * sampler.normal())
-                    .collect::<Vec<f64>>()
+                let mut noise = sampler.normals(params.n());
+                noise.iter_mut().for_each(|x| *x *= sigma);
+                noise
             },
         );
         let out = coeff.map(|c| decode_coeffs(params, &c, ct.scale, |k| noise[k]));

@@ -114,11 +114,20 @@ impl Sampler {
         out
     }
 
-    /// One standard normal variate (Box–Muller), for noise flooding.
-    pub fn normal(&mut self) -> f64 {
-        let u1 = ((self.rng.next_u64() >> 11) as f64 + 1.0) / 2f64.powi(53);
-        let u2 = (self.rng.next_u64() >> 11) as f64 / 2f64.powi(53);
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    /// n independent standard normal variates, for noise flooding: Box–
+    /// Muller, both variates of each pair of uniforms (r·cos φ, r·sin φ),
+    /// so one logarithm, square root and sine-cosine per two.
+    pub fn normals(&mut self, n: usize) -> Vec<f64> {
+        let mut out = Vec::with_capacity(n + 1);
+        while out.len() < n {
+            let u1 = ((self.rng.next_u64() >> 11) as f64 + 1.0) / 2f64.powi(53);
+            let u2 = (self.rng.next_u64() >> 11) as f64 / 2f64.powi(53);
+            let r = (-2.0 * u1.ln()).sqrt();
+            let (sin, cos) = (2.0 * std::f64::consts::PI * u2).sin_cos();
+            out.extend([r * cos, r * sin]);
+        }
+        out.truncate(n);
+        out
     }
 }
 
@@ -239,6 +248,28 @@ mod tests {
         s.uniform_into(&m, &mut u);
         assert!(u.iter().all(|&x| x < 97));
         assert!((u.iter().sum::<u64>() as f64 / 10_000.0 - 48.0).abs() < 2.0);
+    }
+
+    /// Both variates of a pair are standard normal and uncorrelated: mean
+    /// 0, variance 1, kurtosis 3 (each within 5 standard errors at
+    /// n = 200 000: 0.011, 0.016, 0.055), and the product of the two
+    /// variates of a pair has mean 0 (standard error 0.0032 over its
+    /// 100 000 pairs).
+    #[test]
+    fn normals_are_standard_and_pairs_independent() {
+        let mut s = Sampler::from_seed_insecure([5; 32]);
+        let n = 200_000;
+        let x = s.normals(n);
+        assert_eq!(x.len(), n);
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+        let kurt = x.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / n as f64 / var.powi(2);
+        assert!(mean.abs() < 0.011, "{mean}");
+        assert!((var - 1.0).abs() < 0.016, "{var}");
+        assert!((kurt - 3.0).abs() < 0.055, "{kurt}");
+        let cross = x.chunks_exact(2).map(|p| p[0] * p[1]).sum::<f64>() / (n / 2) as f64;
+        assert!(cross.abs() < 0.016, "{cross}");
+        assert_eq!(s.normals(3).len(), 3);
     }
 
     #[test]
