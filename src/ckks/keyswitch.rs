@@ -49,11 +49,13 @@ pub(crate) fn key_switch_ext(
 ) -> [RnsPoly<Ntt>; 2] {
     let n = params.n();
     let total = params.level(level).qp_moduli.len();
-    let mut up = ModUp::new(params, level, d, key.partition, false);
+    let up = ModUp::new(params, level, d, key.partition, false);
     let [mut a0, mut a1] = [0, 1].map(|_| RnsPoly::<Ntt>::for_overwrite(n, total));
-    for k in 0..total {
-        up.dot_into(key, k, [a0.limb_mut(k), a1.limb_mut(k)]);
-    }
+    let limbs: Vec<_> = a0.data[..total * n]
+        .chunks_exact_mut(n)
+        .zip(a1.data[..total * n].chunks_exact_mut(n))
+        .collect();
+    par::for_each_item(limbs, |k, (x0, x1)| up.dot_into(key, k, [x0, x1]));
     [a0, a1]
 }
 
@@ -73,8 +75,8 @@ pub(crate) fn key_switch_permuted(
     if sigma.blocks().is_empty() {
         return key_switch_permuted_small(params, level, d, key, c, sigma);
     }
-    let mut up = ModUp::new(params, level, d, key.partition, false);
-    key_switch_permuted_with(&mut up, key, c, sigma)
+    let up = ModUp::new(params, level, d, key.partition, false);
+    key_switch_permuted_with(&up, key, c, sigma)
 }
 
 /// [`key_switch_permuted`] without the block form of σ (n < 8): switch,
@@ -112,16 +114,16 @@ pub(crate) fn key_switch_permuted_many(
             .collect();
     }
     debug_assert!(keys.iter().all(|(k, _)| k.partition == first.partition));
-    let mut up = ModUp::new(params, level, d, first.partition, true);
+    let up = ModUp::new(params, level, d, first.partition, true);
     keys.iter()
-        .map(|&(key, sigma)| key_switch_permuted_with(&mut up, key, c, sigma))
+        .map(|&(key, sigma)| key_switch_permuted_with(&up, key, c, sigma))
         .collect()
 }
 
 /// The body of [`key_switch_permuted`] on a decomposition `up` of d
 /// (σ has a block form).
 fn key_switch_permuted_with(
-    up: &mut ModUp<'_>,
+    up: &ModUp<'_>,
     key: &KeySwitchKey,
     c: &RnsPoly<Ntt>,
     sigma: &Automorphism,
@@ -200,10 +202,9 @@ struct ModUp<'a> {
     ups: Scratch,
     offsets: Vec<usize>,
     /// Whether single-prime digits are in `ups` (hoisted, for several
-    /// keys) rather than lifted into `slots` limb by limb (one key).
+    /// keys) rather than lifted limb by limb in [`ModUp::dot_into`] (one
+    /// key).
     hoisted: bool,
-    /// One limb per digit for the single-prime digits lifted to limb k.
-    slots: Scratch,
 }
 
 impl<'a> ModUp<'a> {
@@ -265,29 +266,34 @@ impl<'a> ModUp<'a> {
             ups,
             offsets,
             hoisted,
-            slots: Scratch::take(if hoisted { 0 } else { part.ranges.len() * n }),
         }
     }
 
     /// Limb k of the inner product with `key` (over this partition),
     /// (a0, a1) into `out`: single-prime digits not yet lifted are lifted
     /// to limb k and transformed just before it reads them (still in
-    /// cache), and all digits are summed at once.
-    fn dot_into(&mut self, key: &KeySwitchKey, k: usize, out: [&mut [u64]; 2]) {
+    /// cache, in this thread's scratch), and all digits are summed at once.
+    /// Limbs are independent: any number may run at once.
+    fn dot_into(&self, key: &KeySwitchKey, k: usize, out: [&mut [u64]; 2]) {
         debug_assert!(key.partition == self.partition);
         let lc = self.params.level(self.level);
         let part = lc.digits(self.partition);
         let n = self.params.n();
         let plan = &lc.qp_plans[k];
+        let mut slots = Scratch::take(if self.hoisted {
+            0
+        } else {
+            part.ranges.len() * n
+        });
         if !self.hoisted {
-            for (slot, digit) in self.slots.chunks_exact_mut(n).zip(&part.ranges) {
+            for (slot, digit) in slots.chunks_exact_mut(n).zip(&part.ranges) {
                 if digit.len() == 1 && !digit.contains(&k) {
                     let q = lc.qp_moduli[digit.start].value();
                     plan.fwd_lifted(slot, &self.d_coeff[digit.start * n..digit.end * n], q);
                 }
             }
         }
-        let mut slots = self.slots.chunks_exact(n);
+        let mut slots = slots.chunks_exact(n);
         let src: Vec<&[u64]> = part
             .ranges
             .iter()

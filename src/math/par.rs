@@ -1,7 +1,8 @@
 //! Threads for one operation's independent work (RNS limbs, ciphertext
 //! parts, ranges of coefficients): a process-wide pool of worker threads
 //! (rayon), sized once by the programs' `--threads` (default: every core),
-//! and three primitives, [`join`], [`for_each_limb`] and [`map_ranges`].
+//! and four primitives, [`join`], [`for_each_limb`], [`for_each_item`] and
+//! [`map_ranges`].
 //! Each task computes what the sequential code computes, so results do not
 //! depend on the thread count; tasks run in the caller's SIMD class
 //! ([`crate::math::simd_class`]), and each worker keeps its own scratch
@@ -175,6 +176,29 @@ where
             });
         }
         _ => data.chunks_mut(n).enumerate().for_each(|(i, l)| f(i, l)),
+    }
+}
+
+/// f(i, item) for every item, spread over the pool (items such as the
+/// matching limbs of several polynomials, split beforehand).
+pub fn for_each_item<T, F>(items: Vec<T>, f: F)
+where
+    T: Send,
+    F: Fn(usize, T) + Sync,
+{
+    match parallel() {
+        Some(pool) if items.len() > 1 => {
+            use rayon::prelude::*;
+            let class = SimdClass::active();
+            pool.install(|| {
+                items
+                    .into_par_iter()
+                    .with_max_len(1)
+                    .enumerate()
+                    .for_each(|(i, item)| class.carry(|| f(i, item)))
+            });
+        }
+        _ => items.into_iter().enumerate().for_each(|(i, x)| f(i, x)),
     }
 }
 
