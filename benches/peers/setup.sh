@@ -6,6 +6,7 @@
 # TenSEAL (Microsoft SEAL) takes the default python3.
 # Prints the two interpreters as shell assignments:
 #   eval "$(benches/peers/setup.sh)"; "$OPENFHE_PY" benches/peers/openfhe_ckks.py
+#   "$TENSEAL_PY" benches/peers/tenseal_loop.py 100 per-value   (see README.md)
 set -eu
 dir=${FLATCRYPT_PEERS_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/flatcrypt-peers}
 mkdir -p "$dir"
