@@ -213,7 +213,7 @@ where
 {
     let align = align.max(1);
     let parts = threads().min(len / align).max(1);
-    let step = (len / parts).div_ceil(align) * align;
+    let step = len.div_ceil(parts).div_ceil(align) * align;
     let ranges: Vec<_> = (0..parts)
         .map(|i| (i * step).min(len)..((i + 1) * step).min(len))
         .filter(|r| !r.is_empty() || len == 0)
