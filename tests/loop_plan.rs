@@ -193,3 +193,20 @@ fn the_initial_state_and_the_observer_start_are_the_users_or_the_systems() {
     assert!(Plan::new(&system, &opts(vec![0.0; 3])).is_err());
     assert!(Plan::new(&system, &opts(vec![0.5, 1.0, 3.5, 0.5])).is_ok());
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// The cloud recomputes the fingerprint from the JSON it received, so
+    /// every f64 of the public plan must parse back to the same bits.
+    #[test]
+    fn the_fingerprint_survives_the_wire(bits in 1.0f64..200.0, period in 1e-4f64..1.0) {
+        let system = Unicycle::default();
+        let plan = Plan::new(&system, &PlanOptions::default()).unwrap();
+        let mut public = plan.public(&system);
+        public.downlink_bits = Some(bits);
+        public.period = period;
+        let back: PublicPlan = serde_json::from_slice(&serde_json::to_vec(&public).unwrap()).unwrap();
+        proptest::prop_assert_eq!(back.fingerprint(), public.fingerprint());
+    }
+}

@@ -215,3 +215,43 @@ fn endless_runs_stop_on_a_signal_and_write_what_ran() {
     let log = cloud.stop();
     assert!(log.contains("closed by its plant; freed"), "{log}");
 }
+
+/// A fleet that fits one set of ciphertexts runs as one session: every
+/// robot in the same ciphertexts, a row per robot and sample.
+#[test]
+fn a_fleet_of_one_set_runs_as_one_session() {
+    let port = free_port();
+    let cloud = Cloud::start(port, "tcp", &[]);
+    let out = tmp("fleet");
+    let child = plant(
+        "unicycle",
+        port,
+        &out.0,
+        &["--robots", "16", "--horizon", "0.5"],
+    );
+    let done = wait_bounded(child, Duration::from_secs(300));
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let r = report(&out.0);
+    assert_eq!(r["fleet"]["robots"], 16, "{r}");
+    assert_eq!(r["fleet"]["ciphertext_sets"], 1, "{r}");
+    assert!(
+        r["fleet"]
+            .get("max_abs_encrypted_minus_clear")
+            .is_none_or(|v| v.is_null()),
+        "{r}"
+    );
+    assert_eq!(r["network"]["fallback_samples"], 0, "{r}");
+    let csv = std::fs::read_to_string(out.0.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("mode,robot,t,"));
+    assert_eq!(
+        csv.lines().count(),
+        1 + 16 * 50,
+        "a row per robot and sample"
+    );
+    let log = cloud.stop();
+    assert_eq!(log.matches(": opened").count(), 1, "{log}");
+}

@@ -122,13 +122,13 @@ pub enum LoopError {
     },
     /// The plant program runs one set of ciphertexts (one session) so far.
     #[error(
-        "a fleet of {robots} robots needs several ciphertext sets ({per_set} robots each); the plant program runs one set (at most {per_set} robots)"
+        "a fleet of {robots} robots needs {sets} ciphertext sets; the plant program runs one set (one session) so far"
     )]
     FleetOverNetwork {
         /// Robots asked for.
         robots: usize,
-        /// Robots one set holds.
-        per_set: usize,
+        /// Sets they need.
+        sets: usize,
     },
     /// A fleet of no robots.
     #[error("a fleet needs at least one robot")]

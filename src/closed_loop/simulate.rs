@@ -129,7 +129,7 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
     if plan.sets().len() > 1 {
         return Err(LoopError::FleetOverNetwork {
             robots: plan.fleet.robots,
-            per_set: plan.layout.robots(),
+            sets: plan.sets().len(),
         });
     }
     write_runs(system, plan, opts, |plan, rec| {
@@ -371,7 +371,7 @@ fn fleet_report<Sys: FlatSystem>(
         recorded_robots: recorded.len(),
         tracking_error: Spread::of(&tracking(mode)),
         tracking_error_mode: mode.into(),
-        max_abs_encrypted_minus_clear: has("encrypted").then(|| {
+        max_abs_encrypted_minus_clear: (has("encrypted") && has("clear")).then(|| {
             report
                 .max_abs_encrypted_minus_clear
                 .values()
