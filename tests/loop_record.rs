@@ -129,3 +129,40 @@ fn failed_run_still_writes_what_was_recorded() {
         Err(RunError::Record(RecordError::Io { .. }))
     ));
 }
+
+/// A streaming recording writes every row as it comes and keeps at most
+/// `keep` rows per mode in memory, evenly thinned, the first row always.
+#[test]
+fn a_streaming_recording_writes_every_row_and_keeps_a_bounded_subset() {
+    let dir = std::env::temp_dir().join(format!("flatcrypt-stream-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("trajectory.csv");
+    let mut rec = Recording::new(["x"], ["x_ref"], ["u"])
+        .unwrap()
+        .streaming(&csv, 10)
+        .unwrap();
+    for k in 0..1000 {
+        rec.push("clear", k as f64, &[k as f64], &[0.0], &[0.0])
+            .unwrap();
+    }
+    for k in 0..5 {
+        rec.push("encrypted", k as f64, &[k as f64], &[0.0], &[0.0])
+            .unwrap();
+    }
+    rec.write_csv(&csv).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 1000 + 5, "every row in the file");
+    assert!(text.starts_with("mode,t,x,x_ref,u\n"));
+    let kept: Vec<f64> = rec.mode_rows("clear").map(|r| r.t).collect();
+    assert!(kept.len() <= 10 && kept.len() >= 5, "{kept:?}");
+    assert_eq!(kept[0], 0.0);
+    // Evenly spaced: one stride between every two kept rows.
+    let stride = kept[1] - kept[0];
+    assert!(kept.windows(2).all(|w| w[1] - w[0] == stride), "{kept:?}");
+    assert_eq!(
+        rec.mode_rows("encrypted").count(),
+        5,
+        "a short mode is kept whole"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
