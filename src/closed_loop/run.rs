@@ -355,7 +355,7 @@ impl<Sys: FlatSystem> Looped<'_, Sys> {
             // Real time: the sample starts at its tick; its reply is due at
             // the next one.
             let deadline = realtime.then(|| {
-                let tick = clock + period.saturating_mul(k as u32);
+                let tick = clock + period.saturating_mul(u32::try_from(k).unwrap_or(u32::MAX));
                 if let Some(wait) = tick.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }

@@ -156,16 +156,7 @@ pub fn run_plant<Sys: FlatSystem, L: CloudLink>(
         let decryption = Some(plant.decryption_report());
         let mut report = report(system, plan, rec, Some(&stats), decryption, stats.steps)?;
         if plan.fleet.robots > 1 {
-            let stopped = stats
-                .stopped
-                .iter()
-                .map(|r| StoppedReport {
-                    mode: "encrypted".into(),
-                    robot: r.robot,
-                    t: r.t,
-                    reason: r.reason.clone(),
-                })
-                .collect();
+            let stopped = stopped_reports("encrypted", &stats);
             fleet_report(system, plan, rec, &mut report, stopped)?;
         }
         report.network = Some(NetworkReport {
@@ -236,6 +227,20 @@ fn write_runs<Sys: FlatSystem>(
     })
 }
 
+/// The robots of a fleet that stopped in `mode`'s run, for the report.
+fn stopped_reports(mode: &str, stats: &RunStats) -> Vec<StoppedReport> {
+    stats
+        .stopped
+        .iter()
+        .map(|r| StoppedReport {
+            mode: mode.into(),
+            robot: r.robot,
+            t: r.t,
+            reason: r.reason.clone(),
+        })
+        .collect()
+}
+
 fn run_modes<Sys: FlatSystem + Sync>(
     system: &Sys,
     plan: &Plan,
@@ -256,14 +261,7 @@ fn run_modes<Sys: FlatSystem + Sync>(
         return Err(LoopError::EndlessModes);
     }
     let mut stopped = Vec::new();
-    let mut note = |mode: &str, s: &RunStats| {
-        stopped.extend(s.stopped.iter().map(|r| StoppedReport {
-            mode: mode.into(),
-            robot: r.robot,
-            t: r.t,
-            reason: r.reason.clone(),
-        }))
-    };
+    let mut note = |mode: &str, s: &RunStats| stopped.extend(stopped_reports(mode, s));
     let mut steps = 0;
     if !endless || opts.mode == Mode::Clear {
         let p = bar("clear");
