@@ -51,9 +51,9 @@ fn a_unicycle_sample_is_one_ciphertext_each_way_within_the_budgets() {
     assert_eq!(b.down, b.by_kind.reply);
     assert!(b.up + b.down <= 600_000, "{b:?}");
     // One seeded ciphertext: c0 alone, each residue in its prime's bit
-    // length (21 + 41 + 61 bits for the [20, 41, 60] chain), plus its
-    // header and seed.
-    assert!(b.up <= (1 << 14) * (21 + 41 + 61) / 8 + 64, "{b:?}");
+    // length (60 + 60 bits for the [60, 60] chain the planner fits to the
+    // dry run's values), plus its header and seed.
+    assert!(b.up <= (1 << 14) * (60 + 60) / 8 + 64, "{b:?}");
 
     let (auto, log_n) = bytes("unicycle", ParamsChoice::Auto, Packing::Regions);
     assert_eq!(log_n, 13, "depth 1 fits the smaller ring at 128 bits");

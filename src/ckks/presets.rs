@@ -61,17 +61,20 @@ impl ParamsLiteral {
 impl ParamsLiteral {
     /// The chain for a circuit that never rescales and leaves its products
     /// pending at the top level, `depth` multiplications deep (scale
-    /// Δ^(depth+1)): no prime has to match Δ, so the chain is only the
-    /// capacity such a product needs — (depth + 1)·log_scale +
-    /// BASE_MAGNITUDE_BITS + HEADROOM_BITS + 1 bits — in 60-bit primes and
-    /// a remainder (at least 20 bits), the smallest first and a 60-bit prime
-    /// on top (the engine wants the top prime above Δ). For the regions
-    /// layout at Δ = 2^56 that is [20, 41, 60], 121 bits where
-    /// [`ParamsLiteral::for_depth`]'s rescaling chain takes [60, 20, 56], 136:
-    /// 15 bits fewer in every coefficient sent either way.
-    pub fn for_pending(log_n: u32, depth: usize, log_scale: u32) -> ParamsLiteral {
-        let capacity =
-            (depth as u32 + 1) * log_scale + BASE_MAGNITUDE_BITS + super::HEADROOM_BITS + 1;
+    /// Δ^(depth+1)), holding values below 2^`value_bits` (margin included):
+    /// no prime has to match Δ, so the chain is only the capacity such a
+    /// product needs — ⌈(depth + 1)·log_scale + value_bits + 1⌉ bits — in
+    /// 60-bit primes and a remainder (at least 20 bits), the smallest first
+    /// and a 60-bit prime on top (the engine wants the top prime above Δ).
+    /// For the regions layout at Δ = 2^56 and the generic
+    /// [`BASE_MAGNITUDE_BITS`] + [`HEADROOM_BITS`](super::HEADROOM_BITS)
+    /// that is [20, 41, 60], 121 bits, where [`ParamsLiteral::for_depth`]'s
+    /// rescaling chain takes [60, 20, 56], 136; a planner whose dry run
+    /// bounds the values asks for less and may get [60, 60], one limb fewer
+    /// in every transform and product.
+    pub fn for_pending(log_n: u32, depth: usize, log_scale: u32, value_bits: f64) -> ParamsLiteral {
+        let capacity = ((depth as u32 + 1) as f64 * log_scale as f64 + value_bits.max(0.0) + 1.0)
+            .ceil() as u32;
         let mut rest = capacity.saturating_sub(PRIME_BITS);
         let mut moduli = Vec::new();
         while rest > PRIME_BITS {

@@ -2,8 +2,8 @@
 
 use crate::ckks::{Params, ParamsError, ParamsLiteral};
 
-/// The ring a plan asks for; the chain for the loop's depth comes from
-/// [`ParamsLiteral::for_depth`] either way.
+/// The ring a plan asks for; the chain for the loop's depth is the
+/// [`Chain`] its circuit needs either way.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ParamsChoice {
@@ -14,23 +14,28 @@ pub enum ParamsChoice {
     Auto,
 }
 
+/// Which chain a loop's circuit needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Chain {
+    /// A rescaling chain ([`ParamsLiteral::for_depth`]): some value the
+    /// cloud returns is rescaled.
+    Rescaling,
+    /// A capacity chain ([`ParamsLiteral::for_pending`]) for a circuit that
+    /// never rescales, holding values below 2^`value_bits`.
+    Pending {
+        /// log₂ of the |value| the chain must hold, its margin included.
+        value_bits: f64,
+    },
+}
+
 impl ParamsChoice {
     /// Checked parameters for a loop of `depth` levels per sample at scale
-    /// 2^`log_scale`: the rescaling chain of [`ParamsLiteral::for_depth`],
-    /// or, for a loop that never rescales (`rescales` false: every reply a
-    /// pending product at the top level), the capacity chain of
-    /// [`ParamsLiteral::for_pending`].
-    pub fn params(
-        self,
-        depth: usize,
-        log_scale: u32,
-        rescales: bool,
-    ) -> Result<Params, ParamsError> {
-        let literal = |log_n| {
-            if rescales {
-                ParamsLiteral::for_depth(log_n, depth, log_scale)
-            } else {
-                ParamsLiteral::for_pending(log_n, depth, log_scale)
+    /// 2^`log_scale` on the `chain` its circuit needs.
+    pub fn params(self, depth: usize, log_scale: u32, chain: Chain) -> Result<Params, ParamsError> {
+        let literal = |log_n| match chain {
+            Chain::Rescaling => ParamsLiteral::for_depth(log_n, depth, log_scale),
+            Chain::Pending { value_bits } => {
+                ParamsLiteral::for_pending(log_n, depth, log_scale, value_bits)
             }
         };
         match self {

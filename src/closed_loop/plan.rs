@@ -4,8 +4,9 @@
 //! run needs, each computed exactly once: the gains (designed from poles or
 //! given), the step gains with T and the integrator folded in, the slot
 //! layout, the depth one sample consumes (a one-sample `Bound` dry run on a
-//! generous chain), the CKKS parameters for that depth, their noise model, and
-//! the `Bound` prediction over the whole horizon. `simulate`, `certify` and the
+//! generous chain), the CKKS parameters for that depth (a loop that never
+//! rescales gets a capacity chain sized by the values its dry run bounds),
+//! their noise model, and the `Bound` prediction over the whole horizon. `simulate`, `certify` and the
 //! network programs all start from a `Plan`; [`Plan::public`] is the part a
 //! plant may tell a cloud.
 
@@ -15,10 +16,10 @@ use super::fleet::Fleet;
 use super::layout::Layout;
 use super::output::progress::Progress;
 use super::output::record::Recording;
-use super::params::ParamsChoice;
+use super::params::{Chain, ParamsChoice};
 use super::predict::{Prediction, predict, predict_with, worst_case_model};
 use super::run::run;
-use crate::ckks::{DEFAULT_LOG_SCALE, Params, ParamsLiteral};
+use crate::ckks::{BASE_MAGNITUDE_BITS, DEFAULT_LOG_SCALE, HEADROOM_BITS, Params, ParamsLiteral};
 use crate::control::{ChainPoles, Chains, CloudGains, Gains, Integrator};
 use crate::flat::FlatSystem;
 use crate::scalar::{Clear, Encrypted, NoiseModel, Tightness};
@@ -115,6 +116,13 @@ pub struct PlanOptions {
     pub fleet: Fleet,
 }
 
+/// Bits a capacity chain fitted to the dry run keeps between Q/2 and the
+/// largest value·scale of a reply that dry run bounds (a factor 8): for what
+/// a dry run over the planned horizon does not see, such as an endless
+/// run's later samples. The generic chain keeps the encoder's
+/// [`HEADROOM_BITS`] above |value| < 2^[`BASE_MAGNITUDE_BITS`] instead.
+pub const FIT_MARGIN_BITS: f64 = 3.0;
+
 /// A planned loop: computed once, shared by every run of every mode.
 #[derive(Debug, Clone)]
 pub struct Plan {
@@ -197,22 +205,74 @@ impl Plan {
         };
         let sample = predict_with(system, &plan, Tightness::WorstCase, 0.0)?;
         plan.depth = sample.depth;
-
-        // Then the parameters for that depth, and the whole horizon's bound.
-        plan.params = opts
-            .ckks
-            .ring
-            .params(plan.depth, opts.ckks.log_scale, sample.rescales)?;
-        plan.noise = noise_model(&plan.params)?;
         plan.config = cfg.clone();
         check_conditioning(system, &plan)?;
-        // As many robots per set as the ring's slots hold, dealt evenly.
-        let capacity = (plan.params.slots() / plan.layout.robot_lanes()).max(1);
-        let per = fleet.sets(capacity).first().map_or(1, |s| s.len());
         plan.fleet = fleet;
-        plan.layout = plan.layout.with_robots(per);
-        plan.prediction = predict(system, &plan)?;
-        Ok(plan)
+
+        // Then the parameters for that depth, and the whole horizon's bound.
+        // A capacity chain is first sized for the generic |value| < 2^4 with
+        // the encoder's headroom, then for the values that dry run bounds
+        // with FIT_MARGIN_BITS, if that takes fewer bits and the fitted
+        // chain's own dry run keeps the margin.
+        let guess = if sample.rescales {
+            Chain::Rescaling
+        } else {
+            Chain::Pending {
+                value_bits: (BASE_MAGNITUDE_BITS + HEADROOM_BITS) as f64,
+            }
+        };
+        let plan = plan.on_chain(system, opts.ckks, guess)?;
+        let Some(bits) = plan.value_bits() else {
+            return Ok(plan);
+        };
+        let fit = Chain::Pending {
+            value_bits: bits + FIT_MARGIN_BITS,
+        };
+        match plan.clone().on_chain(system, opts.ckks, fit) {
+            Ok(fitted)
+                if fitted.params.q().len() < plan.params.q().len()
+                    && fitted.margin_bits().is_some_and(|m| m >= FIT_MARGIN_BITS) =>
+            {
+                Ok(fitted)
+            }
+            _ => Ok(plan),
+        }
+    }
+
+    /// This plan (its depth known, its layout for one robot) on `chain`:
+    /// the parameters, their noise model, the fleet's robots per set (as
+    /// many as the ring's slots hold, dealt evenly) and the dry run over
+    /// the whole horizon.
+    fn on_chain<Sys: FlatSystem>(
+        mut self,
+        system: &Sys,
+        ckks: CkksOptions,
+        chain: Chain,
+    ) -> Result<Plan, LoopError> {
+        self.params = ckks.ring.params(self.depth, ckks.log_scale, chain)?;
+        self.noise = noise_model(&self.params)?;
+        self.layout = self.layout.with_robots(1);
+        let capacity = (self.params.slots() / self.layout.robot_lanes()).max(1);
+        let per = self.fleet.sets(capacity).first().map_or(1, |s| s.len());
+        self.layout = self.layout.with_robots(per);
+        self.prediction = predict(system, &self)?;
+        Ok(self)
+    }
+
+    /// log₂ of the dry run's bound on every |value| the cloud returns, for
+    /// a loop on a capacity chain (`None` for a rescaling loop, or a bound
+    /// that is not finite).
+    fn value_bits(&self) -> Option<f64> {
+        let m = self.prediction.magnitude;
+        (!self.prediction.rescales && m.is_finite() && m > 0.0).then(|| m.log2())
+    }
+
+    /// Bits between the top level's capacity (Q/2) and the largest
+    /// value·scale of a reply the dry run bounds, for a capacity chain.
+    fn margin_bits(&self) -> Option<f64> {
+        let scale_bits = (self.depth + 1) as f64 * self.params.literal().log_scale as f64;
+        let capacity = self.params.log_q_at(self.params.max_level()) - 1.0;
+        self.value_bits().map(|v| capacity - scale_bits - v)
     }
 
     /// Number of samples over the horizon.
