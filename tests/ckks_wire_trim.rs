@@ -432,20 +432,53 @@ fn a_receiver_refuses_a_larger_trim_or_another_header_than_it_planned() {
         degree: 1,
     };
     let other = Expect { level: 0, ..here };
-    let (ct, got, i) =
-        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[other, here], trim).unwrap();
+    let (reply, got, i) =
+        TrimmedReply::from_trimmed_bytes_expecting(p, &b, &[other, here], trim).unwrap();
     assert_eq!((got, i), (trim, 1));
-    assert_eq!(ct, Ciphertext::from_trimmed_bytes(p, &b).unwrap().0);
+    assert_eq!(
+        reply.into_ciphertext(p),
+        Ciphertext::from_trimmed_bytes(p, &b).unwrap().0
+    );
     let less = Trim { c1_bits: 1, ..trim };
     assert_eq!(
-        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[here], less).unwrap_err(),
+        TrimmedReply::from_trimmed_bytes_expecting(p, &b, &[here], less).unwrap_err(),
         WireError::UnexpectedTrim {
             found: trim,
             max: less
         }
     );
     assert!(matches!(
-        Ciphertext::from_trimmed_bytes_expecting(p, &b, &[other], trim),
+        TrimmedReply::from_trimmed_bytes_expecting(p, &b, &[other], trim),
         Err(WireError::UnexpectedHeader { .. })
     ));
+}
+
+/// A reply decrypted as it arrived (c0 in coefficient form, added after
+/// the inverse transform) decrypts to exactly what its NTT form does,
+/// flooded (same flooding seed) or not, on every fixture.
+#[test]
+fn a_trimmed_reply_decrypts_as_its_ciphertext_does() {
+    let trim = Trim {
+        c0_bits: 5,
+        c1_bits: 3,
+    };
+    let flooding = Flooding::default();
+    for f in [tiny(), downlink(), uplink()] {
+        let p = &f.params;
+        let b = f.ct.to_trimmed_bytes(p, trim).unwrap();
+        let (reply, _) = TrimmedReply::from_trimmed_bytes(p, &b).unwrap();
+        let ct = reply.clone().into_ciphertext(p);
+        assert_eq!(
+            f.dec.decrypt_decode(&reply).unwrap(),
+            f.dec.decrypt_decode(&ct).unwrap()
+        );
+        // The fixture's key (the same seed).
+        let sk = Arc::new(KeyGenerator::from_seed_insecure(p, [9; 32]).secret_key());
+        let mut a = Decryptor::from_seed_insecure(p, sk.clone(), [4; 32]).unwrap();
+        let mut b = Decryptor::from_seed_insecure(p, sk, [4; 32]).unwrap();
+        assert_eq!(
+            a.decrypt_flooded(&reply, 1e-15, &flooding).unwrap(),
+            b.decrypt_flooded(&ct, 1e-15, &flooding).unwrap()
+        );
+    }
 }

@@ -1,7 +1,9 @@
 //! A plan is computed once and its public part is what a cloud may know.
 
 use flatcrypt::closed_loop::layout::Layout;
-use flatcrypt::closed_loop::{LoopConfig, Plan, PlanOptions, PublicPlan};
+use flatcrypt::closed_loop::{
+    CkksOptions, FIT_MARGIN_BITS, LoopConfig, Plan, PlanOptions, PublicPlan,
+};
 use flatcrypt::flat::systems::Unicycle;
 
 fn plan(encrypted_gains: bool) -> (Unicycle, Plan) {
@@ -192,6 +194,53 @@ fn the_initial_state_and_the_observer_start_are_the_users_or_the_systems() {
     };
     assert!(Plan::new(&system, &opts(vec![0.0; 3])).is_err());
     assert!(Plan::new(&system, &opts(vec![0.5, 1.0, 3.5, 0.5])).is_ok());
+}
+
+/// A loop that never rescales runs on the capacity chain its dry run's
+/// values need: the unicycle's reply terms stay below 2^4, so at Δ = 2^56
+/// two 60-bit primes hold Δ² times them with FIT_MARGIN_BITS to spare (the
+/// generic chain for |value| < 2^4 plus the encoder's headroom takes three).
+/// At Δ = 2^57 the fitted chain would take three primes as well, and the
+/// plan keeps the generic one.
+#[test]
+fn a_capacity_chain_is_fitted_to_the_values_the_dry_run_bounds() {
+    let system = Unicycle::default();
+    let with_scale = |log_scale| {
+        let opts = PlanOptions {
+            config: LoopConfig {
+                horizon: 0.5,
+                ..LoopConfig::default()
+            },
+            ckks: CkksOptions {
+                log_scale,
+                ..CkksOptions::default()
+            },
+            ..PlanOptions::default()
+        };
+        Plan::new(&system, &opts).unwrap()
+    };
+    let plan = with_scale(56);
+    assert!(!plan.prediction.rescales);
+    let bits: Vec<u32> = plan
+        .params
+        .q()
+        .iter()
+        .map(|q| 64 - q.leading_zeros())
+        .collect();
+    assert_eq!(bits, [60, 60]);
+    let capacity = plan.params.log_q_at(plan.params.max_level()) - 1.0;
+    let margin = capacity - 2.0 * 56.0 - plan.prediction.magnitude.log2();
+    assert!(margin >= FIT_MARGIN_BITS, "{margin}");
+    assert!(
+        plan.prediction.magnitude > 8.0,
+        "the margin is not the generic one"
+    );
+
+    // 2·57 + 4 + 4 + 1 = 123 bits in [20, 43, 60].
+    let generic = with_scale(57);
+    assert_eq!(generic.params.q().len(), 3);
+    let q = generic.params.log_q_at(generic.params.max_level());
+    assert!((q - 123.0).abs() < 1.0, "{q}");
 }
 
 proptest::proptest! {

@@ -5,7 +5,7 @@
 
 use super::error::CkksError;
 use super::params::Params;
-use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::poly::{Coeff, Ntt, RnsPoly};
 
 /// An encoded (unencrypted) message m with m(ζ^(5^j)) ≈ scale · value_j.
 #[derive(Clone, Debug, PartialEq)]
@@ -28,6 +28,43 @@ pub struct Ciphertext {
     pub(crate) level: usize,
     pub(crate) scale: f64,
     pub(crate) fingerprint: u64,
+}
+
+/// A relinearized ciphertext as its trimmed wire form arrives at the
+/// secret-key holder: c0 still in coefficient form, as the wire carries
+/// it, c1 in NTT form. Decryption adds c0 after the one inverse transform
+/// of c1·s, so c0 is never transformed at all (two transforms per limb
+/// fewer than reading it as a [`Ciphertext`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrimmedReply {
+    pub(crate) c0: RnsPoly<Coeff>,
+    pub(crate) c1: RnsPoly<Ntt>,
+    pub(crate) level: usize,
+    pub(crate) scale: f64,
+    pub(crate) fingerprint: u64,
+}
+
+impl TrimmedReply {
+    /// Its level ℓ.
+    pub fn level(&self) -> usize {
+        self.level
+    }
+
+    /// Its exact scale.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The same ciphertext in NTT form.
+    pub fn into_ciphertext(self, params: &Params) -> Ciphertext {
+        let c0 = self.c0.into_ntt(params.q_plans(self.level));
+        Ciphertext {
+            parts: vec![c0, self.c1],
+            level: self.level,
+            scale: self.scale,
+            fingerprint: self.fingerprint,
+        }
+    }
 }
 
 /// Parts of a relinearized ciphertext.

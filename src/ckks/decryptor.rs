@@ -2,13 +2,13 @@
 //! (Li–Micciancio): see docs/security.md for when flooding is required and
 //! [`Flooding`] for how much noise it adds.
 
-use super::ciphertext::{Ciphertext, Plaintext, check_fingerprint};
+use super::ciphertext::{Ciphertext, Plaintext, TrimmedReply, check_fingerprint};
 use super::encoder::decode_coeffs;
 use super::error::CkksError;
 use super::keys::SecretKey;
 use super::params::Params;
 use crate::math::par;
-use crate::math::poly::{RnsPoly, SecretPoly};
+use crate::math::poly::{Coeff, RnsPoly, SecretPoly};
 use crate::math::sampler::Sampler;
 use std::sync::Arc;
 use zeroize::Zeroize;
@@ -53,11 +53,12 @@ impl Decryptor {
 
     /// Decrypts and decodes to N/2 values. Do NOT reveal the result to a
     /// party that also sees the ciphertext: use [`Decryptor::decrypt_flooded`].
-    pub fn decrypt_decode(&self, ct: &Ciphertext) -> Result<Vec<f64>, CkksError> {
-        let pt = self.decrypt(ct)?;
+    pub fn decrypt_decode<'a>(&self, ct: impl Into<Received<'a>>) -> Result<Vec<f64>, CkksError> {
+        let ct = ct.into();
+        ct.check(&self.params)?;
         // m + e with the exact error: zeroed after decoding.
-        let coeff = SecretPoly(pt.poly.into_coeff(self.params.q_plans(ct.level)));
-        Ok(decode_coeffs(&self.params, &coeff, ct.scale, |_| 0.0))
+        let coeff = ct.message(&self.params, &self.sk)?;
+        Ok(decode_coeffs(&self.params, &coeff, ct.scale(), |_| 0.0))
     }
 
     /// Decrypts and decodes after flooding: Gaussian noise of standard
@@ -70,13 +71,14 @@ impl Decryptor {
     /// exploits. Refused, never NaN: a non-finite or non-positive estimate,
     /// a rule that overflows, or a flooding noise per slot above
     /// [`Flooding::max_slot_std`].
-    pub fn decrypt_flooded(
+    pub fn decrypt_flooded<'a>(
         &mut self,
-        ct: &Ciphertext,
+        ct: impl Into<Received<'a>>,
         noise_std: f64,
         flooding: &Flooding,
     ) -> Result<Vec<f64>, CkksError> {
-        let sigma = flooding.checked_coeff_std(self.params.n(), noise_std)? * ct.scale;
+        let ct = ct.into();
+        let sigma = flooding.checked_coeff_std(self.params.n(), noise_std)? * ct.scale();
         if !sigma.is_finite() {
             return Err(flooding.refusal(
                 "the noise times the scale overflows",
@@ -87,24 +89,77 @@ impl Decryptor {
         // The noise does not depend on the ciphertext: drawn while the
         // decryption runs.
         let (params, sk, sampler) = (&self.params, &self.sk, &mut self.sampler);
-        check_decryptable(params, ct)?;
+        ct.check(params)?;
         let (coeff, mut noise) = par::join(
-            || {
-                let pt = decrypt_with(params, sk, ct)?;
-                Ok::<_, CkksError>(SecretPoly(pt.poly.into_coeff(params.q_plans(ct.level))))
-            },
+            || ct.message(params, sk),
             || {
                 let mut noise = sampler.normals(params.n());
                 noise.iter_mut().for_each(|x| *x *= sigma);
                 noise
             },
         );
-        let out = coeff.map(|c| decode_coeffs(params, &c, ct.scale, |k| noise[k]));
+        let out = coeff.map(|c| decode_coeffs(params, &c, ct.scale(), |k| noise[k]));
         noise.zeroize();
         let out = out?;
         match out.iter().position(|v| !v.is_finite()) {
             Some(index) => Err(CkksError::NonFinite { index }),
             None => Ok(out),
+        }
+    }
+}
+
+/// What [`Decryptor::decrypt_flooded`] reads: a ciphertext in NTT form, or
+/// a trimmed reply as it arrived (its c0 added after the inverse transform
+/// instead of transformed there and back).
+#[derive(Clone, Copy, Debug)]
+pub enum Received<'a> {
+    /// Any ciphertext (any degree).
+    Ciphertext(&'a Ciphertext),
+    /// A relinearized reply read off its trimmed wire form.
+    Trimmed(&'a TrimmedReply),
+}
+
+impl<'a> From<&'a Ciphertext> for Received<'a> {
+    fn from(ct: &'a Ciphertext) -> Self {
+        Received::Ciphertext(ct)
+    }
+}
+
+impl<'a> From<&'a TrimmedReply> for Received<'a> {
+    fn from(r: &'a TrimmedReply) -> Self {
+        Received::Trimmed(r)
+    }
+}
+
+impl Received<'_> {
+    fn scale(&self) -> f64 {
+        match self {
+            Received::Ciphertext(ct) => ct.scale,
+            Received::Trimmed(r) => r.scale,
+        }
+    }
+
+    fn check(&self, params: &Params) -> Result<(), CkksError> {
+        match self {
+            Received::Ciphertext(ct) => check_decryptable(params, ct),
+            Received::Trimmed(r) => check_fingerprint(params, r.fingerprint),
+        }
+    }
+
+    /// m + e in coefficient form (zeroed when dropped).
+    fn message(&self, params: &Params, sk: &SecretKey) -> Result<SecretPoly<Coeff>, CkksError> {
+        match self {
+            Received::Ciphertext(ct) => {
+                let pt = decrypt_with(params, sk, ct)?;
+                Ok(SecretPoly(pt.poly.into_coeff(params.q_plans(ct.level))))
+            }
+            Received::Trimmed(r) => {
+                let plans = params.q_plans(r.level);
+                let c1s = SecretPoly(RnsPoly::mul(&r.c1, &sk.ntt, plans));
+                let mut m = SecretPoly(c1s.reveal().into_coeff(plans));
+                m.add_assign(&r.c0, params.q_moduli(r.level));
+                Ok(m)
+            }
         }
     }
 }

@@ -72,9 +72,10 @@ mod security;
 mod trim;
 pub mod wire;
 
-pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext};
+pub use ciphertext::{Ciphertext, Plaintext, SeededCiphertext, TrimmedReply};
 pub use decryptor::{
     DEFAULT_DECRYPTION_BUDGET, DEFAULT_MAX_FLOODING_STD, DEFAULT_STAT_BITS, Decryptor, Flooding,
+    Received,
 };
 pub use encoder::{Encoder, HEADROOM_BITS};
 pub use encryptor::{Encryptor, SymmetricEncryptor};

@@ -27,5 +27,5 @@ pub mod transport;
 pub use config::{LoopConfig, ObserverInit, Pace};
 pub use error::LoopError;
 pub use fleet::Fleet;
-pub use plan::{CkksOptions, Design, Plan, PlanOptions, PublicGains, PublicPlan};
+pub use plan::{CkksOptions, Design, FIT_MARGIN_BITS, Plan, PlanOptions, PublicGains, PublicPlan};
 pub use simulate::{Mode, SimulateOptions, Simulation, run_plant, simulate, simulate_builtin};

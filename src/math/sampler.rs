@@ -114,17 +114,23 @@ impl Sampler {
         out
     }
 
-    /// n independent standard normal variates, for noise flooding: Box–
-    /// Muller, both variates of each pair of uniforms (r·cos φ, r·sin φ),
-    /// so one logarithm, square root and sine-cosine per two.
+    /// n independent standard normal variates, for noise flooding:
+    /// Marsaglia's polar method, both variates of each accepted pair
+    /// (u, v) uniform in the unit disc, (u, v)·√(−2 ln s / s) with
+    /// s = u² + v² — one logarithm and square root per two, no sine or
+    /// cosine (a pair is accepted with probability π/4).
     pub fn normals(&mut self, n: usize) -> Vec<f64> {
+        // Uniform on (−1, 1) in steps of 2^-52: 53 random bits, centered.
+        let unit = |w: u64| ((w >> 11) as f64 + 0.5) / 2f64.powi(52) - 1.0;
         let mut out = Vec::with_capacity(n + 1);
         while out.len() < n {
-            let u1 = ((self.rng.next_u64() >> 11) as f64 + 1.0) / 2f64.powi(53);
-            let u2 = (self.rng.next_u64() >> 11) as f64 / 2f64.powi(53);
-            let r = (-2.0 * u1.ln()).sqrt();
-            let (sin, cos) = (2.0 * std::f64::consts::PI * u2).sin_cos();
-            out.extend([r * cos, r * sin]);
+            let (u, v) = (unit(self.rng.next_u64()), unit(self.rng.next_u64()));
+            let s = u * u + v * v;
+            if s >= 1.0 || s == 0.0 {
+                continue;
+            }
+            let f = (-2.0 * s.ln() / s).sqrt();
+            out.extend([u * f, v * f]);
         }
         out.truncate(n);
         out

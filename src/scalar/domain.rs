@@ -9,8 +9,8 @@ use super::noise::{HIGH_PROBABILITY_SIGMAS, coefficient_std};
 use super::{Bound, Cipher, Fault, Fixed, NoiseModel, Scalar};
 use crate::ckks::wire::Expect;
 use crate::ckks::{
-    Ciphertext, CkksError, Decryptor, Encoder, Evaluator, Flooding, KeyGenerator, Params,
-    SecretKey, SeededCiphertext, SymmetricEncryptor, Trim,
+    Ciphertext, CkksError, Decryptor, Encoder, Evaluator, Flooding, KeyGenerator, Params, Received,
+    SecretKey, SeededCiphertext, SymmetricEncryptor, Trim, TrimmedReply,
 };
 use std::sync::Arc;
 
@@ -665,12 +665,13 @@ impl Encrypted {
     /// counted against the key's budget. Returns every slot.
     pub fn decode_reply(&mut self, bytes: &[u8]) -> Result<Vec<f64>, DomainError> {
         let expected: Vec<Expect> = self.replies.iter().map(|r| self.arrival(r)).collect();
-        let (ct, reply) = if let Some(max) = self.reply_trim {
-            let (ct, _, i) =
-                Ciphertext::from_trimmed_bytes_expecting(&self.params, bytes, &expected, max)
+        if let Some(max) = self.reply_trim {
+            let (reply, _, i) =
+                TrimmedReply::from_trimmed_bytes_expecting(&self.params, bytes, &expected, max)
                     .map_err(CkksError::from)?;
-            (ct, Some(self.replies[i]))
-        } else if expected.is_empty() {
+            return self.decrypt_reply((&reply).into(), Some(self.replies[i]));
+        }
+        let (ct, reply) = if expected.is_empty() {
             (
                 Ciphertext::from_bytes(&self.params, bytes).map_err(CkksError::from)?,
                 None,
@@ -680,8 +681,18 @@ impl Encrypted {
                 .map_err(CkksError::from)?;
             (ct, Some(self.replies[i]))
         };
+        self.decrypt_reply((&ct).into(), reply)
+    }
+
+    /// One reply decrypted under the decryption policy (flooded by the
+    /// noise its expectation predicts), counted against the key's budget.
+    fn decrypt_reply(
+        &mut self,
+        ct: Received<'_>,
+        reply: Option<Reply>,
+    ) -> Result<Vec<f64>, DomainError> {
         let slots = match self.decryption {
-            Decryption::UnfloodedInsecure => self.keys.decryptor.decrypt_decode(&ct)?,
+            Decryption::UnfloodedInsecure => self.keys.decryptor.decrypt_decode(ct)?,
             Decryption::Flooded(f) => {
                 let reply = reply.ok_or(DomainError::NoNoiseEstimate)?;
                 if self.decryptions >= f.budget {
@@ -691,7 +702,7 @@ impl Encrypted {
                     });
                 }
                 let noise = coefficient_std(reply.bound, self.params.n());
-                self.keys.decryptor.decrypt_flooded(&ct, noise, &f)?
+                self.keys.decryptor.decrypt_flooded(ct, noise, &f)?
             }
         };
         self.decryptions += 1;

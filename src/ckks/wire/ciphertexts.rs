@@ -7,7 +7,7 @@ use super::codec::{Reader, Writer, poly_fits, poly_len};
 use super::error::{ObjectKind, WireError};
 use super::object::{WireObject, wire_methods};
 use crate::ckks::ciphertext::{MAX_PARTS, MIN_PARTS};
-use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext, Trim};
+use crate::ckks::{Ciphertext, Params, Plaintext, SeededCiphertext, Trim, TrimmedReply};
 
 /// Whether `level` exists and each polynomial has its limbs q_0..q_ℓ.
 fn fits_level(
@@ -156,9 +156,11 @@ pub struct Expect {
 impl Expect {
     /// Whether `ct`'s header is this one.
     pub fn matches(&self, ct: &Ciphertext) -> bool {
-        ct.level == self.level
-            && ct.degree() == self.degree
-            && crate::ckks::same_scale(ct.scale, self.scale)
+        self.is(ct.level, ct.scale, ct.degree())
+    }
+
+    fn is(&self, level: usize, scale: f64, degree: usize) -> bool {
+        level == self.level && degree == self.degree && crate::ckks::same_scale(scale, self.scale)
     }
 }
 
@@ -172,41 +174,49 @@ impl Ciphertext {
         expected: &[Expect],
     ) -> Result<(Ciphertext, usize), WireError> {
         let ct = Ciphertext::from_bytes(params, bytes)?;
-        let i = expected_index(&ct, expected)?;
+        let i = expected_index(ct.level, ct.scale, ct.degree(), expected)?;
         Ok((ct, i))
     }
+}
 
-    /// [`Ciphertext::from_trimmed_bytes`], then refused unless its header is
-    /// one of `expected` and it trims no more than `max_trim` (a larger trim
-    /// than the receiver planned for would add more error than its bound
-    /// charges); returns the ciphertext, its trim and the expectation's index.
+impl TrimmedReply {
+    /// [`TrimmedReply::from_trimmed_bytes`], then refused unless its header
+    /// is one of `expected` and it trims no more than `max_trim` (a larger
+    /// trim than the receiver planned for would add more error than its
+    /// bound charges); returns the reply, its trim and the expectation's
+    /// index.
     pub fn from_trimmed_bytes_expecting(
         params: &Params,
         bytes: &[u8],
         expected: &[Expect],
         max_trim: Trim,
-    ) -> Result<(Ciphertext, Trim, usize), WireError> {
-        let (ct, trim) = Ciphertext::from_trimmed_bytes(params, bytes)?;
-        let i = expected_index(&ct, expected)?;
+    ) -> Result<(TrimmedReply, Trim, usize), WireError> {
+        let (reply, trim) = TrimmedReply::from_trimmed_bytes(params, bytes)?;
+        let i = expected_index(reply.level, reply.scale, 1, expected)?;
         if trim.c0_bits > max_trim.c0_bits || trim.c1_bits > max_trim.c1_bits {
             return Err(WireError::UnexpectedTrim {
                 found: trim,
                 max: max_trim,
             });
         }
-        Ok((ct, trim, i))
+        Ok((reply, trim, i))
     }
 }
 
-/// The index of the first expectation `ct`'s header meets.
-fn expected_index(ct: &Ciphertext, expected: &[Expect]) -> Result<usize, WireError> {
+/// The index of the first expectation a header (level, scale, degree) meets.
+fn expected_index(
+    level: usize,
+    scale: f64,
+    degree: usize,
+    expected: &[Expect],
+) -> Result<usize, WireError> {
     expected
         .iter()
-        .position(|e| e.matches(ct))
+        .position(|e| e.is(level, scale, degree))
         .ok_or(WireError::UnexpectedHeader {
-            level: ct.level,
-            log2_scale: ct.scale.log2(),
-            degree: ct.degree(),
+            level,
+            log2_scale: scale.log2(),
+            degree,
             expected: expected.len(),
         })
 }

@@ -7,7 +7,7 @@
 use super::codec::{HEADER_LEN, Reader, Writer};
 use super::error::{ObjectKind, WireError};
 use crate::ckks::ciphertext::{check_fingerprint, check_level};
-use crate::ckks::{Ciphertext, CkksError, Params, SeededCiphertext, Trim};
+use crate::ckks::{Ciphertext, CkksError, Params, SeededCiphertext, Trim, TrimmedReply};
 use crate::math::modular::{Modulus, ShoupConst};
 use crate::math::poly::{Coeff, Ntt, RnsPoly};
 
@@ -302,18 +302,17 @@ impl BitWriter {
 }
 
 /// Reads a polynomial written by [`write_trimmed`]: every quotient y must
-/// satisfy y·2^k < Q; the coefficient is y·2^k,
-/// reduced modulo each prime and transformed to NTT form. `src` holds its
-/// packed bytes, which start at byte `start` of the object.
+/// satisfy y·2^k < Q; the coefficient is y·2^k, reduced modulo each prime
+/// (coefficient form: the caller transforms what it multiplies). `src`
+/// holds its packed bytes, which start at byte `start` of the object.
 fn read_trimmed(
     src: &[u8],
     start: usize,
     poly: &'static str,
     crt: &Crt<'_>,
     params: &Params,
-    level: usize,
     k: u32,
-) -> Result<RnsPoly<Ntt>, WireError> {
+) -> Result<RnsPoly<Coeff>, WireError> {
     let n = params.n();
     let width = crt.bits - k;
     let mut q_minus_1 = crt.q.clone();
@@ -366,7 +365,7 @@ fn read_trimmed(
                 *c = m.mul_shoup(m.reduce_u128(y), pow2[i]);
             }
         });
-        return Ok(coeff.into_ntt(params.q_plans(level)));
+        return Ok(coeff);
     }
     let words = crt.words;
     let parts = crate::math::par::map_ranges(n, 8, |range| {
@@ -392,7 +391,7 @@ fn read_trimmed(
             *c = m.mul_shoup(rem, pow2[i]);
         }
     });
-    Ok(coeff.into_ntt(params.q_plans(level)))
+    Ok(coeff)
 }
 
 /// Bits [at, at + width) of `src` (LSB first) into `out`, zero-extended;
@@ -500,6 +499,19 @@ impl Ciphertext {
         params: &Params,
         bytes: &[u8],
     ) -> Result<(Ciphertext, Trim), WireError> {
+        let (reply, trim) = TrimmedReply::from_trimmed_bytes(params, bytes)?;
+        Ok((reply.into_ciphertext(params), trim))
+    }
+}
+
+impl TrimmedReply {
+    /// Reads [`Ciphertext::to_trimmed_bytes`] as [`Ciphertext::from_trimmed_bytes`]
+    /// does, leaving c0 in coefficient form for the decryption; returns the
+    /// reply and its trim.
+    pub fn from_trimmed_bytes(
+        params: &Params,
+        bytes: &[u8],
+    ) -> Result<(TrimmedReply, Trim), WireError> {
         let mut r = Reader::open(params, bytes, ObjectKind::TrimmedCiphertext)?;
         let level = r.level(params)?;
         let scale = r.scale(params, level)?;
@@ -510,24 +522,26 @@ impl Ciphertext {
             r.pos(),
             r.take("c0", packed_len(params, crt.bits, c0_bits))?,
         );
-        let read0 = || read_trimmed(src0, at0, "c0", &crt, params, level, c0_bits);
+        let read0 = || read_trimmed(src0, at0, "c0", &crt, params, c0_bits);
         let (at1, src1) = match r.take("c1", packed_len(params, crt.bits, c1_bits)) {
             Ok(src1) => (r.pos() - src1.len(), src1),
             // c0's own errors come first, as in reading order.
             Err(e) => return Err(read0().err().unwrap_or(e)),
         };
         let (c0, c1) = crate::math::par::join(read0, || {
-            read_trimmed(src1, at1, "c1", &crt, params, level, c1_bits)
+            read_trimmed(src1, at1, "c1", &crt, params, c1_bits)
+                .map(|c1| c1.into_ntt(params.q_plans(level)))
         });
         let (c0, c1) = (c0?, c1?);
         r.finish()?;
-        let ct = Ciphertext {
-            parts: vec![c0, c1],
+        let reply = TrimmedReply {
+            c0,
+            c1,
             level,
             scale,
             fingerprint: params.fingerprint(),
         };
-        Ok((ct, Trim { c0_bits, c1_bits }))
+        Ok((reply, Trim { c0_bits, c1_bits }))
     }
 }
 
@@ -571,7 +585,8 @@ impl SeededCiphertext {
         let crt = Crt::new(params.q_moduli(level));
         let at = r.pos();
         let src = r.take("c0", packed_len(params, crt.bits, c0_bits))?;
-        let c0 = read_trimmed(src, at, "c0", &crt, params, level, c0_bits)?;
+        let c0 =
+            read_trimmed(src, at, "c0", &crt, params, c0_bits)?.into_ntt(params.q_plans(level));
         r.finish()?;
         let ct = SeededCiphertext {
             c0,
