@@ -381,3 +381,53 @@ fn products_and_values_align_without_spending_levels() {
         assert_eq!(model.relin_needs_product_scale(), coarse);
     }
 }
+
+/// A relinearization done straight into the trimmed wire form writes the
+/// bytes of the relinearized ciphertext's own trimmed form — with one
+/// special prime (its ModDown lifts the one residue) and with two (a basis
+/// conversion), at the top level and one below.
+#[test]
+fn relinearizing_into_the_trimmed_form_writes_the_same_bytes() {
+    let two_special = Params::new(ParamsLiteral {
+        log_n: 11,
+        moduli: ModuliSpec::Bits(vec![55, 30, 30]),
+        special: ModuliSpec::Bits(vec![45, 45]),
+        log_scale: 30,
+        secret: SecretDistribution::UniformTernary,
+        security: SecurityLevel::Insecure,
+        dnum: None,
+    })
+    .unwrap();
+    let loop_chain = Params::new(ParamsLiteral::for_pending(14, 1, 56, 7.0)).unwrap();
+    for params in [Params::insecure_test(), two_special, loop_chain] {
+        let mut k = Kit::new(params, &[]);
+        let n = k.params.slots();
+        let (a, b) = (k.encrypt(&values(n, 1)), k.encrypt(&values(n, 2)));
+        let top = k.ev.tensor(&a, &b).unwrap();
+        // (The loop's chain cannot hold a product one level down.)
+        let below = k.ev.drop_level(&a, k.params.max_level() - 1).unwrap();
+        let below = k.ev.tensor(&below, &below).ok();
+        for t in std::iter::once(top).chain(below) {
+            for trim in [
+                Trim::NONE,
+                Trim {
+                    c0_bits: 9,
+                    c1_bits: 4,
+                },
+            ] {
+                let eager = k.ev.relinearize(&t).unwrap();
+                assert_eq!(
+                    k.ev.relinearize_trimmed(&t, trim).unwrap(),
+                    eager.to_trimmed_bytes(&k.params, trim).unwrap(),
+                    "level {}, {trim:?}",
+                    t.level()
+                );
+                // A relinearized ciphertext is written as it is.
+                assert_eq!(
+                    k.ev.relinearize_trimmed(&eager, trim).unwrap(),
+                    eager.to_trimmed_bytes(&k.params, trim).unwrap()
+                );
+            }
+        }
+    }
+}

@@ -363,15 +363,21 @@ impl Evaluator {
         a: &'a Ciphertext,
         magnitude_bits: f64,
     ) -> Result<Cow<'a, Ciphertext>, CkksError> {
-        let need = a.scale.log2() + magnitude_bits + 1.0;
-        let level = (0..=a.level)
-            .find(|&l| self.params.log_q_at(l) >= need)
-            .unwrap_or(a.level);
+        let level = self.fitting_level(a.level, a.scale, magnitude_bits);
         if level == a.level {
             self.check(a)?;
             return Ok(Cow::Borrowed(a));
         }
         self.drop_level(a, level).map(Cow::Owned)
+    }
+
+    /// The level [`Evaluator::drop_to_fit`] drops a ciphertext at `level`
+    /// and `scale` to: the lowest that holds values of `magnitude_bits` bits.
+    pub fn fitting_level(&self, level: usize, scale: f64, magnitude_bits: f64) -> usize {
+        let need = scale.log2() + magnitude_bits + 1.0;
+        (0..=level)
+            .find(|&l| self.params.log_q_at(l) >= need)
+            .unwrap_or(level)
     }
 
     /// a with K-multiplied limbs and scale a.scale·K (K integral f64 ≥ 1).

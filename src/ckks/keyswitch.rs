@@ -18,7 +18,7 @@ use crate::math::automorphism::Automorphism;
 use crate::math::modular::ShoupConst;
 use crate::math::ntt::NttPlan;
 use crate::math::par;
-use crate::math::poly::{Ntt, RnsPoly};
+use crate::math::poly::{Coeff, Ntt, RnsPoly};
 use crate::math::rns::BasisConverter;
 use crate::math::scratch::Scratch;
 use crate::math::simd;
@@ -57,6 +57,51 @@ pub(crate) fn key_switch_ext(
         .collect();
     par::for_each_item(limbs, |k, (x0, x1)| up.dot_into(key, k, [x0, x1]));
     [a0, a1]
+}
+
+/// (d0, d1) + KS(d2) over Q_ℓ — a relinearization — left in coefficient
+/// form, for a consumer that wants coefficients (the trimmed wire form):
+/// P·d_j is added to the inner product over Q_ℓ (it is 0 modulo P, so the
+/// residue ModDown subtracts is unchanged), every limb of Q_ℓ ∪ P takes one
+/// inverse transform, and the division by P runs on coefficients. Equal to
+/// the NTT-form relinearization's coefficients, with four transforms per
+/// part fewer than that followed by its inverse transform.
+pub(crate) fn key_switch_into_coeff(
+    params: &Params,
+    level: usize,
+    d: [&RnsPoly<Ntt>; 3],
+    key: &KeySwitchKey,
+) -> [RnsPoly<Coeff>; 2] {
+    let lc = params.level(level);
+    let (n, kept) = (params.n(), level + 1);
+    let [a0, a1] = key_switch_ext(params, level, d[2], key);
+    let parts = [(a0, d[0]), (a1, d[1])];
+    parts.map(|(mut a, dj)| {
+        for (k, acc) in a.data[..kept * n].chunks_exact_mut(n).enumerate() {
+            simd::add_mul_shoup_assign(acc, dj.limb(k), &lc.qp_moduli[k], lc.p_mod_q[k]);
+        }
+        let mut x = a.into_coeff(&lc.qp_plans);
+        let (lo, hi) = x.data.split_at_mut(kept * n);
+        let hi = &hi[..(lc.qp_moduli.len() - kept) * n];
+        let single = hi.len() == n;
+        let mut residue = Scratch::take(if single { n } else { kept * n });
+        if !single {
+            lc.moddown.convert(hi, &mut residue);
+        }
+        let p0 = lc.qp_moduli[kept].value();
+        for (k, xl) in lo.chunks_exact_mut(n).enumerate() {
+            let m = &lc.qp_moduli[k];
+            let r: &[u64] = if single {
+                simd::lift_centered(&mut residue, hi, p0, m);
+                &residue
+            } else {
+                &residue[k * n..(k + 1) * n]
+            };
+            simd::combine_mul_shoup_assign::<false>(xl, r, m, lc.p_inv[k]);
+        }
+        x.truncate(kept);
+        x
+    })
 }
 
 /// σ(KS(d) + (c, 0)) over Q_ℓ for a key from s to σ⁻¹(s): a rotation's key

@@ -4,8 +4,9 @@
 use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
 use super::error::CkksError;
 use super::evaluator::Evaluator;
-use super::keyswitch::{key_switch, key_switch_ext, mod_down_rescale};
-use crate::math::poly::{Ntt, RnsPoly};
+use super::keyswitch::{key_switch, key_switch_ext, key_switch_into_coeff, mod_down_rescale};
+use super::trim::Trim;
+use crate::math::poly::{Coeff, Ntt, RnsPoly};
 
 impl Evaluator {
     /// The tensor product of a and b: part k = Σ_{i+j=k} a_i·b_j, of degree
@@ -76,18 +77,11 @@ impl Evaluator {
     /// is refused (`RelinearizeAfterRescale`) when a digit exceeds P; settle
     /// products before rescaling them ([`Evaluator::relin_rescale`]).
     pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        self.check(t)?;
+        self.check_relinearize(t)?;
         let (d0, d1, d2) = match &t.parts[..] {
-            [_, _] => return Ok(t.clone()),
             [d0, d1, d2] => (d0, d1, d2),
-            _ => {
-                return Err(CkksError::Degree {
-                    op: "relinearize",
-                    degree: t.degree(),
-                });
-            }
+            _ => return Ok(t.clone()),
         };
-        self.check_relin_scale(t)?;
         let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
         let m = self.params.q_moduli(t.level);
@@ -100,6 +94,45 @@ impl Evaluator {
             scale: t.scale,
             fingerprint: t.fingerprint,
         })
+    }
+
+    /// Why [`Evaluator::relinearize`] would refuse `t`, if it would: every
+    /// check it makes before its key switch (which cannot fail).
+    pub fn check_relinearize(&self, t: &Ciphertext) -> Result<(), CkksError> {
+        self.check(t)?;
+        match t.degree() {
+            1 => Ok(()),
+            2 => {
+                self.check_relin_scale(t)?;
+                self.relin
+                    .as_ref()
+                    .map(|_| ())
+                    .ok_or(CkksError::MissingRelinKey)
+            }
+            degree => Err(CkksError::Degree {
+                op: "relinearize",
+                degree,
+            }),
+        }
+    }
+
+    /// The trimmed wire form of `t` relinearized: the bytes of
+    /// `relinearize(t)?.to_trimmed_bytes(params, trim)`, the key switch left
+    /// in coefficient form for the writer (four transforms per part fewer:
+    /// the ModDown's forward transforms and the writer's inverse ones). A
+    /// relinearized `t` is written as it is.
+    pub fn relinearize_trimmed(&self, t: &Ciphertext, trim: Trim) -> Result<Vec<u8>, CkksError> {
+        self.check_relinearize(t)?;
+        let (d0, d1, d2) = match &t.parts[..] {
+            [d0, d1, d2] => (d0, d1, d2),
+            _ => return t.to_trimmed_bytes(&self.params, trim),
+        };
+        super::ciphertext::check_level(&self.params, t.level)?;
+        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
+        let [c0, c1] = key_switch_into_coeff(&self.params, t.level, [d0, d1, d2], &key.0);
+        let ready = |c: RnsPoly<Coeff>| move || c;
+        let parts = [ready(c0), ready(c1)];
+        super::wire::trimmed::trimmed_bytes(&self.params, t.level, t.scale, parts, trim)
     }
 
     /// a · b, relinearized, not rescaled (scale a.scale·b.scale).

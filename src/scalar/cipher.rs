@@ -18,7 +18,7 @@
 
 use super::{Fault, Scalar};
 use crate::ckks::{Ciphertext, CkksError, Evaluator};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// A ciphertext (or the fault that prevented computing it).
 #[derive(Clone, Debug)]
@@ -31,6 +31,16 @@ enum Inner {
     Ok {
         ctx: Arc<Evaluator>,
         ct: Arc<Ciphertext>,
+    },
+    /// A degree-2 tensor whose relinearization waits for its consumer
+    /// ([`Scalar::relinearized`], every check already passed): the trimmed
+    /// wire form does it straight into coefficient form
+    /// ([`Evaluator::relinearize_trimmed`]), anything else first
+    /// relinearizes it once (`done`, shared by the clones).
+    Relinearizing {
+        ctx: Arc<Evaluator>,
+        tensor: Arc<Ciphertext>,
+        done: Arc<OnceLock<Result<Arc<Ciphertext>, Fault>>>,
     },
     /// A plain constant that has not met a ciphertext yet: `zero()`,
     /// `one()`, sums of nothing. Meeting a ciphertext it becomes a constant
@@ -85,8 +95,52 @@ impl Cipher {
     pub fn ciphertext(&self) -> Result<&Ciphertext, Fault> {
         match &self.0 {
             Inner::Ok { ct, .. } => Ok(ct),
+            Inner::Relinearizing { .. } => self.shared().map(|(_, ct)| ct.as_ref()),
             Inner::Const(c) => Err(Self::unmaterialized(*c)),
             Inner::Failed(f) => Err(f.clone()),
+        }
+    }
+
+    /// The context and the shared ciphertext (a pending relinearization
+    /// done now, once), or the fault.
+    fn shared(&self) -> Result<(&Arc<Evaluator>, &Arc<Ciphertext>), Fault> {
+        match &self.0 {
+            Inner::Ok { ctx, ct } => Ok((ctx, ct)),
+            Inner::Relinearizing { ctx, tensor, done } => done
+                .get_or_init(|| {
+                    ctx.relinearize(tensor)
+                        .map(Arc::new)
+                        .map_err(|e| fault("relinearize", e))
+                })
+                .as_ref()
+                .map(|ct| (ctx, ct))
+                .map_err(Fault::clone),
+            Inner::Const(c) => Err(Self::unmaterialized(*c)),
+            Inner::Failed(f) => Err(f.clone()),
+        }
+    }
+
+    /// This value with a pending relinearization done (see
+    /// [`Cipher::shared`]); any other as it is.
+    fn settled(self) -> Cipher {
+        match &self.0 {
+            Inner::Relinearizing { .. } => match self.shared() {
+                Ok((ctx, ct)) => Cipher(Inner::Ok {
+                    ctx: ctx.clone(),
+                    ct: ct.clone(),
+                }),
+                Err(f) => Cipher(Inner::Failed(f)),
+            },
+            _ => self,
+        }
+    }
+
+    /// The tensor and context of a relinearization [`Scalar::relinearized`]
+    /// left pending, for a consumer that relinearizes it in its own form.
+    pub fn pending_relinearization(&self) -> Option<(&Arc<Evaluator>, &Ciphertext)> {
+        match &self.0 {
+            Inner::Relinearizing { ctx, tensor, .. } => Some((ctx, tensor)),
+            _ => None,
         }
     }
 
@@ -94,17 +148,22 @@ impl Cipher {
     /// tells values made under replaced keys by it), if it was computed.
     pub fn context(&self) -> Option<&Arc<Evaluator>> {
         match &self.0 {
-            Inner::Ok { ctx, .. } => Some(ctx),
+            Inner::Ok { ctx, .. } | Inner::Relinearizing { ctx, .. } => Some(ctx),
             Inner::Const(_) | Inner::Failed(_) => None,
         }
     }
 
     /// Consumes the value into its ciphertext (to serialize and send it).
     pub fn into_ciphertext(self) -> Result<Ciphertext, Fault> {
-        match self.0 {
+        match self.settled().0 {
             Inner::Ok { ct, .. } => Ok(Arc::unwrap_or_clone(ct)),
             Inner::Const(c) => Err(Self::unmaterialized(c)),
             Inner::Failed(f) => Err(f),
+            // settled() leaves none pending.
+            Inner::Relinearizing { .. } => Err(Fault::new(
+                "ciphertext",
+                "a pending relinearization was not done",
+            )),
         }
     }
 
@@ -117,7 +176,11 @@ impl Cipher {
 
     /// Remaining level, if the value was computed.
     pub fn level(&self) -> Option<usize> {
-        self.ciphertext().ok().map(Ciphertext::level)
+        match &self.0 {
+            // The same as its relinearization's, without doing it.
+            Inner::Relinearizing { tensor, .. } => Some(tensor.level()),
+            _ => self.ciphertext().ok().map(Ciphertext::level),
+        }
     }
 
     /// Applies a linear evaluator operation to `self` and `others` (the
@@ -128,7 +191,7 @@ impl Cipher {
         op: &'static str,
         f: impl FnOnce(&Evaluator, &Ciphertext, &[&Ciphertext]) -> Result<Ciphertext, CkksError>,
     ) -> Self {
-        let (ctx, ct) = match self.0 {
+        let (ctx, ct) = match self.settled().0 {
             Inner::Ok { ctx, ct } => (ctx, ct),
             Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
             failed => return Cipher(failed),
@@ -153,7 +216,7 @@ impl Cipher {
         in_place: impl FnOnce(&Evaluator, &mut Ciphertext, &Ciphertext) -> Result<(), CkksError>,
         out_of_place: impl FnOnce(&Evaluator, &Ciphertext, &Ciphertext) -> Result<Ciphertext, CkksError>,
     ) -> Self {
-        let (ctx, ct) = match self.0 {
+        let (ctx, ct) = match self.settled().0 {
             Inner::Ok { ctx, ct } => (ctx, ct),
             Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
             failed => return Cipher(failed),
@@ -179,20 +242,15 @@ impl Cipher {
         let mut ctx = None;
         let mut cts = Vec::with_capacity(xs.len());
         for x in xs {
-            match &x.0 {
-                Inner::Ok { ctx: c, ct } => {
-                    ctx.get_or_insert_with(|| c.clone());
-                    // A settled value is shared, not copied.
-                    let settled = if settle && c.needs_settling(ct) {
-                        Arc::new(c.settle(ct).map_err(|e| fault(op, e))?)
-                    } else {
-                        Arc::clone(ct)
-                    };
-                    cts.push(settled);
-                }
-                Inner::Const(c) => return Err(Self::unmaterialized(*c)),
-                Inner::Failed(f) => return Err(f.clone()),
-            }
+            let (c, ct) = x.shared()?;
+            ctx.get_or_insert_with(|| c.clone());
+            // A settled value is shared, not copied.
+            let settled = if settle && c.needs_settling(ct) {
+                Arc::new(c.settle(ct).map_err(|e| fault(op, e))?)
+            } else {
+                Arc::clone(ct)
+            };
+            cts.push(settled);
         }
         ctx.map(|c| (c, cts))
             .ok_or_else(|| Fault::new(op, "an empty sum has no evaluation context"))
@@ -271,10 +329,22 @@ impl Scalar for Cipher {
         self.clone() * rhs
     }
 
-    /// A degree-2 tensor relinearized, its scale kept.
+    /// A degree-2 tensor relinearized, its scale kept: checked now, the key
+    /// switch left to the consumer (see `Inner::Relinearizing`).
     fn relinearized(&self) -> Self {
-        self.clone()
-            .linear(&[], "relinearize", |ev, a, _| ev.relinearize(a))
+        match &self.0 {
+            Inner::Ok { ctx, ct } if ct.degree() == 2 => match ctx.check_relinearize(ct) {
+                Ok(()) => Cipher(Inner::Relinearizing {
+                    ctx: ctx.clone(),
+                    tensor: ct.clone(),
+                    done: Arc::new(OnceLock::new()),
+                }),
+                Err(e) => Cipher(Inner::Failed(fault("relinearize", e))),
+            },
+            _ => self
+                .clone()
+                .linear(&[], "relinearize", |ev, a, _| ev.relinearize(a)),
+        }
     }
 
     /// All constants encoded at once, left pending.
@@ -335,9 +405,15 @@ impl PartialEq for Cipher {
     fn eq(&self, other: &Cipher) -> bool {
         match (&self.0, &other.0) {
             (Inner::Const(a), Inner::Const(b)) => a == b,
-            (Inner::Ok { ctx: c, ct: a }, Inner::Ok { ctx: d, ct: b }) => {
-                Arc::ptr_eq(c, d) && (Arc::ptr_eq(a, b) || a == b)
-            }
+            (Inner::Ok { ctx: c, ct: a }, Inner::Ok { ctx: d, ct: b })
+            | (
+                Inner::Relinearizing {
+                    ctx: c, tensor: a, ..
+                },
+                Inner::Relinearizing {
+                    ctx: d, tensor: b, ..
+                },
+            ) => Arc::ptr_eq(c, d) && (Arc::ptr_eq(a, b) || a == b),
             (Inner::Failed(a), Inner::Failed(b)) => a == b,
             _ => false,
         }

@@ -444,6 +444,36 @@ pub fn reply_bytes(
     }
 }
 
+/// A value the cloud returns in its wire form: dropped by `ev` to the
+/// lowest level that holds values of `downlink_bits` bits (if set), then
+/// [`reply_bytes`]. A relinearization [`Cipher`] left pending is done
+/// straight into the trimmed form ([`Evaluator::relinearize_trimmed`], the
+/// same bytes) when the value keeps its level.
+pub fn cipher_reply_bytes(
+    ev: &Evaluator,
+    params: &Params,
+    value: &Cipher,
+    downlink_bits: Option<f64>,
+    trim: Option<Trim>,
+) -> Result<Vec<u8>, DomainError> {
+    if let (Some((ctx, t)), Some(trim)) = (value.pending_relinearization(), trim)
+        && downlink_bits.is_none_or(|b| ev.fitting_level(t.level(), t.scale(), b) == t.level())
+    {
+        let max = Trim::max_bits(params, t.level());
+        let trim = Trim {
+            c0_bits: trim.c0_bits.min(max),
+            c1_bits: trim.c1_bits.min(max),
+        };
+        return Ok(ctx.relinearize_trimmed(t, trim)?);
+    }
+    let ct = value.ciphertext()?;
+    let ct = match downlink_bits {
+        Some(bits) => ev.drop_to_fit(ct, bits)?,
+        None => std::borrow::Cow::Borrowed(ct),
+    };
+    reply_bytes(params, &ct, trim)
+}
+
 /// The plant's CKKS domain: it owns the secret key, encrypts symmetrically
 /// (the uplink ciphertexts can travel seeded, at half size) and decrypts —
 /// flooded by default ([`Decryption`]), each reply checked against the
@@ -770,18 +800,20 @@ impl Domain for Encrypted {
     }
 
     fn decode(&mut self, value: &Cipher) -> Result<Vec<f64>, DomainError> {
-        let ct = value.ciphertext()?;
         if !value
             .context()
             .is_some_and(|c| Arc::ptr_eq(c, &self.keys.cloud))
         {
+            value.ciphertext()?; // a fault or a constant says so first
             return Err(DomainError::StaleKeys);
         }
-        let ct = match self.downlink_bits {
-            Some(bits) => self.keys.cloud.drop_to_fit(ct, bits)?,
-            None => std::borrow::Cow::Borrowed(ct),
-        };
-        let bytes = reply_bytes(&self.params, &ct, self.reply_trim)?;
+        let bytes = cipher_reply_bytes(
+            &self.keys.cloud,
+            &self.params,
+            value,
+            self.downlink_bits,
+            self.reply_trim,
+        )?;
         self.open(&bytes)
     }
 

@@ -29,7 +29,7 @@ mod domain;
 pub use cipher::Cipher;
 pub use domain::{
     Clear, Decryption, DecryptionReport, Domain, DomainError, Encrypted, Predicted, Quantized,
-    Replies, Reply, SessionKeys, Traffic, reply_bytes,
+    Replies, Reply, SessionKeys, Traffic, cipher_reply_bytes, reply_bytes,
 };
 
 use num_traits::{One, Zero};

@@ -9,7 +9,7 @@ use super::error::{ObjectKind, WireError};
 use crate::ckks::ciphertext::{check_fingerprint, check_level};
 use crate::ckks::{Ciphertext, CkksError, Params, SeededCiphertext, Trim, TrimmedReply};
 use crate::math::modular::{Modulus, ShoupConst};
-use crate::math::poly::{Coeff, Ntt, RnsPoly};
+use crate::math::poly::{Coeff, RnsPoly};
 
 /// Largest trim the format carries (the trim fields are bytes).
 const MAX_TRIM_FIELD: u32 = u8::MAX as u32;
@@ -170,19 +170,13 @@ fn packed_len(params: &Params, bits: u32, k: u32) -> usize {
     params.n() * (bits - k) as usize / 8
 }
 
-/// Writes the N coefficients of `poly` (NTT form over q_0..q_ℓ), each
-/// rounded to a multiple of 2^k, as their quotients by 2^k in ⌈log2 Q_ℓ⌉ − k
-/// bits, LSB first. Ranges of eight coefficients (a whole number of bytes)
-/// and more are written on the worker pool and joined in order.
-fn write_trimmed(
-    crt: &Crt<'_>,
-    params: &Params,
-    level: usize,
-    poly: &RnsPoly<Ntt>,
-    k: u32,
-) -> Vec<u8> {
+/// Writes the N coefficients of `coeff` (coefficient form over
+/// q_0..q_ℓ), each rounded to a multiple of 2^k, as their quotients by 2^k
+/// in ⌈log2 Q_ℓ⌉ − k bits, LSB first. Ranges of eight coefficients (a whole
+/// number of bytes) and more are written on the worker pool and joined in
+/// order.
+fn write_trimmed(crt: &Crt<'_>, params: &Params, coeff: &RnsPoly<Coeff>, k: u32) -> Vec<u8> {
     let n = params.n();
-    let coeff: RnsPoly<Coeff> = poly.clone().into_coeff(params.q_plans(level));
     // Largest quotient whose multiple stays below Q: ⌊(Q − 1)/2^k⌋.
     let mut q_minus_1 = crt.q.clone();
     q_minus_1[0] -= 1; // Q is odd
@@ -452,6 +446,34 @@ fn read_trim(
     Ok(bits)
 }
 
+/// The trimmed form (kind 8) of a relinearized ciphertext of `params` at
+/// `level` and `scale` whose two parts in coefficient form the closures
+/// give (computed on the worker pool, side by side).
+pub(crate) fn trimmed_bytes(
+    params: &Params,
+    level: usize,
+    scale: f64,
+    parts: [impl FnOnce() -> RnsPoly<Coeff> + Send; 2],
+    trim: Trim,
+) -> Result<Vec<u8>, CkksError> {
+    check_trim(params, level, "c0", trim.c0_bits)?;
+    check_trim(params, level, "c1", trim.c1_bits)?;
+    let len = Ciphertext::trimmed_len(params, level, trim).unwrap_or(0); // checked above
+    let mut w = Writer::new(ObjectKind::TrimmedCiphertext, params.fingerprint(), len);
+    w.u8(level as u8);
+    w.f64(scale);
+    w.u8(trim.c0_bits as u8);
+    w.u8(trim.c1_bits as u8);
+    let crt = Crt::new(params.q_moduli(level));
+    let [c0, c1] = parts;
+    let write = |part: RnsPoly<Coeff>, k: u32| write_trimmed(&crt, params, &part, k);
+    let (c0, c1) =
+        crate::math::par::join(|| write(c0(), trim.c0_bits), || write(c1(), trim.c1_bits));
+    w.bytes(&c0);
+    w.bytes(&c1);
+    Ok(w.finish())
+}
+
 /// level + scale + two trim bytes (kind 8) / one trim byte + seed (kind 9).
 const META_LEN: usize = 1 + 8;
 
@@ -469,20 +491,9 @@ impl Ciphertext {
                 degree: self.degree(),
             });
         }
-        check_trim(params, self.level, "c0", trim.c0_bits)?;
-        check_trim(params, self.level, "c1", trim.c1_bits)?;
-        let len = Ciphertext::trimmed_len(params, self.level, trim).unwrap_or(0); // checked above
-        let mut w = Writer::new(ObjectKind::TrimmedCiphertext, self.fingerprint, len);
-        w.u8(self.level as u8);
-        w.f64(self.scale);
-        w.u8(trim.c0_bits as u8);
-        w.u8(trim.c1_bits as u8);
-        let crt = Crt::new(params.q_moduli(self.level));
-        let write = |i: usize, k: u32| write_trimmed(&crt, params, self.level, &self.parts[i], k);
-        let (c0, c1) = crate::math::par::join(|| write(0, trim.c0_bits), || write(1, trim.c1_bits));
-        w.bytes(&c0);
-        w.bytes(&c1);
-        Ok(w.finish())
+        let plans = params.q_plans(self.level);
+        let part = |i: usize| move || self.parts[i].clone().into_coeff(plans);
+        trimmed_bytes(params, self.level, self.scale, [part(0), part(1)], trim)
     }
 
     /// Length of [`Ciphertext::to_trimmed_bytes`] at `level`, without
@@ -560,7 +571,8 @@ impl SeededCiphertext {
         w.u8(c0_bits as u8);
         w.bytes(&self.seed);
         let crt = Crt::new(params.q_moduli(self.level));
-        w.bytes(&write_trimmed(&crt, params, self.level, &self.c0, c0_bits));
+        let c0 = self.c0.clone().into_coeff(params.q_plans(self.level));
+        w.bytes(&write_trimmed(&crt, params, &c0, c0_bits));
         Ok(w.finish())
     }
 

@@ -12,7 +12,7 @@ use crate::closed_loop::{LoopError, PublicGains};
 use crate::control::{Chains, CloudGains, Secret, StepGains};
 use crate::flat::FlatSystem;
 use crate::flat::systems::{SystemVisitor, visit};
-use crate::scalar::{Cipher, DomainError, Fault, Scalar, reply_bytes};
+use crate::scalar::{Cipher, Fault, Scalar, cipher_reply_bytes};
 use std::sync::Arc;
 
 enum Gains {
@@ -273,12 +273,13 @@ impl<Sys: FlatSystem> CloudSession<Sys> {
         reply
             .iter()
             .map(|v| {
-                let ct = v.ciphertext().map_err(DomainError::from)?;
-                let ct = match self.public.downlink_bits {
-                    Some(bits) => self.evaluator.drop_to_fit(ct, bits)?,
-                    None => std::borrow::Cow::Borrowed(ct),
-                };
-                Ok(reply_bytes(&self.params, &ct, self.public.reply_trim)?)
+                Ok(cipher_reply_bytes(
+                    &self.evaluator,
+                    &self.params,
+                    v,
+                    self.public.downlink_bits,
+                    self.public.reply_trim,
+                )?)
             })
             .collect()
     }
