@@ -212,7 +212,12 @@ fn write_range(crt: &Crt<'_>, digits: &[u64], len: usize, k: u32, y_max: &[u64])
             let x = crt.horner128(digit);
             let y = if k > 0 { (x + (1 << (k - 1))) >> k } else { x };
             let y = if y > y_max { 0 } else { y };
-            bits.put(&[y as u64, (y >> 64) as u64], width);
+            if width <= 64 {
+                bits.put64(y as u64, width);
+            } else {
+                bits.put64(y as u64, 64);
+                bits.put64((y >> 64) as u64, width - 64);
+            }
             continue;
         }
         crt.horner(digit, &mut x);
