@@ -111,9 +111,7 @@ fn a_restarted_cloud_is_rejoined_with_a_fresh_session() {
     // Re-open with a fresh setup (the plant would re-key here).
     let mut resumed = None;
     while resumed.is_none() && Instant::now() < deadline {
-        if let Ok(r) = plant.try_resume(7, &100u64.to_le_bytes()) {
-            resumed = r;
-        }
+        resumed = plant.setup(7, &100u64.to_le_bytes()).ok();
         std::thread::sleep(Duration::from_millis(10));
     }
     assert!(resumed.is_some(), "resumed within the deadline");

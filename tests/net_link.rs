@@ -311,7 +311,7 @@ fn hostile_requests_are_refused_counted_and_harmless() {
     assert_eq!(live.load(Ordering::SeqCst), 1);
     assert_eq!(server.stats().open_sessions, 1);
     // A new session for the plant.
-    plant.try_resume(7, &0u64.to_le_bytes()).unwrap().unwrap();
+    plant.setup(7, &0u64.to_le_bytes()).unwrap();
     assert_eq!(plant.counters().reconnects, 1);
     assert_eq!(total(&plant.step(&[4]).unwrap().body), 4);
 }

@@ -93,14 +93,12 @@ pub fn server_config(endpoint: &str) -> ServerConfig {
     c
 }
 
-/// Client settings for tests: short timeouts and backoff.
+/// Client settings for tests: short timeouts.
 pub fn client_config(endpoint: &str) -> ClientConfig {
     let mut c = ClientConfig::new(LinkConfig::connect(vec![endpoint.to_string()]));
     c.link.connect_timeout = Duration::from_secs(3);
     c.request_timeout = Duration::from_secs(3);
     c.setup_timeout = Duration::from_secs(5);
-    c.backoff_initial = Duration::from_millis(20);
-    c.backoff_max = Duration::from_millis(200);
     c
 }
 

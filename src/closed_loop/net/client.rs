@@ -4,9 +4,9 @@
 //! by the setup timeout, a step by the request timeout. A lost session (the
 //! cloud restarted or freed it) is reported as
 //! [`NetError::is_session_lost`]; the plant then keeps its physical loop on
-//! its fallback input and calls [`Client::try_resume`] each sample, which
-//! re-opens a session with a fresh setup body, at most once per backoff
-//! interval. The Zenoh link itself re-opens by itself.
+//! its fallback input and opens a new session with a fresh setup
+//! ([`Client::setup`]; `session::Remote` paces those attempts). The Zenoh
+//! link itself re-opens by itself.
 
 use std::time::{Duration, Instant};
 
@@ -70,8 +70,6 @@ pub struct Client {
     zenoh: zenoh::Session,
     open: Option<Open>,
     lost: bool,
-    delay: Duration,
-    next_attempt: Instant,
     counters: ClientCounters,
 }
 
@@ -87,8 +85,6 @@ impl Client {
             .wait()
             .map_err(NetError::zenoh("open"))?;
         Ok(Client {
-            delay: config.backoff_initial,
-            next_attempt: Instant::now(),
             config,
             zenoh,
             open: None,
@@ -121,31 +117,7 @@ impl Client {
             fingerprint,
             seq: 0,
         });
-        self.delay = self.config.backoff_initial;
         Ok(reply.1)
-    }
-
-    /// After a lost session: try [`Client::setup`] again if the backoff
-    /// interval has passed (`Ok(None)` if not yet). Each failure doubles the
-    /// interval up to the configured maximum.
-    pub fn try_resume(&mut self, fingerprint: u64, body: &[u8]) -> Result<Option<Reply>, NetError> {
-        let now = Instant::now();
-        if now < self.next_attempt {
-            return Ok(None);
-        }
-        match self.setup(fingerprint, body) {
-            Ok(reply) => Ok(Some(reply)),
-            Err(e) => {
-                self.next_attempt = Instant::now() + self.delay;
-                self.delay = (self.delay * 2).min(self.config.backoff_max);
-                Err(e)
-            }
-        }
-    }
-
-    /// Whether [`Client::try_resume`] would attempt a setup now.
-    pub fn resume_due(&self) -> bool {
-        Instant::now() >= self.next_attempt
     }
 
     /// One sample of the open session, waiting at most the request timeout.
@@ -214,7 +186,6 @@ impl Client {
                 self.open = None;
                 self.lost = true;
                 self.counters.sessions_lost += 1;
-                self.next_attempt = Instant::now();
             }
             _ => {}
         }

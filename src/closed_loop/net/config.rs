@@ -302,21 +302,15 @@ pub struct ClientConfig {
     pub request_timeout: Duration,
     /// Bound on a setup (evaluation keys are tens of MB).
     pub setup_timeout: Duration,
-    /// First wait before retrying a failed setup; doubled on each failure.
-    pub backoff_initial: Duration,
-    /// Longest wait between setup attempts.
-    pub backoff_max: Duration,
 }
 
 impl ClientConfig {
-    /// Defaults: 5 s per step, 60 s per setup, backoff 50 ms doubling to 2 s.
+    /// Defaults: 5 s per step, 60 s per setup.
     pub fn new(link: LinkConfig) -> ClientConfig {
         ClientConfig {
             link,
             request_timeout: Duration::from_secs(5),
             setup_timeout: Duration::from_secs(60),
-            backoff_initial: Duration::from_millis(50),
-            backoff_max: Duration::from_secs(2),
         }
     }
 
@@ -328,8 +322,6 @@ impl ClientConfig {
         }
         millis("request_timeout", self.request_timeout)?;
         millis("setup_timeout", self.setup_timeout)?;
-        millis("backoff_initial", self.backoff_initial)?;
-        millis("backoff_max", self.backoff_max)?;
         Ok(())
     }
 }
