@@ -15,7 +15,7 @@ use super::keys::KeySwitchKey;
 use super::levels::Partition;
 use super::params::Params;
 use crate::math::automorphism::Automorphism;
-use crate::math::modular::ShoupConst;
+use crate::math::modular::{Modulus, ShoupConst};
 use crate::math::ntt::NttPlan;
 use crate::math::par;
 use crate::math::poly::{Coeff, Ntt, RnsPoly};
@@ -83,21 +83,11 @@ pub(crate) fn key_switch_into_coeff(
         let mut x = a.into_coeff(&lc.qp_plans);
         let (lo, hi) = x.data.split_at_mut(kept * n);
         let hi = &hi[..(lc.qp_moduli.len() - kept) * n];
-        let single = hi.len() == n;
-        let mut residue = Scratch::take(if single { n } else { kept * n });
-        if !single {
-            lc.moddown.convert(hi, &mut residue);
-        }
         let p0 = lc.qp_moduli[kept].value();
+        let mut residue = DivisorResidue::new(hi, n, p0, &lc.moddown, kept, None);
         for (k, xl) in lo.chunks_exact_mut(n).enumerate() {
             let m = &lc.qp_moduli[k];
-            let r: &[u64] = if single {
-                simd::lift_centered(&mut residue, hi, p0, m);
-                &residue
-            } else {
-                &residue[k * n..(k + 1) * n]
-            };
-            simd::combine_mul_shoup_assign::<false>(xl, r, m, lc.p_inv[k]);
+            simd::combine_mul_shoup_assign::<false>(xl, residue.coeff(k, m), m, lc.p_inv[k]);
         }
         x.truncate(kept);
         x
@@ -443,6 +433,8 @@ fn divide_round(
 /// converted at once up front.
 struct DivisorResidue<'a> {
     top: &'a [u64],
+    /// Words per limb.
+    n: usize,
     /// D, when it is one prime and there is no e.
     single: Option<u64>,
     e: Option<&'a [i64]>,
@@ -468,10 +460,22 @@ impl<'a> DivisorResidue<'a> {
         }
         DivisorResidue {
             top,
+            n,
             single,
             e,
             buf,
         }
+    }
+
+    /// Limb k of the residue in coefficient form (modulo `m`, limb k's
+    /// prime), for a division on coefficients; no e.
+    fn coeff(&mut self, k: usize, m: &Modulus) -> &[u64] {
+        debug_assert!(self.e.is_none());
+        if let Some(d) = self.single {
+            simd::lift_centered(&mut self.buf, self.top, d, m);
+            return &self.buf;
+        }
+        &self.buf[k * self.n..(k + 1) * self.n]
     }
 
     /// Limb k of the residue in NTT form (through `plan`, limb k's).

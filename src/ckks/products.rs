@@ -4,6 +4,7 @@
 use super::ciphertext::{Ciphertext, MAX_PARTS, check_scale};
 use super::error::CkksError;
 use super::evaluator::Evaluator;
+use super::keys::RelinKey;
 use super::keyswitch::{key_switch, key_switch_ext, key_switch_into_coeff, mod_down_rescale};
 use super::trim::Trim;
 use crate::math::poly::{Coeff, Ntt, RnsPoly};
@@ -77,12 +78,9 @@ impl Evaluator {
     /// is refused (`RelinearizeAfterRescale`) when a digit exceeds P; settle
     /// products before rescaling them ([`Evaluator::relin_rescale`]).
     pub fn relinearize(&self, t: &Ciphertext) -> Result<Ciphertext, CkksError> {
-        self.check_relinearize(t)?;
-        let (d0, d1, d2) = match &t.parts[..] {
-            [d0, d1, d2] => (d0, d1, d2),
-            _ => return Ok(t.clone()),
+        let (Some(key), [d0, d1, d2]) = (self.relin_key_for(t)?, &t.parts[..]) else {
+            return Ok(t.clone());
         };
-        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let [k0, k1] = key_switch(&self.params, t.level, d2, &key.0);
         let m = self.params.q_moduli(t.level);
         let (mut c0, mut c1) = (d0.clone(), d1.clone());
@@ -99,14 +97,20 @@ impl Evaluator {
     /// Why [`Evaluator::relinearize`] would refuse `t`, if it would: every
     /// check it makes before its key switch (which cannot fail).
     pub fn check_relinearize(&self, t: &Ciphertext) -> Result<(), CkksError> {
+        self.relin_key_for(t).map(|_| ())
+    }
+
+    /// The relinearization key `t` is switched with (`None` for a
+    /// relinearized `t`), after every check of [`Evaluator::relinearize`].
+    fn relin_key_for(&self, t: &Ciphertext) -> Result<Option<&RelinKey>, CkksError> {
         self.check(t)?;
         match t.degree() {
-            1 => Ok(()),
+            1 => Ok(None),
             2 => {
                 self.check_relin_scale(t)?;
                 self.relin
                     .as_ref()
-                    .map(|_| ())
+                    .map(Some)
                     .ok_or(CkksError::MissingRelinKey)
             }
             degree => Err(CkksError::Degree {
@@ -122,13 +126,10 @@ impl Evaluator {
     /// the ModDown's forward transforms and the writer's inverse ones). A
     /// relinearized `t` is written as it is.
     pub fn relinearize_trimmed(&self, t: &Ciphertext, trim: Trim) -> Result<Vec<u8>, CkksError> {
-        self.check_relinearize(t)?;
-        let (d0, d1, d2) = match &t.parts[..] {
-            [d0, d1, d2] => (d0, d1, d2),
-            _ => return t.to_trimmed_bytes(&self.params, trim),
+        let (Some(key), [d0, d1, d2]) = (self.relin_key_for(t)?, &t.parts[..]) else {
+            return t.to_trimmed_bytes(&self.params, trim);
         };
         super::ciphertext::check_level(&self.params, t.level)?;
-        let key = self.relin.as_ref().ok_or(CkksError::MissingRelinKey)?;
         let [c0, c1] = key_switch_into_coeff(&self.params, t.level, [d0, d1, d2], &key.0);
         let ready = |c: RnsPoly<Coeff>| move || c;
         let parts = [ready(c0), ready(c1)];

@@ -120,18 +120,14 @@ impl Cipher {
         }
     }
 
-    /// This value with a pending relinearization done (see
-    /// [`Cipher::shared`]); any other as it is.
-    fn settled(self) -> Cipher {
-        match &self.0 {
-            Inner::Relinearizing { .. } => match self.shared() {
-                Ok((ctx, ct)) => Cipher(Inner::Ok {
-                    ctx: ctx.clone(),
-                    ct: ct.clone(),
-                }),
-                Err(f) => Cipher(Inner::Failed(f)),
-            },
-            _ => self,
+    /// The context and the ciphertext (a pending relinearization done
+    /// now, see [`Cipher::shared`]), or the fault.
+    fn into_parts(self) -> Result<(Arc<Evaluator>, Arc<Ciphertext>), Fault> {
+        match self.0 {
+            Inner::Ok { ctx, ct } => Ok((ctx, ct)),
+            Inner::Const(c) => Err(Self::unmaterialized(c)),
+            Inner::Failed(f) => Err(f),
+            Inner::Relinearizing { .. } => self.shared().map(|(c, ct)| (c.clone(), ct.clone())),
         }
     }
 
@@ -155,16 +151,7 @@ impl Cipher {
 
     /// Consumes the value into its ciphertext (to serialize and send it).
     pub fn into_ciphertext(self) -> Result<Ciphertext, Fault> {
-        match self.settled().0 {
-            Inner::Ok { ct, .. } => Ok(Arc::unwrap_or_clone(ct)),
-            Inner::Const(c) => Err(Self::unmaterialized(c)),
-            Inner::Failed(f) => Err(f),
-            // settled() leaves none pending.
-            Inner::Relinearizing { .. } => Err(Fault::new(
-                "ciphertext",
-                "a pending relinearization was not done",
-            )),
-        }
+        self.into_parts().map(|(_, ct)| Arc::unwrap_or_clone(ct))
     }
 
     fn unmaterialized(c: f64) -> Fault {
@@ -191,10 +178,9 @@ impl Cipher {
         op: &'static str,
         f: impl FnOnce(&Evaluator, &Ciphertext, &[&Ciphertext]) -> Result<Ciphertext, CkksError>,
     ) -> Self {
-        let (ctx, ct) = match self.settled().0 {
-            Inner::Ok { ctx, ct } => (ctx, ct),
-            Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
-            failed => return Cipher(failed),
+        let (ctx, ct) = match self.into_parts() {
+            Ok(parts) => parts,
+            Err(f) => return Cipher::from_fault(f),
         };
         let mut rest = Vec::with_capacity(others.len());
         for o in others {
@@ -216,10 +202,9 @@ impl Cipher {
         in_place: impl FnOnce(&Evaluator, &mut Ciphertext, &Ciphertext) -> Result<(), CkksError>,
         out_of_place: impl FnOnce(&Evaluator, &Ciphertext, &Ciphertext) -> Result<Ciphertext, CkksError>,
     ) -> Self {
-        let (ctx, ct) = match self.settled().0 {
-            Inner::Ok { ctx, ct } => (ctx, ct),
-            Inner::Const(c) => return Cipher::from_fault(Self::unmaterialized(c)),
-            failed => return Cipher(failed),
+        let (ctx, ct) = match self.into_parts() {
+            Ok(parts) => parts,
+            Err(f) => return Cipher::from_fault(f),
         };
         let b = match rhs.ciphertext() {
             Ok(ct) => ct,
