@@ -433,14 +433,18 @@ pub fn reply_bytes(
 ) -> Result<Vec<u8>, DomainError> {
     match trim {
         Some(t) if ct.degree() == 1 => {
-            let max = Trim::max_bits(params, ct.level());
-            let t = Trim {
-                c0_bits: t.c0_bits.min(max),
-                c1_bits: t.c1_bits.min(max),
-            };
-            Ok(ct.to_trimmed_bytes(params, t)?)
+            Ok(ct.to_trimmed_bytes(params, clamped(params, ct.level(), t))?)
         }
         _ => Ok(ct.to_bytes(params)),
+    }
+}
+
+/// `trim`, at most what `level` allows.
+fn clamped(params: &Params, level: usize, trim: Trim) -> Trim {
+    let max = Trim::max_bits(params, level);
+    Trim {
+        c0_bits: trim.c0_bits.min(max),
+        c1_bits: trim.c1_bits.min(max),
     }
 }
 
@@ -459,12 +463,7 @@ pub fn cipher_reply_bytes(
     if let (Some((ctx, t)), Some(trim)) = (value.pending_relinearization(), trim)
         && downlink_bits.is_none_or(|b| ev.fitting_level(t.level(), t.scale(), b) == t.level())
     {
-        let max = Trim::max_bits(params, t.level());
-        let trim = Trim {
-            c0_bits: trim.c0_bits.min(max),
-            c1_bits: trim.c1_bits.min(max),
-        };
-        return Ok(ctx.relinearize_trimmed(t, trim)?);
+        return Ok(ctx.relinearize_trimmed(t, clamped(params, t.level(), trim))?);
     }
     let ct = value.ciphertext()?;
     let ct = match downlink_bits {
